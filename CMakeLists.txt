@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.25)
+project(Cranio VERSION 0.1.0 DESCRIPTION "Robotic craniotomy workstation" LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)  # core is linked into plugin .so files too
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(CRANIO_BUILD_TESTS "Build the test suites" ON)
+option(CRANIO_BUILD_BENCH "Build the benchmarks" ON)
+option(CRANIO_WERROR "Treat warnings as errors" OFF)
+
+set(CRANIO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
+    -Wunused -Woverloaded-virtual -Wformat=2)
+if(CRANIO_WERROR)
+  list(APPEND CRANIO_WARNINGS -Werror)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+include(CranioPlugin)
+
+find_package(Threads REQUIRED)
+find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(OpenSSL REQUIRED)
+
+# Where built plugins land, so craniod and the contract tests find them in one folder.
+set(CRANIO_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)
+file(MAKE_DIRECTORY ${CRANIO_PLUGIN_OUTPUT_DIR})
+
+add_subdirectory(api)
+add_subdirectory(core)
+add_subdirectory(plugins)
+add_subdirectory(server)
+add_subdirectory(tools)
+
+if(CRANIO_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CRANIO_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,333 @@
+/*
+ * Cranio plugin ABI — the whole contract between craniod (the host) and a plugin .so.
+ *
+ * Rules (see docs/plugins.md for the long form):
+ *  - Plain C only: fixed-width integers, doubles, pointers + lengths, 32-bit enums.
+ *    Nothing from the C++ standard library crosses this boundary, and no exception may unwind
+ *    through it (api/cranio/plugin.hpp catches them for C++ authors).
+ *  - Every .so exports exactly one entry symbol, CRANIO_PLUGIN_ENTRY_NAME, returning a pointer
+ *    to a descriptor that lives as long as the library is loaded.
+ *  - Versioning: the host accepts a plugin whose abi_major equals the host's and whose
+ *    abi_minor is <= the host's. Minor versions only ever append fields at the end of a
+ *    struct (each struct carries its own struct_size) or add new functions at the end of a
+ *    table; nothing is changed or reordered within a major version.
+ *  - Ownership: whoever allocates frees. Buffers the host passes in are owned by the host and
+ *    valid only during the call. A CranioBuffer a plugin fills is released by the host with
+ *    the plugin's own free_buffer.
+ *  - Errors are values: every call returns a CranioStatus and may write a NUL-terminated
+ *    human-readable message into the caller's CranioError.
+ *  - Units: millimetres, seconds, newtons, radians. Quaternions are (w, x, y, z), Hamilton.
+ *    A pose named T_a_b maps coordinates in frame b to frame a.
+ *  - Functions marked [control path] are called from the 100 Hz control thread: after the
+ *    first call they must not allocate on the heap, take a lock another thread may hold,
+ *    sleep, or do I/O other than to their own device.
+ */
+#ifndef CRANIO_PLUGIN_H_
+#define CRANIO_PLUGIN_H_
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define CRANIO_ABI_VERSION_MAJOR 1
+#define CRANIO_ABI_VERSION_MINOR 0
+
+/* The one symbol every plugin exports. Type: CranioPluginEntryFn. */
+#define CRANIO_PLUGIN_ENTRY_NAME "cranio_plugin_entry"
+
+#if defined(__GNUC__)
+#define CRANIO_PLUGIN_EXPORT __attribute__((visibility("default")))
+#else
+#define CRANIO_PLUGIN_EXPORT
+#endif
+
+/* ------------------------------------------------------------------------------------------ */
+/* Status and errors                                                                          */
+/* ------------------------------------------------------------------------------------------ */
+
+typedef enum CranioStatus {
+  CRANIO_OK = 0,
+  CRANIO_ERROR_INVALID_ARGUMENT = 1, /* bad config or input; the message names the field */
+  CRANIO_ERROR_UNSUPPORTED = 2,      /* the plugin does not offer this */
+  CRANIO_ERROR_NOT_READY = 3,        /* called in the wrong state (e.g. step before load) */
+  CRANIO_ERROR_BUFFER_TOO_SMALL = 4, /* caller's buffer was too small; size hint in message */
+  CRANIO_ERROR_HARDWARE = 5,         /* device fault; the caller must go to a safe state */
+  CRANIO_ERROR_TIMEOUT = 6,
+  CRANIO_ERROR_INTERNAL = 7, /* a bug or an exception caught at the boundary */
+  CRANIO_ERROR_OUT_OF_MEMORY = 8,
+  CRANIO_STATUS_INTERNAL_ = 0x7fffffff /* keeps the enum 32-bit */
+} CranioStatus;
+
+#define CRANIO_ERROR_MESSAGE_CAPACITY 512
+
+/* Caller-owned; a plugin writes a NUL-terminated message on failure. No allocation needed. */
+typedef struct CranioError {
+  char message[CRANIO_ERROR_MESSAGE_CAPACITY];
+} CranioError;
+
+/* A byte buffer allocated by the plugin and released by the host with the descriptor's
+ * free_buffer. Used for JSON results whose size the host cannot know in advance. */
+typedef struct CranioBuffer {
+  char* data;
+  size_t size;
+} CranioBuffer;
+
+/* ------------------------------------------------------------------------------------------ */
+/* Host services handed to a plugin                                                           */
+/* ------------------------------------------------------------------------------------------ */
+
+typedef enum CranioLogLevel {
+  CRANIO_LOG_DEBUG = 0,
+  CRANIO_LOG_INFO = 1,
+  CRANIO_LOG_WARN = 2,
+  CRANIO_LOG_ERROR = 3,
+  CRANIO_LOG_LEVEL_INTERNAL_ = 0x7fffffff
+} CranioLogLevel;
+
+typedef struct CranioHost {
+  uint32_t struct_size;
+  uint16_t abi_major;
+  uint16_t abi_minor;
+  void* context; /* pass back to the callbacks below */
+  /* Thread-safe. Not for the control path: it may take a lock. */
+  void (*log)(void* context, CranioLogLevel level, const char* plugin_name, const char* message);
+  /* Folder the plugin may read data files from (models, calibration), NUL-terminated. */
+  const char* data_dir;
+} CranioHost;
+
+/* ------------------------------------------------------------------------------------------ */
+/* Shared plain-data types                                                                    */
+/* ------------------------------------------------------------------------------------------ */
+
+typedef enum CranioPluginKind {
+  CRANIO_KIND_PLANNER = 1,
+  CRANIO_KIND_PERCEPTION = 2,
+  CRANIO_KIND_EXECUTOR = 3,
+  CRANIO_KIND_HARDWARE = 4,
+  CRANIO_KIND_INTERNAL_ = 0x7fffffff
+} CranioPluginKind;
+
+/* A rigid pose: position in mm and unit quaternion (w, x, y, z). */
+typedef struct CranioPose {
+  double position_mm[3];
+  double quaternion_wxyz[4];
+} CranioPose;
+
+/* Bone-layer states, in the paper's order. */
+typedef enum CranioBoneState {
+  CRANIO_STATE_AIR = 0,
+  CRANIO_STATE_OUTER_CORTICAL = 1,
+  CRANIO_STATE_CANCELLOUS = 2,
+  CRANIO_STATE_INNER_CORTICAL = 3,
+  CRANIO_STATE_BREAKTHROUGH = 4,
+  CRANIO_STATE_INTERNAL_ = 0x7fffffff
+} CranioBoneState;
+
+#define CRANIO_NUM_STATES 5
+#define CRANIO_NUM_JOINTS 7
+
+/* A triangle mesh in the model frame, mm. Host-owned for the duration of a call. */
+typedef struct CranioMesh {
+  const double* vertices_mm; /* 3 * vertex_count */
+  uint64_t vertex_count;
+  const uint32_t* triangles; /* 3 * triangle_count vertex indices */
+  uint64_t triangle_count;
+} CranioMesh;
+
+/* One waypoint of a planned trajectory (tool-tip point, model or base frame as named). */
+typedef struct CranioWaypoint {
+  CranioPose pose;
+  double phi_rad;  /* spiral angle */
+  double alpha;    /* outer→inner blend, eq. (2) */
+  double progress; /* ξ in [0, 1] along its trajectory */
+  int32_t turn;
+  int32_t reserved;
+} CranioWaypoint;
+
+typedef struct CranioTrajectory {
+  const CranioWaypoint* waypoints;
+  uint64_t count;
+} CranioTrajectory;
+
+/* ------------------------------------------------------------------------------------------ */
+/* Kind: planner                                                                              */
+/* ------------------------------------------------------------------------------------------ */
+
+typedef struct CranioPlannerApi {
+  uint32_t struct_size;
+  /* Plans on `mesh` (model frame) from a JSON request; fills `result_json` (plugin-allocated,
+   * released with free_buffer). On CRANIO_ERROR_INVALID_ARGUMENT the plugin may also fill
+   * `result_json` with a JSON object of error details (field, range) for the caller. */
+  CranioStatus (*plan)(void* instance, const CranioMesh* mesh, const char* request_json,
+                       size_t request_size, CranioBuffer* result_json, CranioError* error);
+} CranioPlannerApi;
+
+/* ------------------------------------------------------------------------------------------ */
+/* Kind: perception                                                                           */
+/* ------------------------------------------------------------------------------------------ */
+
+/* The samples that arrived during one control cycle. Host-owned. */
+typedef struct CranioSensorFrame {
+  uint32_t struct_size;
+  uint32_t reserved;
+  double time_s;
+  const double* wrench;  /* 6 * wrench_count: Fx Fy Fz [N] Tx Ty Tz [N·mm], tcp frame */
+  uint64_t wrench_count; /* samples this cycle */
+  double wrench_rate_hz;
+  const float* audio; /* audio_count mono samples, full scale ±1 */
+  uint64_t audio_count;
+  double audio_rate_hz;
+  double progress;       /* ξ along T_main, the progress prior */
+  CranioPose T_base_tcp; /* measured TCP pose */
+} CranioSensorFrame;
+
+typedef struct CranioPerceptionOutput {
+  uint32_t struct_size;
+  CranioBoneState state;                   /* ABF estimate s_t */
+  double raw_posterior[CRANIO_NUM_STATES]; /* network output O_t */
+  double belief[CRANIO_NUM_STATES];        /* ABF belief b_t */
+  int32_t locked;                          /* breakthrough lock engaged */
+  int32_t reserved;
+} CranioPerceptionOutput;
+
+typedef struct CranioPerceptionApi {
+  uint32_t struct_size;
+  /* Clears all temporal state (start of a new run). */
+  CranioStatus (*reset)(void* instance, CranioError* error);
+  /* [control path] One 10 ms cycle. */
+  CranioStatus (*step)(void* instance, const CranioSensorFrame* frame,
+                       CranioPerceptionOutput* output, CranioError* error);
+} CranioPerceptionApi;
+
+/* ------------------------------------------------------------------------------------------ */
+/* Kind: hardware (robot + sensors)                                                           */
+/* ------------------------------------------------------------------------------------------ */
+
+typedef struct CranioHardwareCommand {
+  uint32_t struct_size;
+  int32_t active;        /* 0: hold position (no new target) */
+  CranioPose T_base_tcp; /* Cartesian target of the tool tip for this cycle */
+  double feed_mm_s;      /* commanded tool-tip speed */
+  double spindle_rpm;    /* 0 stops the spindle */
+} CranioHardwareCommand;
+
+/* Filled by the plugin into host-owned arrays of the stated capacity. */
+typedef struct CranioHardwareFeedback {
+  uint32_t struct_size;
+  int32_t healthy;   /* 0: the device reports a fault (see error message) */
+  double time_s;     /* device time of this feedback */
+  uint64_t sequence; /* increases by one per fresh feedback; equal means stale */
+  double joint_position_rad[CRANIO_NUM_JOINTS];
+  CranioPose T_base_tcp; /* measured */
+  double* wrench;        /* host buffer: 6 * wrench_capacity */
+  uint64_t wrench_capacity;
+  uint64_t wrench_count; /* written by the plugin */
+  double wrench_rate_hz;
+  float* audio; /* host buffer */
+  uint64_t audio_capacity;
+  uint64_t audio_count; /* written by the plugin */
+  double audio_rate_hz;
+} CranioHardwareFeedback;
+
+typedef struct CranioHardwareApi {
+  uint32_t struct_size;
+  /* Connects and starts streaming. Not control path. */
+  CranioStatus (*start)(void* instance, CranioError* error);
+  /* [control path] One cycle: send `command`, collect feedback since the previous cycle. */
+  CranioStatus (*cycle)(void* instance, const CranioHardwareCommand* command,
+                        CranioHardwareFeedback* feedback, CranioError* error);
+  /* [control path] Stop motion now and hold; must be safe to call in any state, repeatedly. */
+  CranioStatus (*safe_stop)(void* instance, CranioError* error);
+  /* Disconnects. Not control path. */
+  CranioStatus (*stop)(void* instance, CranioError* error);
+  /* Optional (may be NULL): JSON report of ground truth (simulators only). */
+  CranioStatus (*truth)(void* instance, CranioBuffer* report_json, CranioError* error);
+} CranioHardwareApi;
+
+/* ------------------------------------------------------------------------------------------ */
+/* Kind: executor (closed-loop strategy)                                                      */
+/* ------------------------------------------------------------------------------------------ */
+
+typedef struct CranioExecutorInput {
+  uint32_t struct_size;
+  uint32_t reserved;
+  double time_s;
+  double dt_s;
+  CranioPose T_base_tcp;                    /* measured */
+  const CranioPerceptionOutput* perception; /* NULL when the strategy runs without perception */
+} CranioExecutorInput;
+
+typedef enum CranioExecutorPhase {
+  CRANIO_PHASE_IDLE = 0,
+  CRANIO_PHASE_MAIN = 1,     /* following T_main */
+  CRANIO_PHASE_RESIDUAL = 2, /* following T_aux or T_mod */
+  CRANIO_PHASE_RETRACT = 3,
+  CRANIO_PHASE_DONE = 4,
+  CRANIO_PHASE_INTERNAL_ = 0x7fffffff
+} CranioExecutorPhase;
+
+typedef struct CranioExecutorOutput {
+  uint32_t struct_size;
+  CranioExecutorPhase phase;
+  CranioPose T_base_tcp_target;
+  double feed_mm_s;
+  double progress;      /* ξ along T_main */
+  int32_t breakthrough; /* latched */
+  int32_t reserved;
+  double delta_mm[3]; /* δ of eq. (6), base frame, valid once breakthrough is latched */
+} CranioExecutorOutput;
+
+typedef struct CranioExecutorApi {
+  uint32_t struct_size;
+  /* Loads trajectories (model frame), T_base_model (row-major 4x4, mm) and JSON parameters
+   * (v_set, v_safe, ξ_safe, …). Copies what it needs. Not control path. */
+  CranioStatus (*load)(void* instance, const CranioTrajectory* main_path,
+                       const CranioTrajectory* aux_path, const double T_base_model[16],
+                       const char* params_json, size_t params_size, CranioError* error);
+  /* [control path] One cycle. */
+  CranioStatus (*step)(void* instance, const CranioExecutorInput* input,
+                       CranioExecutorOutput* output, CranioError* error);
+} CranioExecutorApi;
+
+/* ------------------------------------------------------------------------------------------ */
+/* The descriptor                                                                             */
+/* ------------------------------------------------------------------------------------------ */
+
+typedef struct CranioPluginDescriptor {
+  uint32_t struct_size; /* sizeof(CranioPluginDescriptor) as the plugin was built */
+  uint16_t abi_major;
+  uint16_t abi_minor;
+  CranioPluginKind kind;
+  uint32_t reserved;
+  const char* name;        /* unique across loaded plugins: [a-z0-9_.-]{1,64} */
+  const char* version;     /* the plugin's own version, e.g. "1.2.0" */
+  const char* description; /* one line for humans */
+
+  /* Once after dlopen, before anything else. May be NULL. A failure refuses the plugin. */
+  CranioStatus (*init)(const CranioHost* host, CranioError* error);
+  /* Once before dlclose. May be NULL. */
+  void (*shutdown)(void);
+
+  /* Instances: `config_json` (may be empty) configures one instance. */
+  CranioStatus (*create)(const char* config_json, size_t config_size, void** instance,
+                         CranioError* error);
+  void (*destroy)(void* instance);
+
+  /* Releases a CranioBuffer's data the plugin allocated. */
+  void (*free_buffer)(char* data);
+
+  /* Kind-specific table: CranioPlannerApi, CranioPerceptionApi, CranioHardwareApi or
+   * CranioExecutorApi, chosen by `kind`. Its first field is its struct_size. */
+  const void* api;
+} CranioPluginDescriptor;
+
+typedef const CranioPluginDescriptor* (*CranioPluginEntryFn)(void);
+
+#ifdef __cplusplus
+} /* extern "C" */
+#endif
+
+#endif /* CRANIO_PLUGIN_H_ */

@@ -1,0 +1,1 @@
+# Benchmarks land here with the components they measure (see docs/BENCHMARKS.md).

@@ -1,0 +1,49 @@
+// API tokens. Only a SHA-256 of each secret is stored: secrets are 192 random bits, so a
+// plain hash is as strong as a slow KDF here and keeps authentication to one indexed lookup.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "auth/roles.h"
+#include "storage/database.h"
+
+namespace cranio::auth {
+
+struct TokenInfo {
+  int64_t id = 0;
+  std::string name;
+  Role role = Role::kViewer;
+  std::string prefix;  // first characters of the secret, to recognise a token in lists
+  std::string created_at;
+  std::optional<int64_t> created_by;
+  std::optional<std::string> revoked_at;
+};
+
+struct NewToken {
+  TokenInfo info;
+  std::string secret;  // shown once, never stored
+};
+
+class TokenStore {
+ public:
+  explicit TokenStore(storage::Database& db) : db_(db) {}
+
+  NewToken create(const std::string& name, Role role, std::optional<int64_t> created_by);
+  // The active (not revoked) token with this secret.
+  std::optional<TokenInfo> authenticate(const std::string& secret) const;
+  std::vector<TokenInfo> list() const;
+  std::optional<TokenInfo> find(int64_t id) const;
+  // True if it existed and was active.
+  bool revoke(int64_t id);
+  int64_t count_active_admins() const;
+
+  static constexpr const char* kSecretPrefix = "cranio_";
+
+ private:
+  storage::Database& db_;
+};
+
+}  // namespace cranio::auth

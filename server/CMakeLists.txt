@@ -1,0 +1,32 @@
+configure_file(version.h.in ${CMAKE_BINARY_DIR}/generated/cranio/version.h @ONLY)
+
+# Everything but main(), so tests and tools link the same code craniod runs.
+add_library(cranio_server STATIC
+  app.cc
+  config.cc
+  log.cc
+  http/event_hub.cc
+  http/http_server.cc
+  http/router.cc
+  http/static_files.cc
+  http/types.cc
+  http/url.cc
+  http/websocket_session.cc
+  plugin_host/plugin_host.cc
+  routes/audit_routes.cc
+  routes/blob_routes.cc
+  routes/event_stream.cc
+  routes/plugin_routes.cc
+  routes/system_routes.cc
+  routes/token_routes.cc)
+target_include_directories(cranio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  ${CMAKE_BINARY_DIR}/generated)
+target_compile_definitions(cranio_server PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW)
+target_link_libraries(cranio_server PUBLIC cranio::core Boost::headers Boost::program_options
+  nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS} Threads::Threads)
+target_compile_options(cranio_server PRIVATE ${CRANIO_WARNINGS})
+
+add_executable(craniod main.cc)
+target_link_libraries(craniod PRIVATE cranio_server)
+target_compile_options(craniod PRIVATE ${CRANIO_WARNINGS})
+install(TARGETS craniod RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,182 @@
+#include "app.h"
+
+#include "http/url.h"
+#include "log.h"
+
+namespace cranio::server {
+namespace {
+
+std::string bearer_token(const Request& req) {
+  const std::string value(req[http::field::authorization]);
+  static constexpr std::string_view kPrefix = "Bearer ";
+  if (value.size() > kPrefix.size() && beast::iequals(value.substr(0, kPrefix.size()), kPrefix))
+    return value.substr(kPrefix.size());
+  return "";
+}
+
+bool is_mutation(http::verb v) {
+  return v != http::verb::get && v != http::verb::head && v != http::verb::options;
+}
+
+}  // namespace
+
+App::App(Config config)
+    : config_(std::move(config)),
+      started_(std::chrono::steady_clock::now()),
+      db_(config_.data_dir / "cranio.db"),
+      blobs_(config_.data_dir / "blobs"),
+      tokens_(db_),
+      audit_(db_),
+      plugins_(config_.data_dir),
+      static_files_(config_.web_root),
+      services_{config_, db_, blobs_, tokens_, audit_, plugins_, hub_, started_} {
+  for (const auto& dir : config_.plugin_dirs) plugins_.load_folder(dir);
+  audit_.set_observer([this](const storage::AuditEntry& e) {
+    hub_.publish("events", {{"type", "audit"}, {"entry", audit_entry_json(e)}});
+  });
+  register_system_routes(router_, services_);
+  register_token_routes(router_, services_);
+  register_plugin_routes(router_, services_);
+  register_audit_routes(router_, services_);
+  register_blob_routes(router_, services_);
+  register_event_stream(router_, services_);
+  if (!config_.web_root.empty() && !static_files_.enabled())
+    log::warn("static.disabled",
+              {{"web_root", config_.web_root.string()}, {"reason", "folder does not exist"}});
+}
+
+std::optional<std::string> App::bootstrap_admin_token() {
+  if (tokens_.count_active_admins() > 0) return std::nullopt;
+  auto created = tokens_.create("admin", auth::Role::kAdmin, std::nullopt);
+  audit_.append(std::nullopt, "system", "token.bootstrap",
+                "token/" + std::to_string(created.info.id), "ok", json{{"role", "admin"}}.dump());
+  return created.secret;
+}
+
+void App::authorize(RequestContext& ctx, const Router::Route& route, const std::string& secret) {
+  if (!secret.empty()) {
+    auto token = tokens_.authenticate(secret);
+    if (!token)
+      throw ApiError(http::status::unauthorized, "unauthorized",
+                     "the token is not valid (unknown or revoked)");
+    ctx.set_token(std::move(token));
+  }
+  if (!route.min_role) return;
+  if (!ctx.token())
+    throw ApiError(http::status::unauthorized, "unauthorized",
+                   "this route needs a token: send 'Authorization: Bearer <token>'");
+  if (!auth::role_at_least(ctx.token()->role, *route.min_role)) {
+    const std::string need(auth::role_name(*route.min_role));
+    const std::string have(auth::role_name(ctx.token()->role));
+    if (is_mutation(ctx.request().method()))
+      audit_.append(ctx.token_id(), ctx.actor(), "access.denied", ctx.path(), "denied",
+                    json{{"method", std::string(ctx.request().method_string())},
+                         {"needs", need},
+                         {"has", have}}
+                        .dump());
+    throw ApiError(http::status::forbidden, "forbidden",
+                   "this route needs role '" + need + "' or higher; the token has '" + have + "'",
+                   {{"required_role", need}, {"role", have}});
+  }
+}
+
+Response App::route_request(const Request& req, RequestContext& ctx) {
+  const bool is_api = ctx.path() == "/api" || ctx.path().rfind("/api/", 0) == 0;
+  if (!is_api) return static_files_.serve(req, ctx.path());
+  auto match = router_.match(req.method(), ctx.path());
+  ctx.set_params(std::move(match.params));
+  authorize(ctx, *match.route, bearer_token(req));
+  Response res = match.route->handler(ctx);
+  if (req.method() == http::verb::head) {
+    const auto n = res.body().size();
+    res.body().clear();
+    res.content_length(n);
+  }
+  return res;
+}
+
+Response App::handle(const Request& req, const std::string& remote) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string request_id = std::to_string(++request_counter_);
+  std::string path = std::string(req.target());
+  Response res;
+  std::string actor = "anonymous";
+  auto target = parse_target(req.target());
+  try {
+    if (!target)
+      throw ApiError(http::status::bad_request, "bad_target",
+                     "request target is malformed (bad %-escape, NUL byte or not a path)");
+    path = target->path;
+    RequestContext ctx(req, target->path, target->query, config_.max_json_body_bytes);
+    ctx.set_request_id(request_id);
+    try {
+      res = route_request(req, ctx);
+    } catch (...) {
+      actor = ctx.actor();
+      throw;
+    }
+    actor = ctx.actor();
+  } catch (const ApiError& e) {
+    res = error_response(e.status(), e.code(), e.what(), e.details(), req.version(),
+                         req.keep_alive());
+    if (e.status() == http::status::method_not_allowed && e.details().contains("allow"))
+      res.set(http::field::allow, e.details()["allow"].get<std::string>());
+    if (e.status() == http::status::unauthorized) res.set(http::field::www_authenticate, "Bearer");
+  } catch (const storage::StorageError& e) {
+    log::error("storage.error", {{"request_id", request_id}, {"reason", e.what()}});
+    res = error_response(http::status::internal_server_error, "storage_error",
+                         "the database or blob store failed; nothing was changed", json::object(),
+                         req.version(), false);
+  } catch (const std::exception& e) {
+    log::error("http.handler_error", {{"request_id", request_id}, {"reason", e.what()}});
+    res = error_response(http::status::internal_server_error, "internal",
+                         std::string("internal error: ") + e.what(), json::object(), req.version(),
+                         false);
+  }
+  res.set(http::field::server, "craniod");
+  res.set("X-Request-Id", request_id);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  log::info("http.request", {{"request_id", request_id},
+                             {"remote", remote},
+                             {"method", std::string(req.method_string())},
+                             {"path", path},
+                             {"status", res.result_int()},
+                             {"actor", actor},
+                             {"ms", std::round(ms * 100) / 100}});
+  return res;
+}
+
+UpgradeDecision App::upgrade(const Request& req, const std::string& remote) {
+  UpgradeDecision out;
+  auto target = parse_target(req.target());
+  try {
+    if (!target)
+      throw ApiError(http::status::bad_request, "bad_target", "request target is malformed");
+    auto ctx = std::make_shared<RequestContext>(req, target->path, target->query,
+                                                config_.max_json_body_bytes);
+    auto match = router_.match_websocket(target->path);
+    ctx->set_params(std::move(match.params));
+    // Browsers cannot set headers on a WebSocket: accept the token as a query parameter too.
+    std::string secret = bearer_token(req);
+    if (secret.empty()) secret = ctx->query_param("access_token").value_or("");
+    authorize(*ctx, *match.route, secret);
+    const auto* route = match.route;
+    log::info("ws.open", {{"remote", remote}, {"path", target->path}, {"actor", ctx->actor()}});
+    out.attach = [route, ctx](const std::shared_ptr<WebSocketSession>& ws) {
+      route->ws_handler(*ctx, ws);
+    };
+  } catch (const ApiError& e) {
+    out.refusal = error_response(e.status(), e.code(), e.what(), e.details(), req.version(), false);
+    log::info("ws.refused", {{"remote", remote},
+                             {"path", target ? target->path : std::string("?")},
+                             {"status", static_cast<int>(e.status())}});
+  }
+  return out;
+}
+
+void App::log_transport_error(const std::string& remote, const std::string& what, int status) {
+  log::warn("http.rejected", {{"remote", remote}, {"status", status}, {"reason", what}});
+}
+
+}  // namespace cranio::server

@@ -1,0 +1,155 @@
+#include "config.h"
+
+#include <boost/program_options.hpp>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "cranio/version.h"
+
+namespace cranio::server {
+namespace {
+
+namespace po = boost::program_options;
+using nlohmann::json;
+
+template <typename T>
+T get_number(const json& j, const std::string& key, const std::filesystem::path& file, T lo, T hi) {
+  if (!j.is_number_integer())
+    throw ConfigError(file.string() + ": '" + key + "' must be an integer");
+  const auto v = j.get<int64_t>();
+  if (v < static_cast<int64_t>(lo) || v > static_cast<int64_t>(hi))
+    throw ConfigError(file.string() + ": '" + key + "' = " + std::to_string(v) + " is outside [" +
+                      std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return static_cast<T>(v);
+}
+
+std::string get_string(const json& j, const std::string& key, const std::filesystem::path& file) {
+  if (!j.is_string()) throw ConfigError(file.string() + ": '" + key + "' must be a string");
+  return j.get<std::string>();
+}
+
+void validate(const Config& c) {
+  if (c.threads < 1 || c.threads > 64) throw ConfigError("--threads must be in [1, 64]");
+  if (c.max_body_bytes < 1024) throw ConfigError("--max-body-bytes must be at least 1024");
+  if (c.max_header_bytes < 1024) throw ConfigError("--max-header-bytes must be at least 1024");
+  if (c.data_dir.empty()) throw ConfigError("--data-dir must not be empty");
+}
+
+}  // namespace
+
+void apply_config_file(const std::filesystem::path& file, Config& c) {
+  std::ifstream in(file);
+  if (!in) throw ConfigError("cannot read config file " + file.string());
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw ConfigError(file.string() + ": not valid JSON: " + e.what());
+  }
+  if (!j.is_object()) throw ConfigError(file.string() + ": top level must be a JSON object");
+  const auto base = file.parent_path();
+  auto resolve = [&](const std::string& p) {
+    std::filesystem::path path(p);
+    return path.is_relative() ? base / path : path;
+  };
+  for (const auto& [key, value] : j.items()) {
+    if (key == "bind")
+      c.bind_address = get_string(value, key, file);
+    else if (key == "port")
+      c.port = get_number<uint16_t>(value, key, file, 0, 65535);
+    else if (key == "data_dir")
+      c.data_dir = resolve(get_string(value, key, file));
+    else if (key == "web_root")
+      c.web_root = resolve(get_string(value, key, file));
+    else if (key == "plugin_dirs") {
+      if (!value.is_array()) throw ConfigError(file.string() + ": 'plugin_dirs' must be an array");
+      c.plugin_dirs.clear();
+      for (const auto& d : value) c.plugin_dirs.push_back(resolve(get_string(d, key, file)));
+    } else if (key == "max_body_bytes")
+      c.max_body_bytes = get_number<uint64_t>(value, key, file, 1024, 1ull << 34);
+    else if (key == "max_json_body_bytes")
+      c.max_json_body_bytes = get_number<uint32_t>(value, key, file, 1024, 1u << 30);
+    else if (key == "max_header_bytes")
+      c.max_header_bytes = get_number<uint32_t>(value, key, file, 1024, 1u << 20);
+    else if (key == "threads")
+      c.threads = get_number<int>(value, key, file, 1, 64);
+    else if (key == "log_level")
+      c.log_level = get_string(value, key, file);
+    else
+      throw ConfigError(file.string() + ": unknown key '" + key + "'");
+  }
+}
+
+ParsedArgs parse_args(int argc, char** argv) {
+  ParsedArgs out;
+  Config& c = out.config;
+  po::options_description opts("craniod options");
+  // clang-format off
+  opts.add_options()
+      ("help,h", "print this help and exit")
+      ("version", "print the version and exit")
+      ("config,c", po::value<std::string>(), "JSON config file (flags override its keys)")
+      ("bind", po::value<std::string>(), "address to listen on (default 127.0.0.1)")
+      ("port,p", po::value<int>(), "TCP port (default 8080; 0 = any free port)")
+      ("data-dir,d", po::value<std::string>(), "folder for the database and blobs (default ./data)")
+      ("plugin-dir", po::value<std::vector<std::string>>()->composing(),
+       "folder of plugin .so files (repeatable)")
+      ("web-root", po::value<std::string>(), "folder of static UI files")
+      ("max-body-bytes", po::value<uint64_t>(), "largest request body (default 256 MiB)")
+      ("max-json-body-bytes", po::value<uint32_t>(), "largest JSON request body (default 8 MiB)")
+      ("max-header-bytes", po::value<uint32_t>(), "largest request header block (default 16 KiB)")
+      ("threads", po::value<int>(), "I/O threads (default 2)")
+      ("log-level", po::value<std::string>(), "debug, info, warn or error (default info)")
+      ("ready-file", po::value<std::string>(), "write the bound port here once listening")
+      ("initial-token-file", po::value<std::string>(),
+       "on first start, also write the admin token here (mode 0600)");
+  // clang-format on
+  po::variables_map vm;
+  try {
+    po::store(po::command_line_parser(argc, argv).options(opts).run(), vm);
+    po::notify(vm);
+  } catch (const po::error& e) {
+    throw ConfigError(std::string(e.what()) + " (see craniod --help)");
+  }
+  if (vm.count("help")) {
+    std::ostringstream s;
+    s << "craniod " << kVersion << " — the Cranio server\n\n" << opts;
+    out.exit_now = true;
+    out.message = s.str();
+    return out;
+  }
+  if (vm.count("version")) {
+    out.exit_now = true;
+    out.message = std::string("craniod ") + kVersion + "\n";
+    return out;
+  }
+  if (vm.count("config")) apply_config_file(vm["config"].as<std::string>(), c);
+  if (vm.count("bind")) c.bind_address = vm["bind"].as<std::string>();
+  if (vm.count("port")) {
+    const int p = vm["port"].as<int>();
+    if (p < 0 || p > 65535)
+      throw ConfigError("--port must be in [0, 65535], got " + std::to_string(p));
+    c.port = static_cast<uint16_t>(p);
+  }
+  if (vm.count("data-dir")) c.data_dir = vm["data-dir"].as<std::string>();
+  if (vm.count("plugin-dir")) {
+    c.plugin_dirs.clear();
+    for (const auto& d : vm["plugin-dir"].as<std::vector<std::string>>())
+      c.plugin_dirs.push_back(d);
+  }
+  if (vm.count("web-root")) c.web_root = vm["web-root"].as<std::string>();
+  if (vm.count("max-body-bytes")) c.max_body_bytes = vm["max-body-bytes"].as<uint64_t>();
+  if (vm.count("max-json-body-bytes"))
+    c.max_json_body_bytes = vm["max-json-body-bytes"].as<uint32_t>();
+  if (vm.count("max-header-bytes")) c.max_header_bytes = vm["max-header-bytes"].as<uint32_t>();
+  if (vm.count("threads")) c.threads = vm["threads"].as<int>();
+  if (vm.count("log-level")) c.log_level = vm["log-level"].as<std::string>();
+  if (vm.count("ready-file")) c.ready_file = vm["ready-file"].as<std::string>();
+  if (vm.count("initial-token-file"))
+    c.initial_token_file = vm["initial-token-file"].as<std::string>();
+  validate(c);
+  return out;
+}
+
+}  // namespace cranio::server

@@ -1,0 +1,48 @@
+// craniod's configuration: defaults, then a JSON config file, then command-line flags.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace cranio::server {
+
+struct Config {
+  std::string bind_address = "127.0.0.1";
+  uint16_t port = 8080;  // 0 picks a free port (see ready_file)
+  std::filesystem::path data_dir = "data";
+  std::vector<std::filesystem::path> plugin_dirs;
+  std::filesystem::path web_root;
+  uint64_t max_body_bytes = 256ull << 20;  // CT volumes and meshes are large
+  uint32_t max_header_bytes = 16u << 10;
+  uint32_t max_json_body_bytes = 8u << 20;  // JSON requests are small; uploads are not JSON
+  int threads = 2;
+  std::string log_level = "info";
+  // After listening, the bound port is written here (tests and scripts use port 0).
+  std::filesystem::path ready_file;
+  // On first start the admin token is also written here (mode 0600).
+  std::filesystem::path initial_token_file;
+};
+
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Result of parsing: either run with `config`, or print `message` and exit with `exit_code`.
+struct ParsedArgs {
+  Config config;
+  bool exit_now = false;
+  int exit_code = 0;
+  std::string message;
+};
+
+// Throws ConfigError naming the flag or config-file key that is wrong.
+ParsedArgs parse_args(int argc, char** argv);
+
+// Applies a JSON config file's keys onto `config`. Throws ConfigError.
+void apply_config_file(const std::filesystem::path& file, Config& config);
+
+}  // namespace cranio::server

@@ -1,0 +1,116 @@
+#include "http/websocket_session.h"
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/post.hpp>
+
+#include "log.h"
+
+namespace cranio::server {
+
+namespace net = boost::asio;
+
+WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, size_t max_queue_messages)
+    : ws_(std::move(stream)), max_queue_(max_queue_messages) {}
+
+void WebSocketSession::accept(Request req) {
+  beast::get_lowest_layer(ws_).expires_never();
+  ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+  ws_.set_option(websocket::stream_base::decorator(
+      [](websocket::response_type& res) { res.set(http::field::server, "craniod"); }));
+  ws_.read_message_max(64 * 1024);
+  auto req_ptr = std::make_shared<Request>(std::move(req));
+  ws_.async_accept(*req_ptr, [self = shared_from_this(), req_ptr](beast::error_code ec) {
+    if (ec) {
+      log::warn("ws.accept_failed", {{"reason", ec.message()}});
+      self->finish();
+      return;
+    }
+    self->accepted_ = true;
+    self->do_read();
+    if (!self->queue_.empty() && !self->writing_) self->do_write();
+  });
+}
+
+void WebSocketSession::send(std::shared_ptr<const std::string> text) {
+  if (!open_.load()) return;
+  net::post(ws_.get_executor(), [self = shared_from_this(), text = std::move(text)]() mutable {
+    if (!self->open_.load()) return;
+    if (self->queue_.size() >= self->max_queue_) {
+      // Keep the newest: live views care about now, not about a backlog.
+      // (The frame being written, if any, is queue_.front() and must stay.)
+      auto victim = self->writing_ ? std::next(self->queue_.begin()) : self->queue_.begin();
+      if (victim != self->queue_.end()) {
+        self->queue_.erase(victim);
+        self->dropped_.fetch_add(1);
+      }
+    }
+    self->queue_.push_back(std::move(text));
+    if (self->accepted_ && !self->writing_) self->do_write();
+  });
+}
+
+void WebSocketSession::close(websocket::close_code code) {
+  net::post(ws_.get_executor(), [self = shared_from_this(), code] {
+    if (!self->open_.load() || self->close_requested_) return;
+    self->close_requested_ = true;
+    if (!self->accepted_) {
+      self->finish();
+      return;
+    }
+    if (!self->writing_) {
+      self->ws_.async_close(code, [self](beast::error_code) { self->finish(); });
+    }
+    // else: do_write notices close_requested_ once the queue drains.
+  });
+}
+
+void WebSocketSession::do_read() {
+  ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code ec, size_t) {
+    if (ec) {
+      self->finish();
+      return;
+    }
+    std::string text = beast::buffers_to_string(self->buffer_.data());
+    self->buffer_.consume(self->buffer_.size());
+    if (self->on_text_) {
+      try {
+        self->on_text_(text);
+      } catch (const std::exception& e) {
+        log::warn("ws.handler_error", {{"reason", e.what()}});
+      }
+    }
+    self->do_read();
+  });
+}
+
+void WebSocketSession::do_write() {
+  if (queue_.empty()) {
+    if (close_requested_)
+      ws_.async_close(websocket::close_code::going_away,
+                      [self = shared_from_this()](beast::error_code) { self->finish(); });
+    return;
+  }
+  writing_ = true;
+  ws_.text(true);
+  ws_.async_write(net::buffer(*queue_.front()),
+                  [self = shared_from_this()](beast::error_code ec, size_t) {
+                    self->writing_ = false;
+                    if (ec) {
+                      self->finish();
+                      return;
+                    }
+                    self->queue_.pop_front();
+                    self->do_write();
+                  });
+}
+
+void WebSocketSession::finish() {
+  if (!open_.exchange(false)) return;
+  queue_.clear();
+  beast::error_code ignored;
+  beast::get_lowest_layer(ws_).socket().close(ignored);
+  if (on_close_) on_close_();
+  token_.reset();
+}
+
+}  // namespace cranio::server

@@ -1,0 +1,61 @@
+// One WebSocket client. Outbound messages go through a bounded queue: when a client is too
+// slow, the oldest queued messages are dropped and counted, so a slow client loses frames and
+// never holds up the publisher (and never the control thread behind it).
+#pragma once
+
+#include <atomic>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "http/types.h"
+
+namespace cranio::server {
+
+namespace websocket = beast::websocket;
+
+class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
+ public:
+  using TextHandler = std::function<void(const std::string&)>;
+  using CloseHandler = std::function<void()>;
+
+  WebSocketSession(beast::tcp_stream&& stream, size_t max_queue_messages);
+
+  // Completes the upgrade, then starts the read loop and sends what was queued.
+  void accept(Request req);
+  // Thread-safe; never blocks.
+  void send(std::shared_ptr<const std::string> text);
+  // Thread-safe: sends a close frame after what is queued.
+  void close(websocket::close_code code = websocket::close_code::going_away);
+
+  void on_text(TextHandler handler) { on_text_ = std::move(handler); }
+  void on_close(CloseHandler handler) { on_close_ = std::move(handler); }
+  // Keeps `token` alive while the connection is open (the server counts live connections).
+  void hold(std::shared_ptr<void> token) { token_ = std::move(token); }
+  uint64_t dropped_messages() const { return dropped_.load(); }
+  bool open() const { return open_.load(); }
+
+ private:
+  void do_read();
+  void do_write();
+  void finish();
+
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer buffer_;
+  std::deque<std::shared_ptr<const std::string>> queue_;  // touched on the strand only
+  size_t max_queue_;
+  bool writing_ = false;
+  bool accepted_ = false;
+  bool close_requested_ = false;
+  std::atomic<bool> open_{true};
+  std::atomic<uint64_t> dropped_{0};
+  TextHandler on_text_;
+  CloseHandler on_close_;
+  std::shared_ptr<void> token_;
+};
+
+}  // namespace cranio::server

@@ -1,0 +1,106 @@
+// craniod: the Cranio server. See README.md and `craniod --help`.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <boost/asio/signal_set.hpp>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+#include "app.h"
+#include "config.h"
+#include "cranio/version.h"
+#include "http/http_server.h"
+#include "log.h"
+
+namespace {
+
+using namespace cranio;
+using namespace cranio::server;
+
+// Writes `text` to `file` so that a reader never sees a partial file.
+void write_file_atomically(const std::filesystem::path& file, const std::string& text,
+                           mode_t mode) {
+  if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
+  const auto tmp = file.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) throw std::runtime_error("cannot write " + tmp);
+    out << text;
+  }
+  ::chmod(tmp.c_str(), mode);
+  std::filesystem::rename(tmp, file);
+}
+
+int run(int argc, char** argv) {
+  ParsedArgs args;
+  try {
+    args = parse_args(argc, argv);
+  } catch (const ConfigError& e) {
+    std::cerr << "craniod: error: " << e.what() << "\n";
+    return 2;
+  }
+  if (args.exit_now) {
+    std::cout << args.message;
+    return args.exit_code;
+  }
+  Config config = args.config;
+  log::Level level;
+  if (!log::parse_level(config.log_level, &level)) {
+    std::cerr << "craniod: error: --log-level must be debug, info, warn or error\n";
+    return 2;
+  }
+  log::set_min_level(level);
+
+  std::unique_ptr<App> app;
+  try {
+    app = std::make_unique<App>(config);
+  } catch (const std::exception& e) {
+    log::error("server.start_failed", {{"reason", e.what()}});
+    std::cerr << "craniod: error: " << e.what() << "\n";
+    return 1;
+  }
+  if (auto secret = app->bootstrap_admin_token()) {
+    // Printed once: only its hash is stored.
+    std::cout << "craniod: first start: created an admin token (shown only now):\n  " << *secret
+              << "\n"
+              << std::flush;
+    if (!config.initial_token_file.empty())
+      write_file_atomically(config.initial_token_file, *secret + "\n", 0600);
+  }
+
+  HttpServer server(*app, {config.max_body_bytes, config.max_header_bytes});
+  try {
+    server.listen(config.bind_address, config.port);
+  } catch (const std::exception& e) {
+    log::error("server.start_failed", {{"reason", e.what()}});
+    std::cerr << "craniod: error: " << e.what() << "\n";
+    return 1;
+  }
+  boost::asio::signal_set signals(server.io_context(), SIGINT, SIGTERM);
+  signals.async_wait([&](const boost::system::error_code& ec, int signal_number) {
+    if (ec) return;
+    log::info("server.stopping", {{"signal", signal_number}});
+    app->hub().close_all();
+    server.stop();
+  });
+
+  log::info("server.listening", {{"address", config.bind_address},
+                                 {"port", server.bound_port()},
+                                 {"version", kVersion},
+                                 {"data_dir", config.data_dir.string()},
+                                 {"plugins_loaded", app->plugins().loaded().size()},
+                                 {"plugins_refused", app->plugins().refused().size()}});
+  if (!config.ready_file.empty())
+    write_file_atomically(config.ready_file, std::to_string(server.bound_port()) + "\n", 0644);
+
+  server.run(config.threads);
+  log::info("server.stopped");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return run(argc, argv);
+}

@@ -1,0 +1,35 @@
+// WebSocket /api/v1/events: a hello snapshot, then every audit entry as it is written.
+#include "cranio/version.h"
+#include "log.h"
+#include "services.h"
+
+namespace cranio::server {
+
+void register_event_stream(Router& router, Services& s) {
+  router.add_websocket(
+      "/api/v1/events", auth::Role::kViewer,
+      [&s](RequestContext& ctx, const std::shared_ptr<WebSocketSession>& ws) {
+        json hello = {{"type", "hello"},
+                      {"server", "craniod"},
+                      {"version", kVersion},
+                      {"api_version", kApiVersion},
+                      {"actor", ctx.actor()}};
+        ws->send(std::make_shared<const std::string>(hello.dump()));
+        std::weak_ptr<WebSocketSession> weak = ws;
+        // Clients may send {"type":"ping"}; anything else gets an error frame.
+        ws->on_text([weak](const std::string& text) {
+          auto self = weak.lock();
+          if (!self) return;
+          json msg = json::parse(text, nullptr, false);
+          json reply;
+          if (!msg.is_discarded() && msg.is_object() && msg.value("type", "") == "ping")
+            reply = {{"type", "pong"}};
+          else
+            reply = error_body("bad_message", "expected {\"type\":\"ping\"}", json::object());
+          self->send(std::make_shared<const std::string>(reply.dump()));
+        });
+        s.hub.subscribe("events", ws);
+      });
+}
+
+}  // namespace cranio::server

@@ -1,0 +1,43 @@
+// The application's parts, handed to each group of routes.
+#pragma once
+
+#include <chrono>
+
+#include "auth/token_store.h"
+#include "config.h"
+#include "http/event_hub.h"
+#include "http/router.h"
+#include "plugin_host/plugin_host.h"
+#include "storage/audit_log.h"
+#include "storage/blob_store.h"
+#include "storage/database.h"
+
+namespace cranio::server {
+
+struct Services {
+  const Config& config;
+  storage::Database& db;
+  storage::BlobStore& blobs;
+  auth::TokenStore& tokens;
+  storage::AuditLog& audit;
+  plugins::PluginHost& plugins;
+  EventHub& hub;
+  std::chrono::steady_clock::time_point started;
+
+  // Records a successful change made through the API.
+  void record(const RequestContext& ctx, const std::string& action, const std::string& target,
+              const json& details = json::object()) const {
+    audit.append(ctx.token_id(), ctx.actor(), action, target, "ok", details.dump());
+  }
+};
+
+json audit_entry_json(const storage::AuditEntry& entry);
+
+void register_system_routes(Router& router, Services& s);
+void register_token_routes(Router& router, Services& s);
+void register_plugin_routes(Router& router, Services& s);
+void register_audit_routes(Router& router, Services& s);
+void register_blob_routes(Router& router, Services& s);
+void register_event_stream(Router& router, Services& s);
+
+}  // namespace cranio::server

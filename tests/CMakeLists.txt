@@ -1,0 +1,5 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_subdirectory(unit)
+add_subdirectory(contract)
+add_subdirectory(integration)

@@ -1,0 +1,4 @@
+add_executable(cranio-plugins cranio_plugins.cc)
+target_link_libraries(cranio-plugins PRIVATE cranio_server)
+target_compile_options(cranio-plugins PRIVATE ${CRANIO_WARNINGS})
+install(TARGETS cranio-plugins RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
