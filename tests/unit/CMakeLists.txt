@@ -1,1 +1,9 @@
-
+add_executable(unit_tests
+  config_test.cc
+  router_test.cc
+  static_files_test.cc
+  storage_test.cc
+  url_test.cc)
+target_link_libraries(unit_tests PRIVATE cranio_server GTest::gtest_main)
+target_compile_options(unit_tests PRIVATE ${CRANIO_WARNINGS})
+gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 30)
