@@ -1,1 +1,18 @@
-
+# Integration tests: the real craniod binary, started on an ephemeral port, spoken to over
+# real TCP (HTTP and WebSocket).
+add_executable(integration_tests
+  craniod_process.cc
+  http_client.cc
+  api_test.cc
+  auth_test.cc
+  limits_test.cc
+  lifecycle_test.cc
+  websocket_test.cc)
+target_link_libraries(integration_tests PRIVATE cranio_server GTest::gtest_main)
+target_compile_options(integration_tests PRIVATE ${CRANIO_WARNINGS})
+target_compile_definitions(integration_tests PRIVATE
+  CRANIOD_PATH="$<TARGET_FILE:craniod>"
+  CRANIO_FIXTURE_DIR="${CMAKE_BINARY_DIR}/tests/contract/fixtures"
+  CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
+add_dependencies(integration_tests craniod ${CRANIO_FIXTURES})
+gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
