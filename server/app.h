@@ -34,6 +34,7 @@ class App : public Dispatcher {
   EventHub& hub() { return hub_; }
   const Config& config() const { return config_; }
   plugins::PluginHost& plugins() { return plugins_; }
+  const Router& router() const { return router_; }
 
  private:
   // Resolves the token and checks the route's role; throws ApiError 401/403.

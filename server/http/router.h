@@ -96,6 +96,7 @@ class Router {
   Match match(http::verb verb, const std::string& path) const;
   Match match_websocket(const std::string& path) const;
   const std::vector<Route>& routes() const { return routes_; }
+  const std::vector<Route>& websocket_routes() const { return ws_routes_; }
 
  private:
   static bool matches(const Route& r, const std::vector<std::string>& segments,

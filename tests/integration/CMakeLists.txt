@@ -16,3 +16,8 @@ target_compile_definitions(integration_tests PRIVATE
   CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
 add_dependencies(integration_tests craniod ${CRANIO_FIXTURES})
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+add_test(NAME rest_examples
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/rest_examples.sh $<TARGET_FILE:craniod>
+          ${PROJECT_SOURCE_DIR}/examples/rest)
+set_tests_properties(rest_examples PROPERTIES TIMEOUT 60)
