@@ -101,12 +101,19 @@ Database::Database(const std::filesystem::path& file) : file_(file) {
   }
   // WAL keeps readers off writers' backs; synchronous=FULL because an accepted plan or
   // session record must survive a power cut, and writes here are rare.
-  exec("PRAGMA journal_mode=WAL");
-  exec("PRAGMA synchronous=FULL");
-  exec("PRAGMA foreign_keys=ON");
-  sqlite3_busy_timeout(db_, 5000);
-  std::lock_guard lock(mutex_);
-  migrate();
+  try {
+    exec("PRAGMA journal_mode=WAL");
+    exec("PRAGMA synchronous=FULL");
+    exec("PRAGMA foreign_keys=ON");
+    sqlite3_busy_timeout(db_, 5000);
+    std::lock_guard lock(mutex_);
+    migrate();
+  } catch (...) {
+    // The destructor does not run for a constructor that throws: close here.
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw;
+  }
 }
 
 Database::~Database() {
