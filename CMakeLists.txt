@@ -30,6 +30,8 @@ find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(OpenSSL REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(assimp 5 REQUIRED)
 
 # Where built plugins land, so craniod and the contract tests find them in one folder.
 set(CRANIO_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)

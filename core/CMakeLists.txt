@@ -3,6 +3,16 @@
 add_library(cranio_core STATIC
   auth/roles.cc
   auth/token_store.cc
+  geometry/mesh_io.cc
+  geometry/triangle_mesh.cc
+  phantom/phantom_skull.cc
+  planning/contours.cc
+  planning/cylinder_frame.cc
+  planning/plan_json.cc
+  planning/planner.cc
+  planning/spiral.cc
+  planning/tool_orientation.cc
+  planning/wall_intersector.cc
   storage/audit_log.cc
   storage/blob_store.cc
   storage/database.cc
@@ -11,5 +21,6 @@ add_library(cranio_core STATIC
   util/hash.cc)
 add_library(cranio::core ALIAS cranio_core)
 target_include_directories(cranio_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cranio_core PUBLIC cranio::api SQLite::SQLite3 OpenSSL::Crypto Threads::Threads)
+target_link_libraries(cranio_core PUBLIC cranio::api Eigen3::Eigen nlohmann_json::nlohmann_json
+  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PRIVATE assimp::assimp)
 target_compile_options(cranio_core PRIVATE ${CRANIO_WARNINGS})

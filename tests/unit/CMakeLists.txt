@@ -1,6 +1,7 @@
 add_executable(unit_tests
   config_test.cc
   openapi_test.cc
+  planner_test.cc
   router_test.cc
   static_files_test.cc
   storage_test.cc

@@ -1,0 +1,129 @@
+#include "planning/planner.h"
+
+#include <cmath>
+
+#include "planning/contours.h"
+#include "planning/spiral.h"
+#include "planning/tool_orientation.h"
+#include "planning/wall_intersector.h"
+
+namespace cranio::planning {
+namespace {
+
+void check(bool ok, const std::string& field, const std::string& message) {
+  if (!ok) throw PlanError("invalid_parameter", field + ": " + message, {{"field", field}});
+}
+
+void validate(const PlanRequest& r) {
+  check(r.center_mm.allFinite(), "center_mm", "must be three finite numbers");
+  check(r.depth_per_turn_mm > 0, "depth_per_turn_mm", "P must be > 0");
+  check(r.depth_per_turn_mm <= 5, "depth_per_turn_mm", "P must be <= 5 mm per turn");
+  check(r.radius_mm >= r.tool_radius_mm, "radius_mm",
+        "R must be at least the tool radius (" + std::to_string(r.tool_radius_mm) + " mm)");
+  check(r.radius_mm <= 60, "radius_mm", "R must be <= 60 mm");
+  check(r.tool_radius_mm > 0, "tool_radius_mm", "must be > 0");
+  check(r.depth_mm > 0 && r.depth_mm <= 200, "depth_mm", "d must be in (0, 200] mm");
+  check(r.tilt_rad > 0 && r.tilt_rad < M_PI, "tilt_deg", "θ must be in (0°, 180°)");
+  check(r.waypoint_spacing_mm > 0 && r.waypoint_spacing_mm <= 10, "waypoint_spacing_mm",
+        "must be in (0, 10] mm");
+  check(r.samples_per_turn >= 36 && r.samples_per_turn <= 7200, "samples_per_turn",
+        "must be in [36, 7200]");
+  check(r.smoothing_sigma_mm >= 0 && r.smoothing_sigma_mm <= 20, "smoothing_sigma_mm",
+        "must be in [0, 20] mm");
+  check(r.dura_margin_mm >= 0 && r.dura_margin_mm < r.min_thickness_mm, "dura_margin_mm",
+        "must be >= 0 and below min_thickness_mm");
+  check(r.feed_mm_s > 0, "feed_mm_s", "must be > 0");
+  check(r.min_thickness_mm > 0 && r.min_thickness_mm < r.max_thickness_mm, "min_thickness_mm",
+        "need 0 < min_thickness_mm < max_thickness_mm");
+  check(r.merge_gap_mm >= 0 && r.merge_gap_mm < 5, "merge_gap_mm", "must be in [0, 5) mm");
+  check(r.max_hole_deg >= 0 && r.max_hole_deg <= 45, "max_hole_deg", "must be in [0, 45]");
+}
+
+std::vector<Waypoint> finish(const std::vector<SpiralPoint>& dense, const CylinderFrame& frame,
+                             const Eigen::Vector3d& x_init, const PlanRequest& req,
+                             Eigen::Quaterniond* continue_from, double* length_mm) {
+  auto q = tool_frames(dense, frame.n, x_init, req.tilt_rad);
+  if (continue_from && !q.empty() && q.front().dot(*continue_from) < 0)
+    q.front().coeffs() = -q.front().coeffs();
+  make_sign_continuous(q);
+  double dense_length = 0;
+  for (size_t k = 1; k < dense.size(); ++k)
+    dense_length += (dense[k].position_mm - dense[k - 1].position_mm).norm();
+  const double dense_step = dense.size() > 1 ? dense_length / (dense.size() - 1) : 1.0;
+  smooth(q, dense_step > 0 ? req.smoothing_sigma_mm / dense_step : 0.0);
+  auto out = resample(dense, q, req.waypoint_spacing_mm, length_mm);
+  if (continue_from && !out.empty()) *continue_from = out.back().orientation;
+  return out;
+}
+
+}  // namespace
+
+std::optional<Eigen::Vector3d> outer_normal_near(const geometry::TriangleMesh& mesh,
+                                                 const Eigen::Vector3d& point_mm,
+                                                 double radius_mm) {
+  const auto box = geometry::bounding_box(mesh);
+  const Eigen::Vector3d centre = 0.5 * (box.min_mm + box.max_mm);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d& a = mesh.vertices_mm[t[0]];
+    const Eigen::Vector3d& b = mesh.vertices_mm[t[1]];
+    const Eigen::Vector3d& c = mesh.vertices_mm[t[2]];
+    const Eigen::Vector3d mid = (a + b + c) / 3.0;
+    if ((mid - point_mm).squaredNorm() > radius_mm * radius_mm) continue;
+    const Eigen::Vector3d area_normal = 0.5 * (b - a).cross(c - a);
+    // Keep the surface facing away from the skull's centre: the outer table, not the inner.
+    if (area_normal.dot(mid - centre) > 0) sum += area_normal;
+  }
+  if (sum.norm() < 1e-12) return std::nullopt;
+  return sum.normalized();
+}
+
+PlanResult plan(const geometry::TriangleMesh& mesh, const PlanRequest& req) {
+  validate(req);
+  if (mesh.triangles.empty()) throw PlanError("empty_mesh", "the model has no triangles");
+  Eigen::Vector3d axis;
+  if (req.axis) {
+    axis = *req.axis;
+  } else {
+    auto normal = outer_normal_near(mesh, req.center_mm, std::max(3.0, 0.5 * req.radius_mm));
+    if (!normal)
+      throw PlanError("no_surface_near_center",
+                      "no outer skull surface near the centre to take the normal from; give an "
+                      "axis or a centre on the skull surface",
+                      {{"field", "center_mm"}});
+    axis = *normal;
+  }
+  const auto frame = make_cylinder_frame(req.center_mm, axis, req.reference);
+  if (!frame)
+    throw PlanError("degenerate_axis", "axis must be a non-zero finite vector",
+                    {{"field", "axis"}});
+
+  WallIntersector walls(mesh, *frame, req.radius_mm, 0.5 * req.depth_mm, req.samples_per_turn);
+  const Contours contours = extract_contours(walls, *frame, req);
+  const Spiral spiral = make_spiral(contours, *frame, req);
+
+  PlanResult out;
+  out.origin_mm = frame->origin_mm;
+  out.u = frame->u;
+  out.v = frame->v;
+  out.n = frame->n;
+  out.outer = contours.outer;
+  out.inner = contours.inner;
+  for (size_t j = 0; j < contours.outer.size(); ++j)
+    out.thickness_mm.push_back(contours.outer[j].z_mm - contours.inner[j].z_mm +
+                               req.dura_margin_mm);
+  out.n_turns = spiral.n_turns;
+  out.delta_h_mm = spiral.delta_h_mm;
+  out.theta_total_rad = spiral.theta_total_rad;
+  out.candidate_triangles = walls.candidate_triangles();
+
+  const Eigen::Vector3d x_init = req.x_init.value_or(frame->u);
+  Eigen::Quaterniond carry = Eigen::Quaterniond::Identity();
+  out.main_path = finish(spiral.main_path, *frame, x_init, req, nullptr, &out.main_length_mm);
+  if (!out.main_path.empty()) carry = out.main_path.back().orientation;
+  out.aux_path = finish(spiral.aux_path, *frame, x_init, req, &carry, &out.aux_length_mm);
+  out.expected_time_s = (out.main_length_mm + out.aux_length_mm) / req.feed_mm_s;
+  return out;
+}
+
+}  // namespace cranio::planning
