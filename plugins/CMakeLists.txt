@@ -1,1 +1,2 @@
 # One folder per plugin; each is built with cranio_add_plugin() into ${CRANIO_PLUGIN_OUTPUT_DIR}.
+add_subdirectory(planner-spiral)
