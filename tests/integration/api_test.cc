@@ -1,4 +1,6 @@
 // System, health, plugins, static files and blobs over real HTTP.
+#include <set>
+
 #include "server_fixture.h"
 
 namespace cranio::testing {
@@ -16,7 +18,7 @@ TEST_F(ApiTest, SystemIsPublicAndDescribesTheServer) {
   EXPECT_EQ(j["api_version"], 1);
   EXPECT_TRUE(j["version"].is_string());
   EXPECT_GE(j["uptime_s"].get<double>(), 0.0);
-  EXPECT_EQ(j["plugins"]["planner"], 1);  // fixture-good
+  EXPECT_EQ(j["plugins"]["planner"], 2);  // fixture-good and spiral
   EXPECT_GE(j["plugins"]["refused"].get<int>(), 9);
 }
 
@@ -31,8 +33,9 @@ TEST_F(ApiTest, PluginsListsLoadedAndRefusedWithReasons) {
   auto r = request(port(), http::verb::get, "/api/v1/plugins", admin());
   ASSERT_EQ(r.status, 200) << r.body;
   auto j = r.body_json();
-  ASSERT_EQ(j["loaded"].size(), 1u);
-  EXPECT_EQ(j["loaded"][0]["name"], "fixture-good");
+  std::set<std::string> loaded;
+  for (const auto& p : j["loaded"]) loaded.insert(p["name"]);
+  EXPECT_EQ(loaded, (std::set<std::string>{"fixture-good", "spiral"}));
   std::map<std::string, std::string> codes;
   for (const auto& p : j["refused"])
     codes[std::filesystem::path(p["path"].get<std::string>()).filename().string()] = p["code"];
