@@ -13,6 +13,8 @@ endif()
 
 option(CRANIO_BUILD_TESTS "Build the test suites" ON)
 option(CRANIO_BUILD_BENCH "Build the benchmarks" ON)
+set(CRANIO_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
+    "The project's shared real data (CT, meshes, point clouds) used by tests")
 option(CRANIO_WERROR "Treat warnings as errors" OFF)
 
 set(CRANIO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
@@ -32,6 +34,10 @@ find_package(SQLite3 REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(assimp 5 REQUIRED)
+find_package(PkgConfig REQUIRED)
+# (libzip's CMake package wants its command-line tools installed too; pkg-config does not.)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+find_package(VTK 9 REQUIRED COMPONENTS IOImage FiltersCore CommonDataModel)
 
 # Where built plugins land, so craniod and the contract tests find them in one folder.
 set(CRANIO_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)

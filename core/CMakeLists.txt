@@ -3,7 +3,9 @@
 add_library(cranio_core STATIC
   auth/roles.cc
   auth/token_store.cc
+  geometry/ct_import.cc
   geometry/mesh_io.cc
+  geometry/model_import.cc
   geometry/triangle_mesh.cc
   phantom/phantom_skull.cc
   planning/contours.cc
@@ -22,5 +24,5 @@ add_library(cranio_core STATIC
 add_library(cranio::core ALIAS cranio_core)
 target_include_directories(cranio_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cranio_core PUBLIC cranio::api Eigen3::Eigen nlohmann_json::nlohmann_json
-  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PRIVATE assimp::assimp)
+  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PRIVATE assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES})
 target_compile_options(cranio_core PRIVATE ${CRANIO_WARNINGS})

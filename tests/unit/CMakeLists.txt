@@ -1,6 +1,7 @@
 add_executable(unit_tests
   config_test.cc
   openapi_test.cc
+  model_import_test.cc
   planner_test.cc
   router_test.cc
   static_files_test.cc
@@ -10,3 +11,4 @@ target_link_libraries(unit_tests PRIVATE cranio_server GTest::gtest_main)
 target_compile_options(unit_tests PRIVATE ${CRANIO_WARNINGS})
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 30)
 target_compile_definitions(unit_tests PRIVATE CRANIO_OPENAPI_PATH="${PROJECT_SOURCE_DIR}/api/openapi.yaml")
+target_compile_definitions(unit_tests PRIVATE CRANIO_SHARED_DATA="${CRANIO_SHARED_DATA}")

@@ -1,0 +1,96 @@
+#include "geometry/ct_import.h"
+
+#include <vtkCellArray.h>
+#include <vtkDICOMImageReader.h>
+#include <vtkFlyingEdges3D.h>
+#include <vtkImageData.h>
+#include <vtkImageReader2.h>
+#include <vtkMetaImageReader.h>
+#include <vtkNIFTIImageReader.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkSmartPointer.h>
+
+namespace cranio::geometry {
+
+TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat format, double iso_value,
+                           VolumeInfo* info) {
+  vtkSmartPointer<vtkImageReader2> reader;
+  switch (format) {
+    case VolumeFormat::kMetaImage:
+      reader = vtkSmartPointer<vtkMetaImageReader>::New();
+      break;
+    case VolumeFormat::kNifti:
+    case VolumeFormat::kNiftiGz:
+      reader = vtkSmartPointer<vtkNIFTIImageReader>::New();
+      break;
+    case VolumeFormat::kDicomFolder: {
+      auto dicom = vtkSmartPointer<vtkDICOMImageReader>::New();
+      dicom->SetDirectoryName(path.c_str());
+      reader = dicom;
+      break;
+    }
+  }
+  if (format != VolumeFormat::kDicomFolder) {
+    if (!reader->CanReadFile(path.c_str()))
+      throw MeshIoError("the volume file is not readable as " +
+                        std::string(format == VolumeFormat::kMetaImage ? "MetaImage" : "NIfTI"));
+    reader->SetFileName(path.c_str());
+  }
+  reader->Update();
+  vtkImageData* image = reader->GetOutput();
+  if (image == nullptr || image->GetNumberOfPoints() == 0 ||
+      image->GetPointData()->GetScalars() == nullptr)
+    throw MeshIoError("the volume holds no voxels (unreadable or empty)");
+  int dims[3];
+  image->GetDimensions(dims);
+  if (dims[0] < 2 || dims[1] < 2 || dims[2] < 2)
+    throw MeshIoError("the volume must be at least 2 voxels in each direction");
+  double range[2];
+  image->GetScalarRange(range);
+  if (info) {
+    double spacing[3];
+    image->GetSpacing(spacing);
+    for (int k = 0; k < 3; ++k) {
+      info->dims[k] = dims[k];
+      info->spacing_mm[k] = spacing[k];
+    }
+    info->min_value = range[0];
+    info->max_value = range[1];
+  }
+  if (iso_value >= range[1] || iso_value <= range[0])
+    throw MeshIoError("threshold " + std::to_string(iso_value) +
+                      " is outside the volume's range [" + std::to_string(range[0]) + ", " +
+                      std::to_string(range[1]) + "]: no bone surface (give iso_hu)");
+  vtkNew<vtkFlyingEdges3D> surface;
+  surface->SetInputData(image);
+  surface->SetValue(0, iso_value);
+  surface->ComputeNormalsOff();
+  surface->ComputeGradientsOff();
+  surface->ComputeScalarsOff();
+  surface->Update();
+  vtkPolyData* poly = surface->GetOutput();
+  TriangleMesh mesh;
+  vtkPoints* points = poly->GetPoints();
+  if (points == nullptr || poly->GetNumberOfPolys() == 0)
+    throw MeshIoError("no isosurface at threshold " + std::to_string(iso_value));
+  mesh.vertices_mm.resize(static_cast<size_t>(points->GetNumberOfPoints()));
+  for (vtkIdType i = 0; i < points->GetNumberOfPoints(); ++i) {
+    double p[3];
+    points->GetPoint(i, p);
+    mesh.vertices_mm[static_cast<size_t>(i)] = {p[0], p[1], p[2]};
+  }
+  vtkCellArray* polys = poly->GetPolys();
+  polys->InitTraversal();
+  vtkIdType n = 0;
+  const vtkIdType* ids = nullptr;
+  while (polys->GetNextCell(n, ids))
+    if (n == 3)
+      mesh.triangles.push_back({static_cast<uint32_t>(ids[0]), static_cast<uint32_t>(ids[1]),
+                                static_cast<uint32_t>(ids[2])});
+  return mesh;
+}
+
+}  // namespace cranio::geometry

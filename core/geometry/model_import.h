@@ -1,0 +1,50 @@
+// One entry point for everything a surgeon may upload as a skull model: a mesh (STL, OBJ, PLY)
+// or a CT volume (MetaImage .mha, NIfTI .nii/.nii.gz, a DICOM series as .zip). The format
+// comes from the file name, else the media type, else the first bytes.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+#include "geometry/triangle_mesh.h"
+
+namespace cranio::geometry {
+
+class ImportError : public std::runtime_error {
+ public:
+  ImportError(std::string code, const std::string& message,
+              nlohmann::json details = nlohmann::json::object())
+      : std::runtime_error(message), code_(std::move(code)), details_(std::move(details)) {}
+  const std::string& code() const { return code_; }
+  const nlohmann::json& details() const { return details_; }
+
+ private:
+  std::string code_;
+  nlohmann::json details_;
+};
+
+struct ImportOptions {
+  std::optional<std::string> unit;  // "mm", "cm", "m", "in" (meshes; CT is mm by definition)
+  double iso_hu = 300.0;            // bone threshold for CT volumes (cortical bone)
+};
+
+struct ImportedModel {
+  TriangleMesh mesh;   // mm
+  std::string kind;    // "mesh" or "ct"
+  std::string format;  // "stl", "obj", "ply", "mha", "nii", "nii.gz", "dicom-zip"
+  double scale_to_mm = 1.0;
+  nlohmann::json volume;  // CT only: dims, spacing_mm, value range, iso_hu
+};
+
+// Throws ImportError: "unsupported_format", "parse_failed", "unknown_unit", "bad_unit",
+// "no_surface".
+ImportedModel import_model(std::string_view bytes, std::string_view file_name,
+                           std::string_view media_type, const ImportOptions& options);
+
+// The formats import_model understands, for error messages and the API docs.
+const char* supported_formats();
+
+}  // namespace cranio::geometry
