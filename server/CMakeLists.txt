@@ -5,6 +5,7 @@ add_library(cranio_server STATIC
   app.cc
   config.cc
   log.cc
+  model_cache.cc
   http/event_hub.cc
   http/http_server.cc
   http/router.cc
@@ -16,6 +17,8 @@ add_library(cranio_server STATIC
   routes/audit_routes.cc
   routes/blob_routes.cc
   routes/event_stream.cc
+  routes/model_routes.cc
+  routes/plan_routes.cc
   routes/plugin_routes.cc
   routes/system_routes.cc
   routes/token_routes.cc)

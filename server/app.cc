@@ -28,8 +28,9 @@ App::App(Config config)
       tokens_(db_),
       audit_(db_),
       plugins_(config_.data_dir),
+      models_(blobs_, 4),
       static_files_(config_.web_root),
-      services_{config_, db_, blobs_, tokens_, audit_, plugins_, hub_, started_} {
+      services_{config_, db_, blobs_, tokens_, audit_, plugins_, hub_, started_, models_} {
   for (const auto& dir : config_.plugin_dirs) plugins_.load_folder(dir);
   audit_.set_observer([this](const storage::AuditEntry& e) {
     hub_.publish("events", {{"type", "audit"}, {"entry", audit_entry_json(e)}});
@@ -40,6 +41,8 @@ App::App(Config config)
   register_audit_routes(router_, services_);
   register_blob_routes(router_, services_);
   register_event_stream(router_, services_);
+  register_model_routes(router_, services_);
+  register_plan_routes(router_, services_);
   if (!config_.web_root.empty() && !static_files_.enabled())
     log::warn("static.disabled",
               {{"web_root", config_.web_root.string()}, {"reason", "folder does not exist"}});

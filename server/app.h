@@ -11,6 +11,7 @@
 #include "http/event_hub.h"
 #include "http/router.h"
 #include "http/static_files.h"
+#include "model_cache.h"
 #include "plugin_host/plugin_host.h"
 #include "services.h"
 #include "storage/audit_log.h"
@@ -48,6 +49,7 @@ class App : public Dispatcher {
   auth::TokenStore tokens_;
   storage::AuditLog audit_;
   plugins::PluginHost plugins_;
+  ModelCache models_;
   StaticFiles static_files_;
   EventHub hub_;
   Router router_;

@@ -23,6 +23,12 @@ struct Services {
   plugins::PluginHost& plugins;
   EventHub& hub;
   std::chrono::steady_clock::time_point started;
+  class ModelCache& models;
+
+  // Stores bytes as a blob (file first, then its row) and returns the hash; `created` tells
+  // whether it was new. The one way every route stores a blob.
+  std::string put_blob(const RequestContext& ctx, std::string_view bytes,
+                       const std::string& media_type, bool* created = nullptr) const;
 
   // Records a successful change made through the API.
   void record(const RequestContext& ctx, const std::string& action, const std::string& target,
@@ -39,5 +45,7 @@ void register_plugin_routes(Router& router, Services& s);
 void register_audit_routes(Router& router, Services& s);
 void register_blob_routes(Router& router, Services& s);
 void register_event_stream(Router& router, Services& s);
+void register_model_routes(Router& router, Services& s);
+void register_plan_routes(Router& router, Services& s);
 
 }  // namespace cranio::server

@@ -2,3 +2,8 @@ add_executable(cranio-plugins cranio_plugins.cc)
 target_link_libraries(cranio-plugins PRIVATE cranio_server)
 target_compile_options(cranio-plugins PRIVATE ${CRANIO_WARNINGS})
 install(TARGETS cranio-plugins RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(cranio-phantom cranio_phantom.cc)
+target_link_libraries(cranio-phantom PRIVATE cranio::core Boost::program_options)
+target_compile_options(cranio-phantom PRIVATE ${CRANIO_WARNINGS})
+install(TARGETS cranio-phantom RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -36,6 +36,33 @@ CREATE TABLE blobs (
   created_by INTEGER REFERENCES tokens(id)
 );
 )sql"},
+      {2, "models and plans",
+       R"sql(
+CREATE TABLE models (
+  id             INTEGER PRIMARY KEY,
+  name           TEXT NOT NULL,
+  kind           TEXT NOT NULL CHECK (kind IN ('mesh','ct')),
+  format         TEXT NOT NULL,
+  source_hash    TEXT NOT NULL REFERENCES blobs(hash),
+  import_options TEXT NOT NULL,
+  mesh_hash      TEXT NOT NULL REFERENCES blobs(hash),
+  info           TEXT NOT NULL,
+  created_at     TEXT NOT NULL,
+  created_by     INTEGER REFERENCES tokens(id),
+  UNIQUE (source_hash, import_options)
+);
+CREATE TABLE plans (
+  id          INTEGER PRIMARY KEY,
+  model_id    INTEGER NOT NULL REFERENCES models(id),
+  planner     TEXT NOT NULL,
+  request     TEXT NOT NULL,
+  summary     TEXT NOT NULL,
+  result_hash TEXT NOT NULL REFERENCES blobs(hash),
+  created_at  TEXT NOT NULL,
+  created_by  INTEGER REFERENCES tokens(id)
+);
+CREATE INDEX plans_by_model ON plans(model_id);
+)sql"},
   };
   return kAll;
 }

@@ -20,6 +20,28 @@ json blob_json(const std::string& hash, int64_t size, const std::string& media_t
 
 }  // namespace
 
+std::string Services::put_blob(const RequestContext& ctx, std::string_view bytes,
+                               const std::string& media_type, bool* created) const {
+  // The file is durable before the row exists: a crash in between leaves an orphan file,
+  // never a row pointing at nothing.
+  const auto ref = blobs.put(bytes);
+  const bool inserted = db.with([&](storage::Database& d) {
+    auto st = d.prepare(
+        "INSERT OR IGNORE INTO blobs(hash, size_bytes, media_type, created_at, created_by) "
+        "VALUES(?,?,?,?,?)");
+    st.bind(1, ref.hash).bind(2, static_cast<int64_t>(ref.size_bytes)).bind(3, media_type);
+    st.bind(4, utc_now_iso8601());
+    if (ctx.token_id())
+      st.bind(5, *ctx.token_id());
+    else
+      st.bind_null(5);
+    st.run();
+    return d.changes() > 0;
+  });
+  if (created) *created = inserted;
+  return ref.hash;
+}
+
 void register_blob_routes(Router& router, Services& s) {
   router.add(http::verb::post, "/api/v1/blobs", auth::Role::kPlanner, [&s](RequestContext& ctx) {
     const auto& body = ctx.request().body();
@@ -30,28 +52,14 @@ void register_blob_routes(Router& router, Services& s) {
     if (media.empty()) media = "application/octet-stream";
     if (media.size() > 200)
       throw ApiError(http::status::bad_request, "bad_header", "Content-Type is too long");
-    // The file is durable before the row exists: a crash in between leaves an orphan file,
-    // never a row pointing at nothing.
-    const auto ref = s.blobs.put(body);
+    bool inserted = false;
+    const std::string hash = s.put_blob(ctx, body, media, &inserted);
     const std::string now = utc_now_iso8601();
-    const bool inserted = s.db.with([&](storage::Database& db) {
-      auto st = db.prepare(
-          "INSERT OR IGNORE INTO blobs(hash, size_bytes, media_type, created_at, created_by) "
-          "VALUES(?,?,?,?,?)");
-      st.bind(1, ref.hash).bind(2, static_cast<int64_t>(ref.size_bytes)).bind(3, media);
-      st.bind(4, now);
-      if (ctx.token_id())
-        st.bind(5, *ctx.token_id());
-      else
-        st.bind_null(5);
-      st.run();
-      return db.changes() > 0;
-    });
     if (inserted)
-      s.record(ctx, "blob.create", "blob/" + ref.hash,
-               {{"size_bytes", ref.size_bytes}, {"media_type", media}});
+      s.record(ctx, "blob.create", "blob/" + hash,
+               {{"size_bytes", body.size()}, {"media_type", media}});
     return ctx.reply(inserted ? http::status::created : http::status::ok,
-                     blob_json(ref.hash, static_cast<int64_t>(ref.size_bytes), media, now));
+                     blob_json(hash, static_cast<int64_t>(body.size()), media, now));
   });
 
   router.add(http::verb::get, "/api/v1/blobs", auth::Role::kViewer, [&s](RequestContext& ctx) {
