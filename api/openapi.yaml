@@ -165,6 +165,91 @@ paths:
         "101": { description: Switching protocols }
         "401": { $ref: "#/components/responses/Unauthorized" }
         "404": { $ref: "#/components/responses/NotFound" }
+  /api/v1/models:
+    get:
+      summary: Stored skull models, newest first (role viewer)
+      responses:
+        "200": { description: OK, content: { application/json: { schema: { type: object, properties: { items: { type: array, items: { $ref: "#/components/schemas/Model" } } } } } } }
+    post:
+      summary: Upload a skull model; the body is the file itself (role planner)
+      description: |
+        Meshes: STL (binary or ASCII), OBJ, PLY. CT: MetaImage .mha, NIfTI .nii/.nii.gz, or a
+        .zip of a DICOM series (or of an .mhd with its data file); the bone surface is extracted
+        with flying edges at iso_hu. The format comes from `name`, else Content-Disposition's
+        filename, else the media type, else the first bytes. Identical bytes with identical
+        options return the existing model (200).
+      parameters:
+        - { name: name, in: query, required: false, description: "file name, e.g. skull.stl", schema: { type: string } }
+        - { name: unit, in: query, required: false, description: "mesh unit; needed when the size makes no sense in mm", schema: { type: string, enum: [mm, cm, m, in] } }
+        - { name: iso_hu, in: query, required: false, description: "CT bone threshold", schema: { type: number, default: 300 } }
+      requestBody:
+        required: true
+        content:
+          application/octet-stream: { schema: { type: string, format: binary } }
+      responses:
+        "200": { description: Already stored, content: { application/json: { schema: { $ref: "#/components/schemas/Model" } } } }
+        "201": { description: Imported, content: { application/json: { schema: { $ref: "#/components/schemas/Model" } } } }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "403": { $ref: "#/components/responses/Forbidden" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "422": { description: "unsupported_format, parse_failed, unknown_unit, bad_unit or no_surface; details.supported lists the formats", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+  /api/v1/models/{id}:
+    get:
+      summary: One model with its mesh statistics (role viewer)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: OK, content: { application/json: { schema: { $ref: "#/components/schemas/Model" } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /api/v1/models/{id}/mesh:
+    get:
+      summary: The model's surface as binary STL in mm (for the UI) (role viewer)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: Binary STL, content: { model/stl: { schema: { type: string, format: binary } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /api/v1/plans:
+    get:
+      summary: Plans, newest first, with their summaries (role viewer)
+      responses:
+        "200": { description: OK, content: { application/json: { schema: { type: object, properties: { items: { type: array, items: { $ref: "#/components/schemas/PlanMeta" } } } } } } }
+    post:
+      summary: Plan a window on a model with the dual-contour adaptive spiral (role planner)
+      requestBody:
+        required: true
+        content:
+          application/json: { schema: { $ref: "#/components/schemas/PlanRequest" } }
+      responses:
+        "201": { description: Planned, content: { application/json: { schema: { $ref: "#/components/schemas/PlanMeta" } } } }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "403": { $ref: "#/components/responses/Forbidden" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "422": { description: "invalid_parameter (details.field), degenerate_axis, no_surface_near_center, cylinder_outside_skull / no_inner_surface / implausible_thickness (details.phi_ranges in degrees), validation_failed (model_id, planner)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+        "503": { description: "no_planner: no planner plugin is loaded", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+  /api/v1/plans/{id}:
+    get:
+      summary: A plan with its full result (frame, contours, thickness, T_main, T_aux) (role viewer)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: OK, content: { application/json: { schema: { allOf: [ { $ref: "#/components/schemas/PlanMeta" }, { type: object, properties: { result: { $ref: "#/components/schemas/PlanResult" } } } ] } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /api/v1/plans/{id}/trajectory:
+    get:
+      summary: One trajectory (tool-tip waypoints, model frame) as JSON or CSV (role viewer)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+        - { name: which, in: query, required: false, schema: { type: string, enum: [main, aux], default: main } }
+        - { name: format, in: query, required: false, schema: { type: string, enum: [json, csv], default: json } }
+      responses:
+        "200":
+          description: "Columns x_mm, y_mm, z_mm, qw, qx, qy, qz, phi_rad, alpha, turn, xi"
+          content:
+            application/json: { schema: { $ref: "#/components/schemas/Table" } }
+            text/csv: { schema: { type: string } }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "404": { $ref: "#/components/responses/NotFound" }
 components:
   securitySchemes:
     bearer: { type: http, scheme: bearer }
@@ -274,3 +359,100 @@ components:
         media_type: { type: string }
         created_at: { type: string, format: date-time }
         href: { type: string }
+    Model:
+      type: object
+      properties:
+        id: { type: integer }
+        name: { type: string }
+        kind: { type: string, enum: [mesh, ct] }
+        format: { type: string, example: stl }
+        import: { type: object, properties: { unit: { type: string, nullable: true }, scale_to_mm: { type: number }, iso_hu: { type: number } } }
+        source_hash: { type: string }
+        stats:
+          type: object
+          properties:
+            vertices: { type: integer }
+            triangles: { type: integer }
+            bbox_min_mm: { type: array, items: { type: number } }
+            bbox_max_mm: { type: array, items: { type: number } }
+            extent_mm: { type: array, items: { type: number } }
+            open_edges: { type: integer }
+            non_manifold_edges: { type: integer }
+            components: { type: integer }
+            degenerate_triangles: { type: integer }
+            surface_area_mm2: { type: number }
+        volume: { type: object, nullable: true, description: "CT only: dims, spacing_mm, value_range, iso_hu" }
+        created_at: { type: string, format: date-time }
+        mesh_href: { type: string }
+    PlanRequest:
+      type: object
+      additionalProperties: false
+      required: [model_id, center_mm]
+      description: "Give axis, or use_outer_normal: true. Defaults are in docs/planner.md."
+      properties:
+        model_id: { type: integer }
+        planner: { type: string, default: spiral }
+        center_mm: { type: array, items: { type: number }, minItems: 3, maxItems: 3 }
+        axis: { type: array, items: { type: number }, minItems: 3, maxItems: 3, description: "n̂, pointing out of the skull" }
+        use_outer_normal: { type: boolean }
+        radius_mm: { type: number, default: 10 }
+        depth_mm: { type: number, default: 40 }
+        depth_per_turn_mm: { type: number, default: 0.5 }
+        tilt_deg: { type: number, default: 75 }
+        x_init: { type: array, items: { type: number } }
+        reference: { type: array, items: { type: number } }
+        phi_start_deg: { type: number, default: 0 }
+        samples_per_turn: { type: integer, default: 360 }
+        waypoint_spacing_mm: { type: number, default: 0.5 }
+        smoothing_sigma_mm: { type: number, default: 1 }
+        dura_margin_mm: { type: number, default: 0 }
+        tool_radius_mm: { type: number, default: 2 }
+        feed_mm_s: { type: number, default: 1 }
+        min_thickness_mm: { type: number, default: 1 }
+        max_thickness_mm: { type: number, default: 20 }
+        merge_gap_mm: { type: number, default: 0.3 }
+        max_hole_deg: { type: number, default: 5 }
+    PlanMeta:
+      type: object
+      properties:
+        id: { type: integer }
+        model_id: { type: integer }
+        planner: { type: string }
+        created_at: { type: string, format: date-time }
+        href: { type: string }
+        main_csv_href: { type: string }
+        aux_csv_href: { type: string }
+        plan_ms: { type: number }
+        summary:
+          type: object
+          properties:
+            n_turns: { type: integer }
+            delta_h_mm: { type: number }
+            main_length_mm: { type: number }
+            aux_length_mm: { type: number }
+            expected_time_s: { type: number }
+            thickness_min_mm: { type: number }
+            thickness_max_mm: { type: number }
+            thickness_mean_mm: { type: number }
+            main_waypoints: { type: integer }
+            aux_waypoints: { type: integer }
+    Table:
+      type: object
+      properties:
+        columns: { type: array, items: { type: string } }
+        rows: { type: array, items: { type: array, items: { type: number } } }
+    PlanResult:
+      type: object
+      properties:
+        request: { type: object }
+        frame: { type: object, properties: { origin_mm: { type: array, items: { type: number } }, u: { type: array, items: { type: number } }, v: { type: array, items: { type: number } }, n: { type: array, items: { type: number } } } }
+        n_turns: { type: integer }
+        delta_h_mm: { type: number }
+        theta_total_rad: { type: number }
+        main_length_mm: { type: number }
+        aux_length_mm: { type: number }
+        expected_time_s: { type: number }
+        thickness: { type: object, properties: { min_mm: { type: number }, max_mm: { type: number }, mean_mm: { type: number }, values_mm: { type: array, items: { type: number } } } }
+        contours: { type: object, properties: { outer: { $ref: "#/components/schemas/Table" }, inner: { $ref: "#/components/schemas/Table" } } }
+        main: { $ref: "#/components/schemas/Table" }
+        aux: { $ref: "#/components/schemas/Table" }

@@ -1,7 +1,9 @@
 #include "app.h"
 
+#include "geometry/mesh_io.h"
 #include "http/url.h"
 #include "log.h"
+#include "phantom/phantom_skull.h"
 
 namespace cranio::server {
 namespace {
@@ -54,6 +56,23 @@ std::optional<std::string> App::bootstrap_admin_token() {
   audit_.append(std::nullopt, "system", "token.bootstrap",
                 "token/" + std::to_string(created.info.id), "ok", json{{"role", "admin"}}.dump());
   return created.secret;
+}
+
+std::optional<int64_t> App::seed_phantom_model() {
+  if (!config_.seed_phantom) return std::nullopt;
+  const int64_t models = db_.with([](storage::Database& db) {
+    auto st = db.prepare("SELECT COUNT(*) FROM models");
+    return st.step() ? st.column_int64(0) : 0;
+  });
+  if (models > 0) return std::nullopt;
+  phantom::PhantomParams params;  // seed 1: the same skull on every machine
+  const std::string stl = geometry::write_binary_stl(phantom::PhantomSkull(params).mesh());
+  bool created = false;
+  const json model =
+      create_model(services_, std::nullopt, "system",
+                   {stl, "phantom-skull-seed1.stl", "model/stl", "mm", 300.0}, &created);
+  log::info("model.seeded", {{"id", model["id"]}, {"name", model["name"]}});
+  return model["id"].get<int64_t>();
 }
 
 void App::authorize(RequestContext& ctx, const Router::Route& route, const std::string& secret) {

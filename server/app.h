@@ -31,6 +31,8 @@ class App : public Dispatcher {
 
   // First start: if no active admin token exists, creates one and returns its secret.
   std::optional<std::string> bootstrap_admin_token();
+  // With --seed-phantom and no model stored yet: adds the phantom skull. Returns its id.
+  std::optional<int64_t> seed_phantom_model();
 
   EventHub& hub() { return hub_; }
   const Config& config() const { return config_; }

@@ -101,6 +101,7 @@ ParsedArgs parse_args(int argc, char** argv) {
       ("max-header-bytes", po::value<uint32_t>(), "largest request header block (default 16 KiB)")
       ("threads", po::value<int>(), "I/O threads (default 2)")
       ("log-level", po::value<std::string>(), "debug, info, warn or error (default info)")
+      ("seed-phantom", "add the built-in phantom skull as a model when there is none")
       ("ready-file", po::value<std::string>(), "write the bound port here once listening")
       ("initial-token-file", po::value<std::string>(),
        "on first start, also write the admin token here (mode 0600)");
@@ -145,6 +146,7 @@ ParsedArgs parse_args(int argc, char** argv) {
   if (vm.count("max-header-bytes")) c.max_header_bytes = vm["max-header-bytes"].as<uint32_t>();
   if (vm.count("threads")) c.threads = vm["threads"].as<int>();
   if (vm.count("log-level")) c.log_level = vm["log-level"].as<std::string>();
+  if (vm.count("seed-phantom")) c.seed_phantom = true;
   if (vm.count("ready-file")) c.ready_file = vm["ready-file"].as<std::string>();
   if (vm.count("initial-token-file"))
     c.initial_token_file = vm["initial-token-file"].as<std::string>();

@@ -20,6 +20,8 @@ struct Config {
   uint32_t max_json_body_bytes = 8u << 20;  // JSON requests are small; uploads are not JSON
   int threads = 2;
   std::string log_level = "info";
+  // On start, when no model exists yet, add the built-in phantom skull (the demo uses it).
+  bool seed_phantom = false;
   // After listening, the bound port is written here (tests and scripts use port 0).
   std::filesystem::path ready_file;
   // On first start the admin token is also written here (mode 0600).

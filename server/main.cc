@@ -69,6 +69,12 @@ int run(int argc, char** argv) {
       write_file_atomically(config.initial_token_file, *secret + "\n", 0600);
   }
 
+  try {
+    app->seed_phantom_model();
+  } catch (const std::exception& e) {
+    log::error("model.seed_failed", {{"reason", e.what()}});
+  }
+
   HttpServer server(*app, {config.max_body_bytes, config.max_header_bytes});
   try {
     server.listen(config.bind_address, config.port);

@@ -27,7 +27,7 @@ struct Services {
 
   // Stores bytes as a blob (file first, then its row) and returns the hash; `created` tells
   // whether it was new. The one way every route stores a blob.
-  std::string put_blob(const RequestContext& ctx, std::string_view bytes,
+  std::string put_blob(std::optional<int64_t> token_id, std::string_view bytes,
                        const std::string& media_type, bool* created = nullptr) const;
 
   // Records a successful change made through the API.
@@ -38,6 +38,18 @@ struct Services {
 };
 
 json audit_entry_json(const storage::AuditEntry& entry);
+
+// Imports a model file (or finds the one made from the same bytes and options) and stores
+// it. Throws ApiError 422 for a file it cannot use. `created` tells whether it was new.
+struct ModelUpload {
+  std::string_view bytes;
+  std::string file_name;
+  std::string media_type;
+  std::optional<std::string> unit;
+  double iso_hu = 300.0;
+};
+json create_model(Services& s, std::optional<int64_t> token_id, const std::string& actor,
+                  const ModelUpload& upload, bool* created);
 
 void register_system_routes(Router& router, Services& s);
 void register_token_routes(Router& router, Services& s);

@@ -7,3 +7,8 @@ add_executable(cranio-phantom cranio_phantom.cc)
 target_link_libraries(cranio-phantom PRIVATE cranio::core Boost::program_options)
 target_compile_options(cranio-phantom PRIVATE ${CRANIO_WARNINGS})
 install(TARGETS cranio-phantom RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(cranio-plan cranio_plan.cc)
+target_link_libraries(cranio-plan PRIVATE cranio::core Boost::program_options)
+target_compile_options(cranio-plan PRIVATE ${CRANIO_WARNINGS})
+install(TARGETS cranio-plan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -20,7 +20,7 @@ json blob_json(const std::string& hash, int64_t size, const std::string& media_t
 
 }  // namespace
 
-std::string Services::put_blob(const RequestContext& ctx, std::string_view bytes,
+std::string Services::put_blob(std::optional<int64_t> token_id, std::string_view bytes,
                                const std::string& media_type, bool* created) const {
   // The file is durable before the row exists: a crash in between leaves an orphan file,
   // never a row pointing at nothing.
@@ -31,8 +31,8 @@ std::string Services::put_blob(const RequestContext& ctx, std::string_view bytes
         "VALUES(?,?,?,?,?)");
     st.bind(1, ref.hash).bind(2, static_cast<int64_t>(ref.size_bytes)).bind(3, media_type);
     st.bind(4, utc_now_iso8601());
-    if (ctx.token_id())
-      st.bind(5, *ctx.token_id());
+    if (token_id)
+      st.bind(5, *token_id);
     else
       st.bind_null(5);
     st.run();
@@ -53,7 +53,7 @@ void register_blob_routes(Router& router, Services& s) {
     if (media.size() > 200)
       throw ApiError(http::status::bad_request, "bad_header", "Content-Type is too long");
     bool inserted = false;
-    const std::string hash = s.put_blob(ctx, body, media, &inserted);
+    const std::string hash = s.put_blob(ctx.token_id(), body, media, &inserted);
     const std::string now = utc_now_iso8601();
     if (inserted)
       s.record(ctx, "blob.create", "blob/" + hash,

@@ -59,13 +59,87 @@ json model_row_json(const storage::Statement& st) {
 constexpr const char* kModelColumns =
     "id, name, kind, format, import_options, source_hash, info, created_at, mesh_hash";
 
+json select_model(Services& s, const std::string& where, int64_t id) {
+  return s.db.with([&](storage::Database& db) {
+    auto st = db.prepare(std::string("SELECT ") + kModelColumns + " FROM models WHERE " + where);
+    st.bind(1, id);
+    st.step();
+    return model_row_json(st);
+  });
+}
+
 }  // namespace
+
+json create_model(Services& s, std::optional<int64_t> token_id, const std::string& actor,
+                  const ModelUpload& upload, bool* created) {
+  geometry::ImportOptions options;
+  options.unit = upload.unit;
+  options.iso_hu = upload.iso_hu;
+  const std::string source_hash = sha256_hex(upload.bytes);
+  // Same bytes, same options: the model that exists (checked before the costly import).
+  auto existing = s.db.with([&](storage::Database& db) -> std::optional<json> {
+    auto st = db.prepare(std::string("SELECT ") + kModelColumns +
+                         " FROM models WHERE source_hash = ? AND json_extract(import_options, "
+                         "'$.unit') IS ? AND (kind = 'mesh' OR json_extract(import_options, "
+                         "'$.iso_hu') = ?)");
+    st.bind(1, source_hash);
+    if (options.unit)
+      st.bind(2, *options.unit);
+    else
+      st.bind_null(2);
+    st.bind(3, options.iso_hu);
+    if (!st.step()) return std::nullopt;
+    return model_row_json(st);
+  });
+  *created = !existing;
+  if (existing) return *existing;
+
+  geometry::ImportedModel model;
+  try {
+    model = geometry::import_model(upload.bytes, upload.file_name, upload.media_type, options);
+  } catch (const geometry::ImportError& e) {
+    json details = e.details();
+    details["supported"] = geometry::supported_formats();
+    throw ApiError(http::status::unprocessable_entity, e.code(), e.what(), details);
+  }
+  json options_json = {{"unit", options.unit ? json(*options.unit) : json()},
+                       {"scale_to_mm", model.scale_to_mm}};
+  if (model.kind == "ct") options_json["iso_hu"] = options.iso_hu;
+  const auto stats = geometry::compute_stats(model.mesh);
+  json info = {{"stats", stats_json(stats)}};
+  if (model.kind == "ct") info["volume"] = model.volume;
+  s.put_blob(token_id, upload.bytes,
+             upload.media_type.empty() ? "application/octet-stream" : upload.media_type);
+  const std::string mesh_hash =
+      s.put_blob(token_id, geometry::write_binary_stl(model.mesh), "model/stl");
+  const std::string display = upload.file_name.empty() ? "model" : upload.file_name;
+  const int64_t id = s.db.with([&](storage::Database& db) {
+    auto st = db.prepare(
+        "INSERT INTO models(name, kind, format, source_hash, import_options, mesh_hash, info, "
+        "created_at, created_by) VALUES(?,?,?,?,?,?,?,?,?)");
+    st.bind(1, display).bind(2, model.kind).bind(3, model.format).bind(4, source_hash);
+    st.bind(5, options_json.dump())
+        .bind(6, mesh_hash)
+        .bind(7, info.dump())
+        .bind(8, utc_now_iso8601());
+    if (token_id)
+      st.bind(9, *token_id);
+    else
+      st.bind_null(9);
+    st.run();
+    return db.last_insert_rowid();
+  });
+  s.audit.append(
+      token_id, actor, "model.create", "model/" + std::to_string(id), "ok",
+      json{{"name", display}, {"kind", model.kind}, {"triangles", stats.triangles}}.dump());
+  return select_model(s, "id = ?", id);
+}
 
 void register_model_routes(Router& router, Services& s) {
   router.add(http::verb::post, "/api/v1/models", auth::Role::kPlanner, [&s](RequestContext& ctx) {
-    const std::string& body = ctx.request().body();
-    geometry::ImportOptions options;
-    if (auto unit = ctx.query_param("unit")) options.unit = *unit;
+    ModelUpload upload{ctx.request().body(), file_name(ctx),
+                       std::string(ctx.request()[http::field::content_type]), std::nullopt, 300.0};
+    if (auto unit = ctx.query_param("unit")) upload.unit = *unit;
     if (auto iso = ctx.query_param("iso_hu")) {
       double v = 0;
       auto [ptr, ec] = std::from_chars(iso->data(), iso->data() + iso->size(), v);
@@ -73,71 +147,11 @@ void register_model_routes(Router& router, Services& s) {
         throw ApiError(http::status::bad_request, "bad_parameter",
                        "query 'iso_hu' must be a number",
                        {{"parameter", "iso_hu"}, {"value", *iso}});
-      options.iso_hu = v;
+      upload.iso_hu = v;
     }
-    const std::string name = file_name(ctx);
-    const std::string media(ctx.request()[http::field::content_type]);
-    json options_json = {{"unit", options.unit ? json(*options.unit) : json()}};
-    const std::string source_hash = sha256_hex(body);
-    // Same bytes, same options: the model that exists (checked before the costly import).
-    auto existing = s.db.with([&](storage::Database& db) -> std::optional<json> {
-      auto st = db.prepare(
-          std::string("SELECT ") + kModelColumns +
-          " FROM models WHERE source_hash = ? AND json_extract(import_options, '$.unit') IS ?"
-          " AND (kind = 'mesh' OR json_extract(import_options, '$.iso_hu') = ?)");
-      st.bind(1, source_hash);
-      if (options.unit)
-        st.bind(2, *options.unit);
-      else
-        st.bind_null(2);
-      st.bind(3, options.iso_hu);
-      if (!st.step()) return std::nullopt;
-      return model_row_json(st);
-    });
-    if (existing) return ctx.reply(http::status::ok, *existing);
-
-    geometry::ImportedModel model;
-    try {
-      model = geometry::import_model(body, name, media, options);
-    } catch (const geometry::ImportError& e) {
-      json details = e.details();
-      details["supported"] = geometry::supported_formats();
-      throw ApiError(http::status::unprocessable_entity, e.code(), e.what(), details);
-    }
-    if (model.kind == "ct") options_json["iso_hu"] = options.iso_hu;
-    options_json["scale_to_mm"] = model.scale_to_mm;
-    const auto stats = geometry::compute_stats(model.mesh);
-    json info = {{"stats", stats_json(stats)}};
-    if (model.kind == "ct") info["volume"] = model.volume;
-    s.put_blob(ctx, body, media.empty() ? "application/octet-stream" : media);
-    const std::string mesh_hash =
-        s.put_blob(ctx, geometry::write_binary_stl(model.mesh), "model/stl");
-    const std::string display = name.empty() ? "model" : name;
-    const int64_t id = s.db.with([&](storage::Database& db) {
-      auto st = db.prepare(
-          "INSERT INTO models(name, kind, format, source_hash, import_options, mesh_hash, info, "
-          "created_at, created_by) VALUES(?,?,?,?,?,?,?,?,?)");
-      st.bind(1, display).bind(2, model.kind).bind(3, model.format).bind(4, source_hash);
-      st.bind(5, options_json.dump())
-          .bind(6, mesh_hash)
-          .bind(7, info.dump())
-          .bind(8, utc_now_iso8601());
-      if (ctx.token_id())
-        st.bind(9, *ctx.token_id());
-      else
-        st.bind_null(9);
-      st.run();
-      return db.last_insert_rowid();
-    });
-    s.record(ctx, "model.create", "model/" + std::to_string(id),
-             {{"name", display}, {"kind", model.kind}, {"triangles", stats.triangles}});
-    auto created = s.db.with([&](storage::Database& db) {
-      auto st = db.prepare(std::string("SELECT ") + kModelColumns + " FROM models WHERE id = ?");
-      st.bind(1, id);
-      st.step();
-      return model_row_json(st);
-    });
-    return ctx.reply(http::status::created, created);
+    bool created = false;
+    json model = create_model(s, ctx.token_id(), ctx.actor(), upload, &created);
+    return ctx.reply(created ? http::status::created : http::status::ok, model);
   });
 
   router.add(http::verb::get, "/api/v1/models", auth::Role::kViewer, [&s](RequestContext& ctx) {

@@ -136,7 +136,7 @@ void register_plan_routes(Router& router, Services& s) {
       throw ApiError(http::status::internal_server_error, "planner_failed",
                      planner.name + " returned a result that is not a plan");
     const json summary = summary_of(result);
-    const std::string result_hash = s.put_blob(ctx, text, "application/json");
+    const std::string result_hash = s.put_blob(ctx.token_id(), text, "application/json");
     const std::string now = utc_now_iso8601();
     const int64_t id = s.db.with([&](storage::Database& db) {
       auto ins = db.prepare(

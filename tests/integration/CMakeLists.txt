@@ -7,17 +7,24 @@ add_executable(integration_tests
   auth_test.cc
   limits_test.cc
   lifecycle_test.cc
+  planning_test.cc
   websocket_test.cc)
 target_link_libraries(integration_tests PRIVATE cranio_server GTest::gtest_main)
 target_compile_options(integration_tests PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(integration_tests PRIVATE
   CRANIOD_PATH="$<TARGET_FILE:craniod>"
   CRANIO_FIXTURE_DIR="${CMAKE_BINARY_DIR}/tests/contract/fixtures"
-  CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
-add_dependencies(integration_tests craniod ${CRANIO_FIXTURES})
+  CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}"
+  CRANIO_SHARED_DATA="${CRANIO_SHARED_DATA}")
+add_dependencies(integration_tests craniod planner_spiral ${CRANIO_FIXTURES})
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 add_test(NAME rest_examples
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/rest_examples.sh $<TARGET_FILE:craniod>
           ${PROJECT_SOURCE_DIR}/examples/rest)
 set_tests_properties(rest_examples PROPERTIES TIMEOUT 60)
+
+add_test(NAME cli_tools
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_tools.sh $<TARGET_FILE:cranio-phantom>
+          $<TARGET_FILE:cranio-plan> ${CRANIO_SHARED_DATA})
+set_tests_properties(cli_tools PROPERTIES TIMEOUT 120)

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The command-line tools as a script would call them: exit codes and outputs.
+set -euo pipefail
+phantom=$1 planner=$2 shared=$3
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+"$phantom" --out "$work/skull.stl" --rings 60 --segments 120 --info >"$work/info.json"
+grep -q '"triangles":28320' "$work/info.json" || fail "phantom size: $(cat "$work/info.json")"
+
+"$planner" "$work/skull.stl" --center 0,0,71 --radius 10 --depth-per-turn 0.5 --tilt 75 \
+  --json --out "$work/plan.json"
+grep -q '"n_turns"' "$work/plan.json" || fail "no plan JSON"
+"$planner" "$work/skull.stl" --center 0,0,71 --csv aux --out "$work/aux.csv"
+head -1 "$work/aux.csv" | grep -q '^x_mm,y_mm,z_mm,qw,qx,qy,qz,phi_rad,alpha,turn,xi$' || fail "csv header"
+[ "$(wc -l <"$work/aux.csv")" -gt 50 ] || fail "aux too short"
+
+set +e
+"$planner" "$work/skull.stl" --center 0,0 2>"$work/err"; rc=$?
+[ $rc -eq 2 ] && grep -q "three numbers" "$work/err" || fail "bad --center: rc $rc $(cat "$work/err")"
+"$planner" "$work/skull.stl" --center 0,0,71 --radius 1 2>"$work/err"; rc=$?
+[ $rc -eq 3 ] && grep -q "radius_mm" "$work/err" || fail "small radius: rc $rc $(cat "$work/err")"
+"$planner" "$shared/meshes/skull-outer-lowres.obj" --center 0,14,0 --radius 10 2>"$work/err"; rc=$?
+[ $rc -eq 3 ] && grep -q "unknown_unit" "$work/err" || fail "unitless obj: rc $rc"
+"$planner" "$shared/meshes/skull-outer-lowres.obj" --unit cm --center 0,139,0 --axis 0,1,0 2>"$work/err"; rc=$?
+[ $rc -eq 3 ] && grep -q "no_inner_surface" "$work/err" || fail "outer-only: rc $rc $(cat "$work/err")"
+"$planner" /nonexistent.stl --center 0,0,0 2>/dev/null; rc=$?
+[ $rc -eq 2 ] || fail "missing file: rc $rc"
+echo "cli tools: all passed"
