@@ -7,3 +7,8 @@ target_compile_definitions(foundation_bench PRIVATE
 if(TARGET good)
   add_dependencies(foundation_bench good)
 endif()
+
+find_package(CGAL 5 REQUIRED)
+add_executable(planner_bench planner_bench.cc)
+target_link_libraries(planner_bench PRIVATE cranio::core CGAL::CGAL benchmark::benchmark)
+target_compile_options(planner_bench PRIVATE ${CRANIO_WARNINGS})
