@@ -62,7 +62,8 @@ void BM_ContoursWallIntersector(benchmark::State& state) {
   const auto req = vault_request();
   const auto frame = *planning::make_cylinder_frame(req.center_mm, *req.axis, std::nullopt);
   for (auto _ : state) {
-    planning::WallIntersector walls(mesh, frame, req.radius_mm, 0.5 * req.depth_mm, req.samples_per_turn);
+    planning::WallIntersector walls(mesh, frame, req.radius_mm, 0.5 * req.depth_mm,
+                                    req.samples_per_turn);
     size_t hits = 0;
     for (int j = 0; j < walls.angle_count(); ++j) hits += walls.hits(j).size();
     benchmark::DoNotOptimize(hits);
@@ -77,7 +78,8 @@ using Triangles = std::vector<K::Triangle_3>;
 using Primitive = CGAL::AABB_triangle_primitive<K, Triangles::const_iterator>;
 using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>>;
 
-size_t cgal_wall_hits(const Tree& tree, const planning::CylinderFrame& frame, const planning::PlanRequest& req) {
+size_t cgal_wall_hits(const Tree& tree, const planning::CylinderFrame& frame,
+                      const planning::PlanRequest& req) {
   size_t hits = 0;
   std::vector<Tree::Intersection_and_primitive_id<K::Segment_3>::Type> found;
   for (int j = 0; j < req.samples_per_turn; ++j) {
@@ -137,7 +139,8 @@ BENCHMARK(BM_ContoursCgalQueriesOnly)->Unit(benchmark::kMillisecond);
 
 void BM_StlParse(benchmark::State& state) {
   const std::string stl = geometry::write_binary_stl(mesh_1m());
-  for (auto _ : state) benchmark::DoNotOptimize(geometry::read_mesh(stl, geometry::MeshFormat::kStl));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(geometry::read_mesh(stl, geometry::MeshFormat::kStl));
   state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * stl.size()));
 }
 BENCHMARK(BM_StlParse)->Unit(benchmark::kMillisecond);

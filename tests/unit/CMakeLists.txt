@@ -6,8 +6,9 @@ add_executable(unit_tests
   router_test.cc
   static_files_test.cc
   storage_test.cc
-  url_test.cc)
-target_link_libraries(unit_tests PRIVATE cranio_server GTest::gtest_main)
+  url_test.cc
+  volume_formats_test.cc)
+target_link_libraries(unit_tests PRIVATE cranio_server GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES})
 target_compile_options(unit_tests PRIVATE ${CRANIO_WARNINGS})
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 30)
 target_compile_definitions(unit_tests PRIVATE CRANIO_OPENAPI_PATH="${PROJECT_SOURCE_DIR}/api/openapi.yaml")
