@@ -4,6 +4,7 @@
 #include "http/url.h"
 #include "log.h"
 #include "phantom/phantom_skull.h"
+#include "util/coded_error.h"
 
 namespace cranio::server {
 namespace {
@@ -144,6 +145,10 @@ Response App::handle(const Request& req, const std::string& remote) {
     if (e.status() == http::status::method_not_allowed && e.details().contains("allow"))
       res.set(http::field::allow, e.details()["allow"].get<std::string>());
     if (e.status() == http::status::unauthorized) res.set(http::field::www_authenticate, "Bearer");
+  } catch (const CodedError& e) {
+    // A refusal from core (a plan or an import that cannot be made): the caller's input.
+    res = error_response(http::status::unprocessable_entity, e.code(), e.what(), e.details(),
+                         req.version(), req.keep_alive());
   } catch (const storage::StorageError& e) {
     log::error("storage.error", {{"request_id", request_id}, {"reason", e.what()}});
     res = error_response(http::status::internal_server_error, "storage_error",

@@ -10,20 +10,14 @@
 #include <string_view>
 
 #include "geometry/triangle_mesh.h"
+#include "util/coded_error.h"
 
 namespace cranio::geometry {
 
-class ImportError : public std::runtime_error {
+// Codes: "unsupported_format", "parse_failed", "unknown_unit", "bad_unit", "no_surface".
+class ImportError : public CodedError {
  public:
-  ImportError(std::string code, const std::string& message,
-              nlohmann::json details = nlohmann::json::object())
-      : std::runtime_error(message), code_(std::move(code)), details_(std::move(details)) {}
-  const std::string& code() const { return code_; }
-  const nlohmann::json& details() const { return details_; }
-
- private:
-  std::string code_;
-  nlohmann::json details_;
+  using CodedError::CodedError;
 };
 
 struct ImportOptions {

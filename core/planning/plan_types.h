@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "util/coded_error.h"
+
 namespace cranio::planning {
 
 // All lengths mm, angles rad, in the model frame. Defaults are documented in docs/planner.md.
@@ -67,17 +69,9 @@ struct PlanResult {
 
 // A plan that cannot be made, with a machine-readable code and details (the φ ranges, the
 // field) that the API returns as a 422.
-class PlanError : public std::runtime_error {
+class PlanError : public CodedError {
  public:
-  PlanError(std::string code, const std::string& message,
-            nlohmann::json details = nlohmann::json::object())
-      : std::runtime_error(message), code_(std::move(code)), details_(std::move(details)) {}
-  const std::string& code() const { return code_; }
-  const nlohmann::json& details() const { return details_; }
-
- private:
-  std::string code_;
-  nlohmann::json details_;
+  using CodedError::CodedError;
 };
 
 }  // namespace cranio::planning

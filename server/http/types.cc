@@ -17,6 +17,17 @@ Response json_response(http::status status, const json& body, unsigned http_vers
   return res;
 }
 
+Response bytes_response(const Request& req, const std::string& media_type,
+                        const std::string& content_hash, std::string body) {
+  Response res{http::status::ok, req.version()};
+  res.set(http::field::content_type, media_type);
+  res.set(http::field::etag, "\"" + content_hash + "\"");
+  res.keep_alive(req.keep_alive());
+  res.body() = std::move(body);
+  res.prepare_payload();
+  return res;
+}
+
 Response error_response(http::status status, const std::string& code, const std::string& message,
                         const json& details, unsigned http_version, bool keep_alive) {
   return json_response(status, error_body(code, message, details), http_version, keep_alive);

@@ -39,5 +39,8 @@ Response error_response(http::status status, const std::string& code, const std:
                         const json& details, unsigned http_version, bool keep_alive);
 Response json_response(http::status status, const json& body, unsigned http_version,
                        bool keep_alive);
+// A 200 with raw bytes (a blob, a mesh); the ETag is the content hash.
+Response bytes_response(const Request& req, const std::string& media_type,
+                        const std::string& content_hash, std::string body);
 
 }  // namespace cranio::server

@@ -87,13 +87,7 @@ void register_blob_routes(Router& router, Services& s) {
                });
                if (media.empty() || !s.blobs.contains(hash))
                  throw ApiError(http::status::not_found, "not_found", "no blob " + hash);
-               Response res{http::status::ok, ctx.request().version()};
-               res.set(http::field::content_type, media);
-               res.set(http::field::etag, "\"" + hash + "\"");
-               res.keep_alive(ctx.request().keep_alive());
-               res.body() = s.blobs.read(hash);
-               res.prepare_payload();
-               return res;
+               return bytes_response(ctx.request(), media, hash, s.blobs.read(hash));
              });
 }
 

@@ -187,13 +187,8 @@ void register_model_routes(Router& router, Services& s) {
              [&s, find](RequestContext& ctx) {
                std::string mesh_hash;
                find(ctx, &mesh_hash);
-               Response res{http::status::ok, ctx.request().version()};
-               res.set(http::field::content_type, "model/stl");
-               res.set(http::field::etag, "\"" + mesh_hash + "\"");
-               res.keep_alive(ctx.request().keep_alive());
-               res.body() = s.blobs.read(mesh_hash);
-               res.prepare_payload();
-               return res;
+               return bytes_response(ctx.request(), "model/stl", mesh_hash,
+                                     s.blobs.read(mesh_hash));
              });
 }
 
