@@ -1,5 +1,7 @@
 #include "geometry/ct_import.h"
 
+#include "util/format.h"
+
 #include <vtkCellArray.h>
 #include <vtkDICOMImageReader.h>
 #include <vtkFlyingEdges3D.h>
@@ -61,9 +63,9 @@ TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat forma
     info->max_value = range[1];
   }
   if (iso_value >= range[1] || iso_value <= range[0])
-    throw MeshIoError("threshold " + std::to_string(iso_value) +
-                      " is outside the volume's range [" + std::to_string(range[0]) + ", " +
-                      std::to_string(range[1]) + "]: no bone surface (give iso_hu)");
+    throw MeshIoError("threshold " + fmt_number(iso_value) + " is outside the volume's range [" +
+                      fmt_number(range[0]) + ", " + fmt_number(range[1]) +
+                      "]: no bone surface (give iso_hu)");
   vtkNew<vtkFlyingEdges3D> surface;
   surface->SetInputData(image);
   surface->SetValue(0, iso_value);
@@ -75,7 +77,7 @@ TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat forma
   TriangleMesh mesh;
   vtkPoints* points = poly->GetPoints();
   if (points == nullptr || poly->GetNumberOfPolys() == 0)
-    throw MeshIoError("no isosurface at threshold " + std::to_string(iso_value));
+    throw MeshIoError("no isosurface at threshold " + fmt_number(iso_value));
   mesh.vertices_mm.resize(static_cast<size_t>(points->GetNumberOfPoints()));
   for (vtkIdType i = 0; i < points->GetNumberOfPoints(); ++i) {
     double p[3];

@@ -9,6 +9,7 @@
 
 #include "geometry/ct_import.h"
 #include "geometry/mesh_io.h"
+#include "util/format.h"
 #include "util/hash.h"
 
 namespace cranio::geometry {
@@ -157,7 +158,7 @@ ImportedModel import_model(std::string_view bytes, std::string_view file_name,
       out.scale_to_mm = unit_scale(*options.unit);
     } else if (extent < kMinSkullExtentMm || extent > kMaxSkullExtentMm) {
       throw ImportError("unknown_unit",
-                        "the model is " + std::to_string(extent) +
+                        "the model is " + fmt_number(extent) +
                             " units across, which is no skull in mm; say which unit it is in "
                             "(unit=mm, cm, m or in)",
                         {{"field", "unit"}, {"extent", extent}});

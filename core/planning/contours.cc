@@ -1,5 +1,7 @@
 #include "planning/contours.h"
 
+#include "util/format.h"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -148,8 +150,8 @@ Contours extract_contours(const WallIntersector& walls, const CylinderFrame& fra
         lines, LineResult::kNoInner, "no_inner_surface",
         "no inner skull surface was found within the cylinder depth (is the mesh outer-only?)");
     fail_where(lines, LineResult::kBadThickness, "implausible_thickness",
-               "bone thickness outside [" + std::to_string(req.min_thickness_mm) + ", " +
-                   std::to_string(req.max_thickness_mm) + "] mm");
+               "bone thickness outside [" + fmt_number(req.min_thickness_mm) + ", " +
+                   fmt_number(req.max_thickness_mm) + "] mm");
     throw PlanError("contour_failed", "no valid contour on any wall line");
   }
   Contours c;

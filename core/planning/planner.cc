@@ -6,6 +6,7 @@
 #include "planning/spiral.h"
 #include "planning/tool_orientation.h"
 #include "planning/wall_intersector.h"
+#include "util/format.h"
 
 namespace cranio::planning {
 namespace {
@@ -19,7 +20,7 @@ void validate(const PlanRequest& r) {
   check(r.depth_per_turn_mm > 0, "depth_per_turn_mm", "P must be > 0");
   check(r.depth_per_turn_mm <= 5, "depth_per_turn_mm", "P must be <= 5 mm per turn");
   check(r.radius_mm >= r.tool_radius_mm, "radius_mm",
-        "R must be at least the tool radius (" + std::to_string(r.tool_radius_mm) + " mm)");
+        "R must be at least the tool radius (" + fmt_number(r.tool_radius_mm) + " mm)");
   check(r.radius_mm <= 60, "radius_mm", "R must be <= 60 mm");
   check(r.tool_radius_mm > 0, "tool_radius_mm", "must be > 0");
   check(r.depth_mm > 0 && r.depth_mm <= 200, "depth_mm", "d must be in (0, 200] mm");
