@@ -1,6 +1,7 @@
 add_executable(unit_tests
   config_test.cc
   openapi_test.cc
+  kinematics_test.cc
   model_import_test.cc
   planner_test.cc
   router_test.cc
