@@ -17,6 +17,8 @@ add_library(cranio_core STATIC
   planning/wall_intersector.cc
   robot/inverse_kinematics.cc
   robot/kinematic_chain.cc
+  simulation/bone_dexels.cc
+  simulation/phantom_columns.cc
   storage/audit_log.cc
   storage/blob_store.cc
   storage/database.cc

@@ -1,4 +1,5 @@
 add_executable(unit_tests
+  bone_dexels_test.cc
   config_test.cc
   openapi_test.cc
   kinematics_test.cc

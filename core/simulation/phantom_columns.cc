@@ -1,0 +1,60 @@
+#include "simulation/phantom_columns.h"
+
+#include <functional>
+
+#include <cmath>
+
+namespace cranio::simulation {
+namespace {
+
+// Largest t in [lo, hi] where f changes from > 0 (above) to <= 0, by a scan then bisection.
+bool last_crossing(const std::function<double(double)>& f, double hi, double lo, double step,
+                   double* t_out) {
+  double t_prev = hi, f_prev = f(hi);
+  if (f_prev <= 0) return false;  // not outside at the top of the search
+  for (double t = hi - step; t >= lo; t -= step) {
+    const double ft = f(t);
+    if (ft <= 0) {
+      double a = t, b = t_prev;  // f(a) <= 0 < f(b)
+      for (int k = 0; k < 60; ++k) {
+        const double m = 0.5 * (a + b);
+        (f(m) <= 0 ? a : b) = m;
+      }
+      *t_out = 0.5 * (a + b);
+      return true;
+    }
+    t_prev = t;
+    f_prev = ft;
+  }
+  return false;
+}
+
+}  // namespace
+
+Column phantom_column(const phantom::PhantomSkull& skull, const Eigen::Vector3d& p,
+                      const Eigen::Vector3d& c, double search_mm) {
+  Column col{0, 0, 0, 0, false};
+  auto outside_outer = [&](double t) {
+    const Eigen::Vector3d x = p + t * c;
+    return x.norm() - skull.outer_radius_mm(x);
+  };
+  double t_outer = 0;
+  if (!last_crossing(outside_outer, search_mm, -search_mm, 0.5, &t_outer)) return col;
+  auto outside_inner = [&](double t) {
+    const Eigen::Vector3d x = p + t * c;
+    return x.norm() - (skull.outer_radius_mm(x) - skull.thickness_mm(x));
+  };
+  double t_inner = 0;
+  if (!last_crossing(outside_inner, t_outer, -search_mm, 0.25, &t_inner)) return col;
+  const auto layers = skull.layers(p + t_outer * c);
+  col.z_outer = static_cast<float>(t_outer);
+  col.z_inner = static_cast<float>(t_inner);
+  const double along = t_outer - t_inner;
+  const double k = along / layers.total_mm;  // radial → along-line
+  col.z_outer_table = static_cast<float>(t_outer - k * layers.outer_table_mm);
+  col.z_inner_table = static_cast<float>(t_inner + k * layers.inner_table_mm);
+  col.bone = true;
+  return col;
+}
+
+}  // namespace cranio::simulation

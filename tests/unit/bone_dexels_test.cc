@@ -1,0 +1,123 @@
+// Material removal in the dexel bone model: conservation, layer mix, exact breakthrough.
+#include "simulation/bone_dexels.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "phantom/phantom_skull.h"
+#include "simulation/phantom_columns.h"
+
+namespace cranio::simulation {
+namespace {
+
+// A flat slab: outer surface z = 0, 2.4 mm outer table, 1.7 mm inner table, 6 mm total.
+Column slab(const Eigen::Vector3d&) {
+  return {0.0f, -2.4f, -4.3f, -6.0f, true};
+}
+
+struct LayerDensity : DensityField {
+  double at(const Eigen::Vector3d&, Layer layer) const override {
+    return layer == Layer::kCancellous ? 0.6 : 1.85;
+  }
+};
+
+DexelGridSpec grid(double spacing = 0.05) {
+  DexelGridSpec g;
+  g.origin_mm = Eigen::Vector3d::Zero();
+  g.a = Eigen::Vector3d::UnitX();
+  g.b = Eigen::Vector3d::UnitY();
+  g.c = Eigen::Vector3d::UnitZ();
+  g.half_width_mm = 6;
+  g.spacing_mm = spacing;
+  return g;
+}
+
+double cap_volume(double r, double h) {
+  return M_PI * h * h * (3 * r - h) / 3;
+}
+
+TEST(BoneDexels, NoRemovalInAir) {
+  BoneDexels bone(grid(), slab);
+  const auto e = bone.remove_ball({0, 0, 2.5}, 2.0, LayerDensity{});
+  EXPECT_EQ(e.removed_mm3, 0);
+  EXPECT_EQ(e.contact_area_mm2, 0);
+  EXPECT_FALSE(e.exposed_dura);
+}
+
+TEST(BoneDexels, RemovedVolumeIsTheSphericalCapAndIsNotRemovedTwice) {
+  BoneDexels bone(grid(), slab);
+  const double r = 2.0, depth = 1.0;  // ball's lowest point 1 mm into the outer table
+  const auto e = bone.remove_ball({0, 0, r - depth}, r, LayerDensity{});
+  EXPECT_NEAR(e.removed_mm3, cap_volume(r, depth), 0.02 * cap_volume(r, depth));
+  EXPECT_NEAR(e.removed_by_layer_mm3[1], e.removed_mm3, 1e-9);  // all outer cortical
+  EXPECT_NEAR(e.mean_density_g_cm3, 1.85, 1e-9);
+  const auto again = bone.remove_ball({0, 0, r - depth}, r, LayerDensity{});
+  EXPECT_EQ(again.removed_mm3, 0) << "the same material cannot be removed twice";
+  EXPECT_NEAR(bone.remaining_mm({0, 0, 0}), 6.0 - depth, 1e-5);
+  EXPECT_NEAR(bone.total_removed_mm3(), e.removed_mm3, 1e-12);
+}
+
+TEST(BoneDexels, LayerMixFollowsDepthAndDensityDiffers) {
+  BoneDexels bone(grid(), slab);
+  const auto e = bone.remove_ball({0, 0, 2.0 - 3.5}, 2.0, LayerDensity{});  // lowest point at -3.5
+  EXPECT_GT(e.removed_by_layer_mm3[1], 0);
+  EXPECT_GT(e.removed_by_layer_mm3[2], 0);
+  EXPECT_EQ(e.removed_by_layer_mm3[3], 0);
+  EXPECT_LT(e.mean_density_g_cm3, 1.85);
+  EXPECT_GT(e.mean_density_g_cm3, 0.6);
+  EXPECT_EQ(bone.layer_at({0, 0, -5.0}), Layer::kInnerCortical);
+  EXPECT_EQ(bone.layer_at({0, 0, -4.0}), Layer::kCancellous);
+  EXPECT_EQ(bone.layer_at({0, 0, -1.0}), Layer::kAir);  // removed
+  EXPECT_EQ(bone.layer_at({3, 3, -1.0}), Layer::kOuterCortical);
+}
+
+TEST(BoneDexels, DuraIsExposedExactlyWhenTheBallPassesTheInnerSurface) {
+  BoneDexels bone(grid(), slab);
+  const double r = 2.0, step = 0.01;
+  double lowest = 0.5;
+  int steps = 0;
+  while (lowest > -8) {
+    const auto e = bone.remove_ball({0, 0, lowest + r}, r, LayerDensity{});
+    if (e.exposed_dura) {
+      EXPECT_LE(lowest, -6.0 + 1e-6);
+      EXPECT_GT(lowest + step, -6.0 - 1e-6) << "exposed later than the first step through";
+      EXPECT_NEAR(e.max_penetration_mm, -6.0 - lowest, 1e-5);
+      break;
+    }
+    lowest -= step;
+    ++steps;
+  }
+  EXPECT_TRUE(bone.dura_exposed());
+  EXPECT_NEAR(bone.remaining_mm({0, 0, 0}), 0.0, 1e-6);
+  EXPECT_GT(steps, 600);
+}
+
+TEST(BoneDexels, SidewaysCutSplitsNothingAndKeepsTheFloor) {
+  BoneDexels bone(grid(), slab);
+  for (double x = -3; x <= 3; x += 0.1) bone.remove_ball({x, 0, 2.0 - 1.0}, 2.0, LayerDensity{});
+  // A groove 1 mm deep: the floor under its centre line keeps 5 mm.
+  EXPECT_NEAR(bone.remaining_mm({0, 0, 0}), 5.0, 1e-5);
+  EXPECT_NEAR(bone.remaining_mm({0, 5, 0}), 6.0, 1e-6);
+  EXPECT_FALSE(bone.dura_exposed());
+}
+
+TEST(PhantomColumns, MatchThePhantomsThicknessAndLayers) {
+  phantom::PhantomParams p;
+  p.seed = 4;
+  const phantom::PhantomSkull skull(p);
+  const Eigen::Vector3d d = Eigen::Vector3d(0.1, 0.2, 1).normalized();
+  const Eigen::Vector3d surface = skull.outer_point_mm(d);
+  const Column c = phantom_column(skull, surface, d);
+  ASSERT_TRUE(c.bone);
+  EXPECT_NEAR(c.z_outer, 0.0, 1e-4);  // the line starts on the outer surface
+  EXPECT_NEAR(c.z_outer - c.z_inner, skull.thickness_mm(d), 0.05);
+  const auto layers = skull.layers(d);
+  EXPECT_NEAR(c.z_outer - c.z_outer_table, layers.outer_table_mm, 0.05);
+  EXPECT_NEAR(c.z_inner_table - c.z_inner, layers.inner_table_mm, 0.05);
+  // A line that misses the skull.
+  EXPECT_FALSE(phantom_column(skull, surface + 300 * Eigen::Vector3d::UnitX(), d).bone);
+}
+
+}  // namespace
+}  // namespace cranio::simulation
