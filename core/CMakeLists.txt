@@ -15,6 +15,7 @@ add_library(cranio_core STATIC
   planning/spiral.cc
   planning/tool_orientation.cc
   planning/wall_intersector.cc
+  recording/recording.cc
   robot/inverse_kinematics.cc
   robot/kinematic_chain.cc
   simulation/bone_dexels.cc
