@@ -38,6 +38,7 @@ find_package(urdfdom REQUIRED)
 find_package(PkgConfig REQUIRED)
 # (libzip's CMake package wants its command-line tools installed too; pkg-config does not.)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
 find_package(VTK 9 REQUIRED COMPONENTS IOImage FiltersCore CommonDataModel)
 
 # Where built plugins land, so craniod and the contract tests find them in one folder.

@@ -19,7 +19,10 @@ add_library(cranio_core STATIC
   robot/inverse_kinematics.cc
   robot/kinematic_chain.cc
   simulation/bone_dexels.cc
+  simulation/cutting_force.cc
   simulation/phantom_columns.cc
+  simulation/plate_trial.cc
+  simulation/sound_synth.cc
   storage/audit_log.cc
   storage/blob_store.cc
   storage/database.cc
@@ -29,5 +32,5 @@ add_library(cranio_core STATIC
 add_library(cranio::core ALIAS cranio_core)
 target_include_directories(cranio_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cranio_core PUBLIC cranio::api Eigen3::Eigen nlohmann_json::nlohmann_json
-  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PRIVATE ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES})
+  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PRIVATE PkgConfig::SNDFILE ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES})
 target_compile_options(cranio_core PRIVATE ${CRANIO_WARNINGS})

@@ -5,6 +5,7 @@ add_executable(unit_tests
   kinematics_test.cc
   model_import_test.cc
   planner_test.cc
+  plate_trial_test.cc
   recording_test.cc
   router_test.cc
   static_files_test.cc
