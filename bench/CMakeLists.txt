@@ -12,3 +12,7 @@ find_package(CGAL 5 REQUIRED)
 add_executable(planner_bench planner_bench.cc)
 target_link_libraries(planner_bench PRIVATE cranio::core CGAL::CGAL benchmark::benchmark)
 target_compile_options(planner_bench PRIVATE ${CRANIO_WARNINGS})
+
+add_executable(sim_bench sim_bench.cc)
+target_link_libraries(sim_bench PRIVATE cranio::core benchmark::benchmark)
+target_compile_options(sim_bench PRIVATE ${CRANIO_WARNINGS})

@@ -60,7 +60,7 @@ recording::Recording simulate_plate_trial(const PlateTrialParams& p, PlateTruth*
   grid.b = Eigen::Vector3d::UnitY();
   grid.c = Eigen::Vector3d::UnitZ();
   grid.half_width_mm = 2.6;
-  grid.spacing_mm = 0.05;
+  grid.spacing_mm = 0.1;  // sideways; depth along each line is exact (see bone_dexels.h)
   BoneDexels bone(grid, [&](const Eigen::Vector3d&) {
     return Column{z_out, z_ot, z_it, z_in, true};
   });

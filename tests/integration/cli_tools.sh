@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The command-line tools as a script would call them: exit codes and outputs.
 set -euo pipefail
-phantom=$1 planner=$2 shared=$3
+phantom=$1 planner=$2 shared=$3 sim=$4
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
@@ -27,4 +27,11 @@ set +e
 [ $rc -eq 3 ] && grep -q "no_inner_surface" "$work/err" || fail "outer-only: rc $rc $(cat "$work/err")"
 "$planner" /nonexistent.stl --center 0,0,0 2>/dev/null; rc=$?
 [ $rc -eq 2 ] || fail "missing file: rc $rc"
+"$sim" plates --count 2 --seed 9 --out "$work/ds" 2>"$work/sim.err"
+[ -f "$work/ds/plate-9.crec" ] && [ -f "$work/ds/plate-10.crec" ] || fail "cranio-sim wrote no recordings"
+grep -q '"breakthrough_time_s"' "$work/ds/index.json" || fail "cranio-sim index has no truth"
+"$sim" plates --count 2 --seed 9 --out "$work/ds2" 2>/dev/null
+cmp -s "$work/ds/plate-9.crec" "$work/ds2/plate-9.crec" || fail "cranio-sim is not deterministic by seed"
+"$sim" plates --out "$work/x" --count 0 2>/dev/null; rc=$?
+[ $rc -eq 2 ] || fail "cranio-sim accepted --count 0: rc $rc"
 echo "cli tools: all passed"
