@@ -39,6 +39,7 @@ find_package(PkgConfig REQUIRED)
 # (libzip's CMake package wants its command-line tools installed too; pkg-config does not.)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
+pkg_check_modules(FFTW REQUIRED IMPORTED_TARGET fftw3)
 find_package(VTK 9 REQUIRED COMPONENTS IOImage FiltersCore CommonDataModel)
 
 # Where built plugins land, so craniod and the contract tests find them in one folder.

@@ -9,6 +9,7 @@ add_library(cranio_core STATIC
   geometry/triangle_mesh.cc
   phantom/phantom_skull.cc
   planning/contours.cc
+  plot/trial_plot.cc
   planning/cylinder_frame.cc
   planning/plan_json.cc
   planning/planner.cc
@@ -32,5 +33,5 @@ add_library(cranio_core STATIC
 add_library(cranio::core ALIAS cranio_core)
 target_include_directories(cranio_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cranio_core PUBLIC cranio::api Eigen3::Eigen nlohmann_json::nlohmann_json
-  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PRIVATE PkgConfig::SNDFILE ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES})
+  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PRIVATE PkgConfig::SNDFILE PkgConfig::FFTW ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES})
 target_compile_options(cranio_core PRIVATE ${CRANIO_WARNINGS})

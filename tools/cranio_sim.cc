@@ -1,6 +1,7 @@
 // cranio-sim: writes a labelled dataset of simulated milling trials as recordings.
 //
 //   cranio-sim plates --count N --out DIR [--seed S] [--background FILE] [--realtime]
+//   cranio-sim plot RECORDING --out FILE.svg
 //
 // Trial i uses seed S + i, so a dataset is reproducible from (S, N). DIR gets one
 // plate-<seed>.crec per trial and index.json with each trial's parameters and truth.
@@ -11,6 +12,7 @@
 #include <iostream>
 #include <thread>
 
+#include "plot/trial_plot.h"
 #include "recording/recording.h"
 #include "simulation/plate_trial.h"
 
@@ -41,10 +43,11 @@ int main(int argc, char** argv) {
       ("seed", po::value<uint64_t>()->default_value(1), "seed of the first trial")
       ("out,o", po::value<std::string>(), "output folder")
       ("background", po::value<std::string>(), "WAV of room noise mixed into the sound")
-      ("realtime", "pace each trial to wall-clock time (live demos)");
+      ("realtime", "pace each trial to wall-clock time (live demos)")
+      ("input", po::value<std::string>(), "plot: the recording to draw");
   // clang-format on
   po::positional_options_description pos;
-  pos.add("kind", 1);
+  pos.add("kind", 1).add("input", 1);
   po::variables_map vm;
   try {
     po::store(po::command_line_parser(argc, argv).options(opts).positional(pos).run(), vm);
@@ -53,10 +56,23 @@ int main(int argc, char** argv) {
       std::cout << opts;
       return 0;
     }
-    if (!vm.count("kind") || vm["kind"].as<std::string>() != "plates")
-      throw po::error("the first argument must be 'plates' (spiral craniotomies come with the sim plugin)");
+    if (!vm.count("kind") ||
+        (vm["kind"].as<std::string>() != "plates" && vm["kind"].as<std::string>() != "plot"))
+      throw po::error("the first argument must be 'plates' or 'plot'");
     if (!vm.count("out")) throw po::error("--out is required");
-    if (vm["count"].as<int>() < 1 || vm["count"].as<int>() > 100000) throw po::error("--count must be in [1, 100000]");
+    if (vm["kind"].as<std::string>() == "plot") {
+      if (!vm.count("input")) throw po::error("plot needs a recording");
+      try {
+        const auto rec = recording::read(vm["input"].as<std::string>());
+        std::ofstream(vm["out"].as<std::string>()) << plot::trial_svg(rec);
+      } catch (const std::exception& e) {
+        std::cerr << "cranio-sim: error: " << e.what() << "\n";
+        return 1;
+      }
+      return 0;
+    }
+    if (vm["count"].as<int>() < 1 || vm["count"].as<int>() > 100000)
+      throw po::error("--count must be in [1, 100000]");
   } catch (const po::error& e) {
     std::cerr << "cranio-sim: error: " << e.what() << " (see --help)\n";
     return 2;
@@ -85,7 +101,8 @@ int main(int argc, char** argv) {
       recording::write(out / name, rec);
       simulated_s += truth.duration_s;
       if (vm.count("realtime"))
-        std::this_thread::sleep_until(trial_start + std::chrono::duration<double>(truth.duration_s));
+        std::this_thread::sleep_until(trial_start +
+                                      std::chrono::duration<double>(truth.duration_s));
       index["trials"].push_back({{"file", name}, {"seed", p.seed}, {"metadata", rec.metadata}});
       progress(i + 1, count, simulated_s,
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
