@@ -32,6 +32,9 @@ set +e
 grep -q '"breakthrough_time_s"' "$work/ds/index.json" || fail "cranio-sim index has no truth"
 "$sim" plates --count 2 --seed 9 --out "$work/ds2" 2>/dev/null
 cmp -s "$work/ds/plate-9.crec" "$work/ds2/plate-9.crec" || fail "cranio-sim is not deterministic by seed"
+"$sim" plot "$work/ds/plate-9.crec" --out "$work/p.svg" || fail "cranio-sim plot failed"
+grep -q "4 breakthrough" "$work/p.svg" || fail "plot has no label legend"
+"$sim" plot "$work/aux.csv" --out "$work/q.svg" 2>/dev/null && fail "plotted a CSV as a recording"
 "$sim" plates --out "$work/x" --count 0 2>/dev/null; rc=$?
 [ $rc -eq 2 ] || fail "cranio-sim accepted --count 0: rc $rc"
 echo "cli tools: all passed"
