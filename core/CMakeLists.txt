@@ -23,6 +23,7 @@ add_library(cranio_core STATIC
   simulation/cutting_force.cc
   simulation/phantom_columns.cc
   simulation/plate_trial.cc
+  simulation/sim_cell.cc
   simulation/sound_synth.cc
   storage/audit_log.cc
   storage/blob_store.cc

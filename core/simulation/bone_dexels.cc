@@ -138,6 +138,12 @@ double BoneDexels::original_thickness_mm(const Eigen::Vector3d& p) const {
   return c && c->bone ? c->z_outer - c->z_inner : 0;
 }
 
+Layer BoneDexels::original_layer_at(const Eigen::Vector3d& p) const {
+  const Column* c = column(p);
+  if (!c) return Layer::kAir;
+  return layer_of(*c, (p - spec_.origin_mm).dot(spec_.c));
+}
+
 Layer BoneDexels::layer_at(const Eigen::Vector3d& p) const {
   int i, j;
   if (!index_of(p, &i, &j)) return Layer::kAir;

@@ -71,6 +71,8 @@ class BoneDexels {
   // Bone left on the line through p (sum of its intervals), and the layer at a point.
   double remaining_mm(const Eigen::Vector3d& p_mm) const;
   Layer layer_at(const Eigen::Vector3d& p_mm) const;
+  // The layer the point was in before any removal (the truth label of a tool tip there).
+  Layer original_layer_at(const Eigen::Vector3d& p_mm) const;
   const Column* column(const Eigen::Vector3d& p_mm) const;
   double original_thickness_mm(const Eigen::Vector3d& p_mm) const;
   // Deepest point reached below the inner surface, over all removals so far (mm, ≥ 0).

@@ -7,6 +7,7 @@ add_executable(unit_tests
   planner_test.cc
   plate_trial_test.cc
   recording_test.cc
+  sim_cell_test.cc
   router_test.cc
   static_files_test.cc
   storage_test.cc

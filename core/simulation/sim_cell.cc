@@ -1,0 +1,151 @@
+#include "simulation/sim_cell.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "planning/cylinder_frame.h"
+#include "robot/inverse_kinematics.h"
+#include "simulation/phantom_columns.h"
+
+namespace cranio::simulation {
+namespace {
+
+// Bone density of the true skull: tables dense, diploë heterogeneous in 3-D.
+class SkullDensity : public DensityField {
+ public:
+  explicit SkullDensity(std::mt19937_64& rng) {
+    std::uniform_real_distribution<double> u(0, 1);
+    mean_ = 0.35 + 0.6 * u(rng);
+    for (auto& w : waves_) {
+      w.k = Eigen::Vector3d(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5).normalized() *
+            (0.8 + 3.0 * u(rng));
+      w.amplitude = 0.15 * u(rng);
+      w.phase = 2 * M_PI * u(rng);
+    }
+  }
+  double at(const Eigen::Vector3d& p, Layer layer) const override {
+    if (layer == Layer::kOuterCortical) return 1.9;
+    if (layer == Layer::kInnerCortical) return 1.8;
+    double rho = mean_;
+    for (const auto& w : waves_) rho *= 1 + w.amplitude * std::sin(w.k.dot(p) + w.phase);
+    return rho;
+  }
+
+ private:
+  struct Wave {
+    Eigen::Vector3d k;
+    double amplitude, phase;
+  };
+  double mean_ = 0.6;
+  std::array<Wave, 4> waves_{};
+};
+
+}  // namespace
+
+SimCell::SimCell(const robot::KinematicChain& chain, const SimCellParams& params,
+                 const robot::JointVector& q0)
+    : chain_(chain),
+      p_(params),
+      skull_(params.skull),
+      T_base_true_(params.T_base_model * params.T_model_true),
+      sensor_(params.cutter, params.noise, 1.0 / (kCycleS / kSubsteps), params.seed * 7919 + 1),
+      synth_(params.sound, params.cutter, params.seed * 104729 + 2, params.background),
+      q_cmd_(q0),
+      q_meas_(q0) {
+  if (q0.size() != chain.dof())
+    throw std::invalid_argument("sim cell: q0 must have one value per joint");
+  if (!(p_.servo_time_constant_s > 0) || !(p_.stiffness_n_per_mm > 0) ||
+      !(p_.compliance_time_constant_s > 0))
+    throw std::invalid_argument("sim cell: time constants and stiffness must be > 0");
+  chain_.set_tool(p_.T_flange_tcp);
+  std::mt19937_64 rng(p_.seed);
+  density_ = std::make_unique<SkullDensity>(rng);
+  // The dexel grid sits on the true skull's window, in the base frame.
+  const Eigen::Vector3d centre = T_base_true_ * p_.window_center_model_mm;
+  const Eigen::Vector3d axis = T_base_true_.linear() * p_.window_axis_model.normalized();
+  const auto frame = planning::make_cylinder_frame(centre, axis, std::nullopt);
+  if (!frame) throw std::invalid_argument("sim cell: window axis is degenerate");
+  DexelGridSpec spec{
+      centre, frame->u, frame->v, frame->n, p_.window_half_width_mm, p_.dexel_spacing_mm};
+  const Eigen::Isometry3d T_true_base = T_base_true_.inverse();
+  bone_ = std::make_unique<BoneDexels>(spec, [&](const Eigen::Vector3d& p_base) {
+    return phantom_column(skull_, T_true_base * p_base, T_true_base.linear() * axis);
+  });
+  last_tip_ = chain_.forward(q_meas_).translation();
+}
+
+void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, double feed_mm_s,
+                    bool spindle_on, CellFeedback* out) {
+  (void)feed_mm_s;  // the chip thickness follows the tip's real speed, not the command
+  if (T_base_target) q_cmd_ = robot::ik_step(chain_, q_cmd_, *T_base_target, kCycleS);
+  const double dt = kCycleS / kSubsteps;
+  const double servo = 1.0 - std::exp(-dt / p_.servo_time_constant_s);
+  const double lag = 1.0 - std::exp(-dt / p_.compliance_time_constant_s);
+  const double r = p_.cutter.radius_mm;
+  double force_sum = 0;
+  uint8_t label = 0;
+  for (int s = 0; s < kSubsteps; ++s) {
+    const double t = time_s_ + s * dt;
+    q_meas_ += servo * (q_cmd_ - q_meas_);
+    const Eigen::Isometry3d T = chain_.forward(q_meas_);
+    const Eigen::Vector3d y = T.linear().col(1);  // tool axis, into the bone
+    // Implicit deflection along the axis (see plate_trial.cc for why).
+    const double along = (T.translation() - last_tip_).dot(y);
+    const double relaxed = (1 - lag) * deflection_;
+    const double beta = lag * force_per_speed_ / (dt * p_.stiffness_n_per_mm);
+    double next = (relaxed + beta * along) / (1 + beta);
+    if (along - next < 0) next = relaxed;
+    const double advance = std::max(0.0, along - next);
+    deflection_ = next;
+    const Eigen::Vector3d tip = T.translation() - deflection_ * y;
+    Engagement e;
+    if (spindle_on) e = bone_->remove_ball(tip - r * y, r, *density_);
+    const Eigen::Vector3d motion = tip - last_tip_;
+    const double speed = std::max(0.05, motion.norm() / dt);
+    const double r_eff = std::min(r, std::sqrt(e.contact_area_mm2 / M_PI));
+    const double f =
+        cutting_force_n(p_.cutter, e.removed_mm3, dt, speed, e.mean_density_g_cm3, r_eff);
+    const double thrust = p_.cutter.thrust_ratio * f;
+    if (advance > 1e-9 && thrust > 0)
+      force_per_speed_ = thrust / (advance / dt);
+    else if (e.removed_mm3 <= 0)
+      force_per_speed_ = 0;
+    // On the tool, in the TCP frame: thrust back along −Y, and resistance against the
+    // sideways motion.
+    Eigen::Vector3d lateral = motion - motion.dot(y) * y;
+    lateral = lateral.norm() > 1e-9 ? lateral.normalized() : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d f_base = -thrust * y - p_.cutter.feed_ratio * f * lateral;
+    const Eigen::Vector3d f_tcp = T.linear().transpose() * f_base;
+    sensor_.sample(f_tcp, t, 1, &out->wrench[static_cast<size_t>(s)]);
+    force_sum += f;
+    if (bone_->dura_exposed()) {
+      if (breakthrough_time_s_ < 0) breakthrough_time_s_ = t;
+      label = 4;
+    } else if (e.removed_mm3 > 1e-9) {
+      label = static_cast<uint8_t>(bone_->original_layer_at(tip));
+      if (label == 0) label = 1;  // cutting at the outer surface itself
+    }
+    last_tip_ = tip;
+  }
+  const uint64_t due =
+      static_cast<uint64_t>(std::llround((cycles_ + 1) * p_.sound.rate_hz * kCycleS));
+  const int n = static_cast<int>(due - audio_written_);
+  if (out->audio) {
+    out->audio->resize(static_cast<size_t>(n));  // no allocation once the caller reserved 512
+    StepAcoustics a;
+    a.force_n = force_sum / kSubsteps;
+    a.remaining_mm = bone_->dura_exposed() ? 1e9 : bone_->remaining_mm(last_tip_);
+    a.spindle_on = spindle_on;
+    synth_.synthesize(a, n, out->audio->data());
+  }
+  audio_written_ = due;
+  ++cycles_;
+  time_s_ += kCycleS;
+  out->time_s = time_s_;
+  out->q = q_meas_;
+  out->T_base_tcp = chain_.forward(q_meas_);
+  out->wrench_count = kSubsteps;
+  out->truth_label = label;
+}
+
+}  // namespace cranio::simulation

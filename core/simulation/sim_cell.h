@@ -1,0 +1,94 @@
+// The simulated work cell: an LBR iiwa 14 with a spindle and a 4 mm ball-end cutter, the
+// patient's true skull (which differs from the planning model by a registration error), an
+// F/T sensor and a microphone. One cycle() is one 10 ms control cycle: a Cartesian target in,
+// joint and TCP feedback plus 10 force and ~441 audio samples out.
+//
+// Models (docs/simulator.md): the joint servo follows the commanded joints with a first-order
+// lag; the commanded joints come from the allocation-free DLS step with velocity limits; the
+// tool deflects along its axis under the thrust (implicit, as in the plate trial), so the tip
+// lags in bone and springs forward as it thins; removal, force and sound run at 1 kHz.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "phantom/phantom_skull.h"
+#include "robot/kinematic_chain.h"
+#include "simulation/bone_dexels.h"
+#include "simulation/cutting_force.h"
+#include "simulation/sound_synth.h"
+
+namespace cranio::simulation {
+
+struct SimCellParams {
+  uint64_t seed = 1;
+  phantom::PhantomParams skull;  // the ground-truth skull, model frame
+  Eigen::Vector3d window_center_model_mm = Eigen::Vector3d::Zero();  // where the dexels go
+  Eigen::Vector3d window_axis_model = Eigen::Vector3d::UnitZ();      // out of the skull
+  double window_half_width_mm = 16;
+  double dexel_spacing_mm = 0.1;
+  Eigen::Isometry3d T_base_model = Eigen::Isometry3d::Identity();  // where the plan thinks it is
+  Eigen::Isometry3d T_model_true =
+      Eigen::Isometry3d::Identity();  // registration error [model ← true]
+  Eigen::Isometry3d T_flange_tcp = Eigen::Isometry3d::Identity();
+  double servo_time_constant_s = 0.02;        // [A]
+  double stiffness_n_per_mm = 25;             // [A]
+  double compliance_time_constant_s = 0.015;  // [A]
+  CutterParams cutter;
+  SensorNoise noise;
+  SoundParams sound;
+  std::vector<float> background;  // room noise at sound.rate_hz
+};
+
+struct CellFeedback {
+  double time_s = 0;
+  robot::JointVector q;
+  Eigen::Isometry3d T_base_tcp;  // measured (from joints; the deflection is not measured)
+  std::array<std::array<double, 6>, 10> wrench;
+  int wrench_count = 0;
+  std::vector<float>* audio = nullptr;  // filled with this cycle's samples (caller-owned)
+  uint8_t truth_label = 0;
+};
+
+class SimCell {
+ public:
+  static constexpr double kCycleS = 0.01;
+  static constexpr int kSubsteps = 10;
+
+  // Throws std::invalid_argument for parameters that make no sense.
+  SimCell(const robot::KinematicChain& chain, const SimCellParams& params,
+          const robot::JointVector& q0);
+
+  // One cycle. `target` absent: hold. `spindle_on` false: no cutting, idle silence.
+  void cycle(const std::optional<Eigen::Isometry3d>& T_base_target, double feed_mm_s,
+             bool spindle_on, CellFeedback* out);
+
+  const BoneDexels& bone() const { return *bone_; }
+  // Ground truth for the report: penetration, exposure, times.
+  double max_penetration_mm() const { return bone_->max_penetration_mm(); }
+  bool dura_exposed() const { return bone_->dura_exposed(); }
+  double breakthrough_time_s() const { return breakthrough_time_s_; }
+  double time_s() const { return time_s_; }
+  const Eigen::Isometry3d& T_base_true() const { return T_base_true_; }
+  const robot::KinematicChain& chain() const { return chain_; }
+
+ private:
+  robot::KinematicChain chain_;
+  SimCellParams p_;
+  phantom::PhantomSkull skull_;
+  Eigen::Isometry3d T_base_true_;
+  std::unique_ptr<BoneDexels> bone_;
+  std::unique_ptr<DensityField> density_;
+  ForceSensor sensor_;
+  SoundSynth synth_;
+  robot::JointVector q_cmd_, q_meas_;
+  double deflection_ = 0, force_per_speed_ = 0, time_s_ = 0, breakthrough_time_s_ = -1;
+  Eigen::Vector3d last_tip_;
+  uint64_t audio_written_ = 0;
+  int cycles_ = 0;
+};
+
+}  // namespace cranio::simulation

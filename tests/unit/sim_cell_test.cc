@@ -1,0 +1,125 @@
+// The simulated cell end to end: robot servo, compliant tool, true skull, sensors.
+#include "simulation/sim_cell.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "planning/planner.h"
+#include "robot/inverse_kinematics.h"
+
+namespace cranio::simulation {
+namespace {
+
+robot::KinematicChain iiwa() {
+  std::ifstream in(CRANIO_SHARED_DATA "/robot/iiwa14.urdf");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return robot::KinematicChain::from_urdf(s.str(), "link_0", "link_ee");
+}
+
+// Tool 150 mm along the flange's z; TCP Y (the tool axis) = flange z.
+Eigen::Isometry3d tool() {
+  return Eigen::Translation3d(0, 0, 150) * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX());
+}
+
+// A tool pointing straight down (Y = −z base) with its tip at p.
+Eigen::Isometry3d down_at(const Eigen::Vector3d& p) {
+  return Eigen::Translation3d(p) * Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX());
+}
+
+struct Cell {
+  explicit Cell(const Eigen::Isometry3d& T_model_true = Eigen::Isometry3d::Identity(),
+                uint64_t seed = 3) {
+    auto chain = iiwa();
+    chain.set_tool(tool());
+    SimCellParams p;
+    p.seed = seed;
+    p.T_base_model = Eigen::Isometry3d(Eigen::Translation3d(550, 0, 150));
+    p.T_model_true = T_model_true;
+    p.T_flange_tcp = tool();
+    p.window_center_model_mm =
+        phantom::PhantomSkull(p.skull).outer_point_mm(Eigen::Vector3d::UnitZ());
+    p.window_axis_model = Eigen::Vector3d::UnitZ();
+    p.window_half_width_mm = 6;
+    vertex_base = p.T_base_model * p.window_center_model_mm;
+    const auto ik =
+        robot::solve_ik(chain, down_at(vertex_base + Eigen::Vector3d(0, 0, 5)),
+                        (robot::JointVector(7) << 0, 0.7, 0, -1.2, 0, 1.2, 0).finished());
+    EXPECT_TRUE(ik.converged) << ik.position_error_mm;
+    cell = std::make_unique<SimCell>(chain, p, ik.q);
+    audio.reserve(512);
+    fb.audio = &audio;
+  }
+  std::unique_ptr<SimCell> cell;
+  Eigen::Vector3d vertex_base;
+  std::vector<float> audio;
+  CellFeedback fb;
+};
+
+TEST(SimCell, HoldingInAirCutsNothingAndReadsNoForce) {
+  Cell c;
+  double fsum = 0;
+  for (int k = 0; k < 50; ++k) {
+    c.cell->cycle(std::nullopt, 0, true, &c.fb);
+    for (int s = 0; s < c.fb.wrench_count; ++s)
+      fsum += std::abs(c.fb.wrench[static_cast<size_t>(s)][1]);
+    EXPECT_EQ(c.fb.truth_label, 0);
+    EXPECT_EQ(c.audio.size(), 441u);
+  }
+  EXPECT_LT(fsum / 500, 0.5);
+  EXPECT_EQ(c.cell->bone().total_removed_mm3(), 0.0);
+}
+
+// Descends straight down at 1 mm/s from 5 mm above the vertex until `stop_mm` below it.
+double descend(Cell& c, double stop_mm, double* breakthrough_depth_mm) {
+  double commanded = 5.0;
+  int last_label = 0;
+  *breakthrough_depth_mm = -1;
+  for (int k = 0; k < 3000 && commanded > -stop_mm; ++k) {
+    commanded -= 0.01;  // 1 mm/s at 100 Hz
+    c.cell->cycle(down_at(c.vertex_base + Eigen::Vector3d(0, 0, commanded)), 1.0, true, &c.fb);
+    EXPECT_GE(static_cast<int>(c.fb.truth_label), last_label == 4 ? 4 : 0);
+    if (c.fb.truth_label == 4 && last_label != 4) *breakthrough_depth_mm = -commanded;
+    last_label = c.fb.truth_label;
+  }
+  return commanded;
+}
+
+TEST(SimCell, CuttingDownThroughTheVaultExposesDuraAtTheTrueThickness) {
+  Cell c;
+  double at = 0;
+  descend(c, 12.0, &at);
+  ASSERT_TRUE(c.cell->dura_exposed());
+  const double thickness =
+      phantom::PhantomSkull(phantom::PhantomParams{}).thickness_mm(Eigen::Vector3d::UnitZ());
+  // The command leads the tip by the servo lag and the deflection: breakthrough comes a
+  // little after the commanded depth passes the thickness.
+  EXPECT_GT(at, thickness - 0.2);
+  EXPECT_LT(at, thickness + 1.5);
+  EXPECT_GT(c.cell->max_penetration_mm(), 0.0);
+}
+
+TEST(SimCell, ARegistrationErrorMovesTheTrueBreakthrough) {
+  Cell exact;
+  Cell shifted(Eigen::Isometry3d(Eigen::Translation3d(0, 0, -1.5)));  // the true skull 1.5 mm lower
+  double a = 0, b = 0;
+  descend(exact, 12.0, &a);
+  descend(shifted, 12.0, &b);
+  EXPECT_NEAR(b - a, 1.5, 0.3);
+}
+
+TEST(SimCell, SameSeedSameSignals) {
+  Cell a(Eigen::Isometry3d::Identity(), 9), b(Eigen::Isometry3d::Identity(), 9);
+  for (int k = 0; k < 300; ++k) {
+    const auto target = down_at(a.vertex_base + Eigen::Vector3d(0, 0, 5.0 - 0.01 * k));
+    a.cell->cycle(target, 1.0, true, &a.fb);
+    b.cell->cycle(target, 1.0, true, &b.fb);
+    ASSERT_EQ(a.fb.wrench, b.fb.wrench);
+    ASSERT_EQ(a.audio, b.audio);
+  }
+}
+
+}  // namespace
+}  // namespace cranio::simulation
