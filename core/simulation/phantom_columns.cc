@@ -2,6 +2,7 @@
 
 #include <functional>
 
+#include <algorithm>
 #include <cmath>
 
 namespace cranio::simulation {
@@ -9,14 +10,14 @@ namespace {
 
 // Largest t in [lo, hi] where f changes from > 0 (above) to <= 0, by a scan then bisection.
 bool last_crossing(const std::function<double(double)>& f, double hi, double lo, double step,
-                   double* t_out) {
+                   double* t_out, int iterations = 40) {
   double t_prev = hi, f_prev = f(hi);
   if (f_prev <= 0) return false;  // not outside at the top of the search
   for (double t = hi - step; t >= lo; t -= step) {
     const double ft = f(t);
     if (ft <= 0) {
       double a = t, b = t_prev;  // f(a) <= 0 < f(b)
-      for (int k = 0; k < 60; ++k) {
+      for (int k = 0; k < iterations; ++k) {
         const double m = 0.5 * (a + b);
         (f(m) <= 0 ? a : b) = m;
       }
@@ -38,14 +39,20 @@ Column phantom_column(const phantom::PhantomSkull& skull, const Eigen::Vector3d&
     const Eigen::Vector3d x = p + t * c;
     return x.norm() - skull.outer_radius_mm(x);
   };
+  // The line passes through p, which lies near the outer surface: look close first (a window
+  // of ±16 mm on a skull of radius 70 mm sags by under 2 mm), then everywhere.
   double t_outer = 0;
-  if (!last_crossing(outside_outer, search_mm, -search_mm, 0.5, &t_outer)) return col;
+  if (!last_crossing(outside_outer, 5.0, -5.0, 0.25, &t_outer) &&
+      !last_crossing(outside_outer, search_mm, -search_mm, 0.5, &t_outer))
+    return col;
   auto outside_inner = [&](double t) {
     const Eigen::Vector3d x = p + t * c;
     return x.norm() - (skull.outer_radius_mm(x) - skull.thickness_mm(x));
   };
+  // Bone is at least thickness_min_mm thick: start the inner search just above that.
   double t_inner = 0;
-  if (!last_crossing(outside_inner, t_outer, -search_mm, 0.25, &t_inner)) return col;
+  const double skip = std::max(0.0, skull.params().thickness_min_mm - 0.5);
+  if (!last_crossing(outside_inner, t_outer - skip, -search_mm, 0.25, &t_inner)) return col;
   const auto layers = skull.layers(p + t_outer * c);
   col.z_outer = static_cast<float>(t_outer);
   col.z_inner = static_cast<float>(t_inner);

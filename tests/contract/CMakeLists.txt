@@ -23,13 +23,13 @@ set(CRANIO_FIXTURES ${CRANIO_FIXTURES} PARENT_SCOPE)
 # Not a shared object at all.
 file(WRITE ${FIXTURE_DIR}/not_elf.so "this is not an ELF file\n")
 
-add_executable(contract_tests host_refusals_test.cc plugin_contract_test.cc)
+add_executable(contract_tests host_refusals_test.cc plugin_contract_test.cc sim_plugin_test.cc)
 target_link_libraries(contract_tests PRIVATE cranio_server GTest::gtest_main)
 target_compile_options(contract_tests PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(contract_tests PRIVATE
   CRANIO_FIXTURE_DIR="${FIXTURE_DIR}"
   CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
-add_dependencies(contract_tests ${CRANIO_FIXTURES})
+add_dependencies(contract_tests hardware_sim planner_spiral ${CRANIO_FIXTURES})
 gtest_discover_tests(contract_tests DISCOVERY_TIMEOUT 30)
 
 # A plugin built out of tree against the installed package: proves find_package(Cranio).
