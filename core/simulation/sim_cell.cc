@@ -74,6 +74,18 @@ SimCell::SimCell(const robot::KinematicChain& chain, const SimCellParams& params
   last_tip_ = chain_.forward(q_meas_).translation();
 }
 
+std::vector<double> SimCell::residual_along_circle(double radius_mm, int samples) const {
+  const auto& g = bone_->spec();
+  std::vector<double> out;
+  out.reserve(static_cast<size_t>(samples));
+  for (int j = 0; j < samples; ++j) {
+    const double phi = 2 * M_PI * j / samples;
+    out.push_back(
+        bone_->remaining_mm(g.origin_mm + radius_mm * (std::cos(phi) * g.a + std::sin(phi) * g.b)));
+  }
+  return out;
+}
+
 void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, double feed_mm_s,
                     bool spindle_on, CellFeedback* out) {
   (void)feed_mm_s;  // the chip thickness follows the tip's real speed, not the command

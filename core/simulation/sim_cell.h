@@ -75,6 +75,10 @@ class SimCell {
   const Eigen::Isometry3d& T_base_true() const { return T_base_true_; }
   const robot::KinematicChain& chain() const { return chain_; }
 
+  // Surgical truth along the window's contour: bone left on the dexel lines at `radius_mm`
+  // from the window centre, at `samples` angles (residual-bone map, mm).
+  std::vector<double> residual_along_circle(double radius_mm, int samples) const;
+
  private:
   robot::KinematicChain chain_;
   SimCellParams p_;

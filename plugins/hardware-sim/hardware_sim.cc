@@ -90,6 +90,9 @@ class SimHardware {
     p.window_half_width_mm = window.value("half_width_mm", 14.0);
     if (!(p.window_half_width_mm >= 3 && p.window_half_width_mm <= 40))
       throw std::invalid_argument("'window.half_width_mm' must be in [3, 40]");
+    contour_radius_mm_ = window.value("radius_mm", std::min(10.0, p.window_half_width_mm - 1));
+    if (!(contour_radius_mm_ > 0 && contour_radius_mm_ < p.window_half_width_mm))
+      throw std::invalid_argument("'window.radius_mm' must be in (0, half_width_mm)");
     p.stiffness_n_per_mm = c.value("stiffness_n_per_mm", 25.0);
     p.cutter.spindle_rpm = c.value("spindle_rpm", 40000.0);
     if (c.contains("background_wav") && !c["background_wav"].get<std::string>().empty())
@@ -176,7 +179,20 @@ class SimHardware {
 
   std::string truth() const {
     if (!cell_) throw Error(CRANIO_ERROR_NOT_READY, "sim: nothing simulated yet (start() first)");
-    return json{{"simulated", true},
+    // Residual bone under the groove along the planned contour, every 5°; the flap is free
+    // when it is at most 0.5 mm all the way round (breakable with forceps).
+    const auto residual = cell_->residual_along_circle(contour_radius_mm_, 72);
+    double mean = 0, worst = 0;
+    for (double r : residual) {
+      mean += r / static_cast<double>(residual.size());
+      worst = std::max(worst, r);
+    }
+    return json{{"residual_mm", residual},
+                {"residual_mean_mm", mean},
+                {"residual_max_mm", worst},
+                {"contour_radius_mm", contour_radius_mm_},
+                {"flap_free", worst <= 0.5},
+                {"simulated", true},
                 {"time_s", cell_->time_s()},
                 {"dura_exposed", cell_->dura_exposed()},
                 {"breakthrough_time_s", cell_->breakthrough_time_s()},
@@ -196,6 +212,7 @@ class SimHardware {
   sim::CellFeedback feedback_;
   uint64_t sequence_ = 0;
   int last_label_ = 0;
+  double contour_radius_mm_ = 10;
   std::atomic<bool> stopped_{false};
 };
 

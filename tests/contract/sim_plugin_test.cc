@@ -44,7 +44,8 @@ class SimPlugin : public ::testing::Test {
 };
 
 TEST_F(SimPlugin, CutsThroughTheVertexAndReportsTruth) {
-  PluginInstance sim(host_->loaded()[0], R"({"seed": 4, "window": {"half_width_mm": 5}})");
+  PluginInstance sim(host_->loaded()[0],
+                     R"({"seed": 4, "window": {"half_width_mm": 5, "radius_mm": 4}})");
   const auto* api = sim.hardware();
   CranioError err{};
   EXPECT_EQ(api->cycle(sim.get(), nullptr, &fb_, &err), CRANIO_ERROR_NOT_READY);
@@ -71,6 +72,10 @@ TEST_F(SimPlugin, CutsThroughTheVertexAndReportsTruth) {
   EXPECT_EQ(j["dura_exposed"], true) << j.dump();
   EXPECT_GT(j["max_penetration_mm"].get<double>(), 0.5);
   EXPECT_EQ(j["dural_injury"], true) << "11 mm down on a 7 mm skull is an injury";
+  // A plunge at the centre leaves the contour (radius 4 mm here) untouched: no free flap.
+  ASSERT_EQ(j["residual_mm"].size(), 72u);
+  EXPECT_EQ(j["flap_free"], false);
+  EXPECT_GT(j["residual_mean_mm"].get<double>(), 4.0);
   EXPECT_EQ(api->safe_stop(sim.get(), &err), CRANIO_OK);
   const Eigen::Vector3d held(fb_.T_base_tcp.position_mm[0], fb_.T_base_tcp.position_mm[1],
                              fb_.T_base_tcp.position_mm[2]);

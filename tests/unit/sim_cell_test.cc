@@ -110,6 +110,36 @@ TEST(SimCell, ARegistrationErrorMovesTheTrueBreakthrough) {
   EXPECT_NEAR(b - a, 1.5, 0.3);
 }
 
+TEST(SimCell, AHelixDownTheContourFreesTheFlap) {
+  Cell c;
+  const double r = 4.0, pitch_mm = 1.0, feed_mm_s = 8.0;
+  const double turn_mm = 2 * M_PI * r;
+  double depth = -1.0, phi = 0;  // start 1 mm above the vertex
+  auto residual_max = [&] {
+    double worst = 0;
+    for (double v : c.cell->residual_along_circle(r, 72)) worst = std::max(worst, v);
+    return worst;
+  };
+  EXPECT_GT(residual_max(), 4.0);
+  // Reach the start, then descend along the helix to 1 mm past the thickest bone (9 mm).
+  for (int k = 0; k < 200; ++k)
+    c.cell->cycle(down_at(c.vertex_base + Eigen::Vector3d(r, 0, -depth)), 0, true, &c.fb);
+  while (depth < 9.0 + 2.0) {
+    phi += feed_mm_s * 0.01 / r;
+    depth += pitch_mm * feed_mm_s * 0.01 / turn_mm;
+    const Eigen::Vector3d p(r * std::cos(phi), r * std::sin(phi), -depth);
+    c.cell->cycle(down_at(c.vertex_base + p), feed_mm_s, true, &c.fb);
+  }
+  for (int k = 0; k < 100; ++k) {  // one last turn at the bottom
+    phi += feed_mm_s * 0.01 / r;
+    c.cell->cycle(
+        down_at(c.vertex_base + Eigen::Vector3d(r * std::cos(phi), r * std::sin(phi), -depth)),
+        feed_mm_s, true, &c.fb);
+  }
+  EXPECT_TRUE(c.cell->dura_exposed());
+  EXPECT_LE(residual_max(), 0.5) << "the groove should be through all the way round";
+}
+
 TEST(SimCell, SameSeedSameSignals) {
   Cell a(Eigen::Isometry3d::Identity(), 9), b(Eigen::Isometry3d::Identity(), 9);
   for (int k = 0; k < 300; ++k) {
