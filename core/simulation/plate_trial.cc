@@ -6,6 +6,7 @@
 #include <random>
 
 #include "simulation/bone_dexels.h"
+#include "simulation/compliance.h"
 
 namespace cranio::simulation {
 namespace {
@@ -91,13 +92,9 @@ recording::Recording simulate_plate_trial(const PlateTrialParams& p, PlateTruth*
   const Eigen::Quaterniond q_tcp(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX()));
   PlateTruth truth;
   truth.thickness_mm = t_outer + t_diploe + t_inner;
-  double commanded = z_start, force_axial = 0, last_density = 0, stopped_at = -1, deflection = 0;
+  double commanded = z_start, last_density = 0, stopped_at = -1;
   double tip = z_start;
-  // The deflection follows F/k with a first-order lag (arm + spindle mount). Force is stiff in
-  // the tip's advance (F ≈ c·v, c ≈ 10 N per mm/s), so the step is solved implicitly for the
-  // deflection with c from the previous step; an explicit step chatters in and out of bone.
-  const double lag = 1.0 - std::exp(-dt / p.compliance_time_constant_s);
-  double force_per_speed = 0;  // c, N/(mm/s)
+  AxialCompliance compliance(p.stiffness_n_per_mm, p.compliance_time_constant_s, dt);
   double deepest_tip = z_start, cycle_force = 0;
   bool cycle_burst = false;
   uint64_t audio_written = 0;
@@ -108,12 +105,8 @@ recording::Recording simulate_plate_trial(const PlateTrialParams& p, PlateTruth*
       commanded = std::max(z_end, commanded - feed * dt);
     else if (stopped_at < 0)
       stopped_at = t;
-    const double relaxed = (1 - lag) * deflection;
-    const double beta = lag * force_per_speed / (dt * p.stiffness_n_per_mm);
-    double next = (relaxed + beta * (tip - commanded)) / (1 + beta);
-    if (tip - commanded - next < 0) next = relaxed;  // not advancing: not cutting
-    const double advance_mm = std::max(0.0, tip - (commanded + next));
-    deflection = next;
+    const double advance_mm = compliance.step(tip - commanded);  // z up, the tool goes down
+    const double deflection = compliance.deflection_mm();
     tip = commanded + deflection;
     deepest_tip = std::min(deepest_tip, tip);
     const bool was_exposed = bone.dura_exposed();
@@ -125,11 +118,8 @@ recording::Recording simulate_plate_trial(const PlateTrialParams& p, PlateTruth*
     const double tip_speed_mm_s = std::max(0.05, advance_mm / dt);
     const double f =
         cutting_force_n(cutter, e.removed_mm3, dt, tip_speed_mm_s, e.mean_density_g_cm3, r_eff);
-    force_axial = cutter.thrust_ratio * f;
-    if (advance_mm > 1e-9 && force_axial > 0)
-      force_per_speed = force_axial / (advance_mm / dt);
-    else if (e.removed_mm3 <= 0)
-      force_per_speed = 0;
+    const double force_axial = cutter.thrust_ratio * f;
+    compliance.observe(force_axial, advance_mm, e.removed_mm3 > 0);
     // On the tool: thrust back along −Y, and a small side force from uneven engagement.
     const Eigen::Vector3d f_tcp(0.2 * cutter.feed_ratio * f, -force_axial,
                                 0.1 * cutter.feed_ratio * f);

@@ -50,6 +50,8 @@ SimCell::SimCell(const robot::KinematicChain& chain, const SimCellParams& params
       T_base_true_(params.T_base_model * params.T_model_true),
       sensor_(params.cutter, params.noise, 1.0 / (kCycleS / kSubsteps), params.seed * 7919 + 1),
       synth_(params.sound, params.cutter, params.seed * 104729 + 2, params.background),
+      compliance_(params.stiffness_n_per_mm, params.compliance_time_constant_s,
+                  kCycleS / kSubsteps),
       q_cmd_(q0),
       q_meas_(q0) {
   if (q0.size() != chain.dof())
@@ -92,7 +94,6 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, doubl
   if (T_base_target) q_cmd_ = robot::ik_step(chain_, q_cmd_, *T_base_target, kCycleS);
   const double dt = kCycleS / kSubsteps;
   const double servo = 1.0 - std::exp(-dt / p_.servo_time_constant_s);
-  const double lag = 1.0 - std::exp(-dt / p_.compliance_time_constant_s);
   const double r = p_.cutter.radius_mm;
   double force_sum = 0;
   uint8_t label = 0;
@@ -101,15 +102,8 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, doubl
     q_meas_ += servo * (q_cmd_ - q_meas_);
     const Eigen::Isometry3d T = chain_.forward(q_meas_);
     const Eigen::Vector3d y = T.linear().col(1);  // tool axis, into the bone
-    // Implicit deflection along the axis (see plate_trial.cc for why).
-    const double along = (T.translation() - last_tip_).dot(y);
-    const double relaxed = (1 - lag) * deflection_;
-    const double beta = lag * force_per_speed_ / (dt * p_.stiffness_n_per_mm);
-    double next = (relaxed + beta * along) / (1 + beta);
-    if (along - next < 0) next = relaxed;
-    const double advance = std::max(0.0, along - next);
-    deflection_ = next;
-    const Eigen::Vector3d tip = T.translation() - deflection_ * y;
+    const double advance = compliance_.step((T.translation() - last_tip_).dot(y));
+    const Eigen::Vector3d tip = T.translation() - compliance_.deflection_mm() * y;
     Engagement e;
     if (spindle_on) e = bone_->remove_ball(tip - r * y, r, *density_);
     const Eigen::Vector3d motion = tip - last_tip_;
@@ -118,10 +112,7 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, doubl
     const double f =
         cutting_force_n(p_.cutter, e.removed_mm3, dt, speed, e.mean_density_g_cm3, r_eff);
     const double thrust = p_.cutter.thrust_ratio * f;
-    if (advance > 1e-9 && thrust > 0)
-      force_per_speed_ = thrust / (advance / dt);
-    else if (e.removed_mm3 <= 0)
-      force_per_speed_ = 0;
+    compliance_.observe(thrust, advance, e.removed_mm3 > 0);
     // On the tool, in the TCP frame: thrust back along −Y, and resistance against the
     // sideways motion.
     Eigen::Vector3d lateral = motion - motion.dot(y) * y;

@@ -18,6 +18,7 @@
 #include "phantom/phantom_skull.h"
 #include "robot/kinematic_chain.h"
 #include "simulation/bone_dexels.h"
+#include "simulation/compliance.h"
 #include "simulation/cutting_force.h"
 #include "simulation/sound_synth.h"
 
@@ -88,8 +89,9 @@ class SimCell {
   std::unique_ptr<DensityField> density_;
   ForceSensor sensor_;
   SoundSynth synth_;
+  AxialCompliance compliance_;
   robot::JointVector q_cmd_, q_meas_;
-  double deflection_ = 0, force_per_speed_ = 0, time_s_ = 0, breakthrough_time_s_ = -1;
+  double time_s_ = 0, breakthrough_time_s_ = -1;
   Eigen::Vector3d last_tip_;
   uint64_t audio_written_ = 0;
   int cycles_ = 0;
