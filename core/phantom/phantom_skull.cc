@@ -48,6 +48,11 @@ PhantomSkull::PhantomSkull(PhantomParams params) : params_(std::move(params)) {
   std::uniform_real_distribution<double> amp(-1.0, 1.0);
   for (const auto& c : random_directions(rng, kBumps)) shape_bumps_.push_back({c, amp(rng)});
   for (const auto& c : random_directions(rng, kBumps)) thickness_bumps_.push_back({c, amp(rng)});
+  require(std::abs(p.thickness_bias_mm) < 5 && p.extra_noise_mm >= 0 && p.extra_noise_mm < 5,
+          "thickness_bias_mm must be in (-5, 5) and extra_noise_mm in [0, 5)");
+  std::mt19937_64 extra_rng(p.extra_noise_seed);
+  for (const auto& c : random_directions(extra_rng, kBumps))
+    extra_bumps_.push_back({c, amp(extra_rng)});
 }
 
 double PhantomSkull::field(const std::vector<Bump>& bumps, const Eigen::Vector3d& d) const {
@@ -77,7 +82,10 @@ double PhantomSkull::thickness_mm(const Eigen::Vector3d& direction) const {
                            temporal * params_.temporal_mm + parietal * params_.parietal_mm) /
                           w;
   const double t = regional + params_.thickness_noise_mm * field(thickness_bumps_, d);
-  return std::clamp(t, params_.thickness_min_mm, params_.thickness_max_mm);
+  const double planned = std::clamp(t, params_.thickness_min_mm, params_.thickness_max_mm);
+  // The perturbations act after the clamp: the truth may differ from any plausible plan.
+  return std::max(
+      1.0, planned + params_.thickness_bias_mm + params_.extra_noise_mm * field(extra_bumps_, d));
 }
 
 Layers PhantomSkull::layers(const Eigen::Vector3d& direction) const {

@@ -30,8 +30,13 @@ struct PhantomParams {
   double thickness_min_mm = 4.0, thickness_max_mm = 14.0;
   double outer_table_mm = 2.4, inner_table_mm = 1.7;
   double min_diploe_mm = 0.6;  // tables shrink proportionally where the bone is thin
-  int rings = 120;             // latitude bands of the mesh
-  int segments = 240;          // longitude segments of the mesh
+  // Perturbations that make a CT plan wrong (the simulator's truth uses them; 0 = none):
+  // a thickness bias, and extra smooth thickness noise from its own seed.
+  double thickness_bias_mm = 0.0;
+  double extra_noise_mm = 0.0;
+  uint64_t extra_noise_seed = 0;
+  int rings = 120;     // latitude bands of the mesh
+  int segments = 240;  // longitude segments of the mesh
 };
 
 // Layer thicknesses at one place, outer to inner, summing to total_mm.
@@ -67,6 +72,7 @@ class PhantomSkull {
   PhantomParams params_;
   std::vector<Bump> shape_bumps_;
   std::vector<Bump> thickness_bumps_;
+  std::vector<Bump> extra_bumps_;
 };
 
 }  // namespace cranio::phantom

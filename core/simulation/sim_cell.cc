@@ -88,6 +88,14 @@ std::vector<double> SimCell::residual_along_circle(double radius_mm, int samples
   return out;
 }
 
+Eigen::Vector3d SimCell::skull_shift_at(double t_s) const {
+  if (p_.skull_shift_at_s < 0 || t_s < p_.skull_shift_at_s) return Eigen::Vector3d::Zero();
+  const double w = p_.skull_shift_ramp_s > 0
+                       ? std::min(1.0, (t_s - p_.skull_shift_at_s) / p_.skull_shift_ramp_s)
+                       : 1.0;
+  return w * p_.skull_shift_mm;
+}
+
 void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, double feed_mm_s,
                     bool spindle_on, CellFeedback* out) {
   (void)feed_mm_s;  // the chip thickness follows the tip's real speed, not the command
@@ -97,6 +105,7 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, doubl
   const double r = p_.cutter.radius_mm;
   double force_sum = 0;
   uint8_t label = 0;
+  const Eigen::Vector3d cycle_start_tip = last_tip_;
   for (int s = 0; s < kSubsteps; ++s) {
     const double t = time_s_ + s * dt;
     q_meas_ += servo * (q_cmd_ - q_meas_);
@@ -105,7 +114,9 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, doubl
     const double advance = compliance_.step((T.translation() - last_tip_).dot(y));
     const Eigen::Vector3d tip = T.translation() - compliance_.deflection_mm() * y;
     Engagement e;
-    if (spindle_on) e = bone_->remove_ball(tip - r * y, r, *density_);
+    // The skull may have moved: cut where the tool is relative to the bone.
+    const Eigen::Vector3d tip_in_skull = tip - skull_shift_at(t);
+    if (spindle_on) e = bone_->remove_ball(tip_in_skull - r * y, r, *density_);
     const Eigen::Vector3d motion = tip - last_tip_;
     const double speed = std::max(0.05, motion.norm() / dt);
     const double r_eff = std::min(r, std::sqrt(e.contact_area_mm2 / M_PI));
@@ -122,14 +133,21 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, doubl
     sensor_.sample(f_tcp, t, 1, &out->wrench[static_cast<size_t>(s)]);
     force_sum += f;
     if (bone_->dura_exposed()) {
-      if (breakthrough_time_s_ < 0) breakthrough_time_s_ = t;
+      if (breakthrough_time_s_ < 0) {
+        breakthrough_time_s_ = t;
+        overshoot_open_ = true;
+      }
+      if (overshoot_open_) overshoot_mm_ = std::max(overshoot_mm_, e.max_penetration_mm);
       label = 4;
     } else if (e.removed_mm3 > 1e-9) {
-      label = static_cast<uint8_t>(bone_->original_layer_at(tip));
+      label = static_cast<uint8_t>(bone_->original_layer_at(tip_in_skull));
       if (label == 0) label = 1;  // cutting at the outer surface itself
     }
     last_tip_ = tip;
   }
+  // Descent along the window axis this cycle; the overshoot window closes when it stops.
+  const double descended = (cycle_start_tip - last_tip_).dot(bone_->spec().c);
+  if (overshoot_open_ && descended <= 1e-6) overshoot_open_ = false;
   const uint64_t due =
       static_cast<uint64_t>(std::llround((cycles_ + 1) * p_.sound.rate_hz * kCycleS));
   const int n = static_cast<int>(due - audio_written_);

@@ -35,6 +35,10 @@ struct SimCellParams {
   Eigen::Isometry3d T_model_true =
       Eigen::Isometry3d::Identity();  // registration error [model ← true]
   Eigen::Isometry3d T_flange_tcp = Eigen::Isometry3d::Identity();
+  // Skull shift during milling (base frame), ramped in over ramp_s from at_s; at_s < 0: none.
+  Eigen::Vector3d skull_shift_mm = Eigen::Vector3d::Zero();
+  double skull_shift_at_s = -1;
+  double skull_shift_ramp_s = 0.5;
   double servo_time_constant_s = 0.02;        // [A]
   double stiffness_n_per_mm = 25;             // [A]
   double compliance_time_constant_s = 0.015;  // [A]
@@ -72,6 +76,10 @@ class SimCell {
   double max_penetration_mm() const { return bone_->max_penetration_mm(); }
   bool dura_exposed() const { return bone_->dura_exposed(); }
   double breakthrough_time_s() const { return breakthrough_time_s_; }
+  // DESIGN's overshoot: deepest point beyond the inner surface from true breakthrough until
+  // the tool first stops descending (along the window axis) for a cycle.
+  double overshoot_mm() const { return overshoot_mm_; }
+  Eigen::Vector3d skull_shift_at(double t_s) const;
   double time_s() const { return time_s_; }
   const Eigen::Isometry3d& T_base_true() const { return T_base_true_; }
   const robot::KinematicChain& chain() const { return chain_; }
@@ -91,7 +99,8 @@ class SimCell {
   SoundSynth synth_;
   AxialCompliance compliance_;
   robot::JointVector q_cmd_, q_meas_;
-  double time_s_ = 0, breakthrough_time_s_ = -1;
+  double time_s_ = 0, breakthrough_time_s_ = -1, overshoot_mm_ = 0;
+  bool overshoot_open_ = false;
   Eigen::Vector3d last_tip_;
   uint64_t audio_written_ = 0;
   int cycles_ = 0;

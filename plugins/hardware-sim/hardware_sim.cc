@@ -83,6 +83,17 @@ class SimHardware {
         Eigen::Translation3d(0, 0, tool_mm) * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX());
     p.T_base_model = pose(c, "base_to_model", {550, 0, 150});
     p.T_model_true = pose(c, "registration_error", Eigen::Vector3d::Zero());
+    // The true skull differs from the planning model by a thickness bias and noise.
+    const json truth = c.value("truth", json::object());
+    if (!truth.is_object()) throw std::invalid_argument("'truth' must be an object");
+    p.skull.thickness_bias_mm = truth.value("thickness_bias_mm", 0.0);
+    p.skull.extra_noise_mm = truth.value("thickness_noise_mm", 0.0);
+    p.skull.extra_noise_seed = truth.value("noise_seed", p.seed);
+    const json shift = c.value("skull_shift", json::object());
+    if (!shift.is_object()) throw std::invalid_argument("'skull_shift' must be an object");
+    p.skull_shift_mm = vec3(shift, "translation_mm", Eigen::Vector3d::Zero());
+    p.skull_shift_at_s = shift.value("at_s", -1.0);
+    p.skull_shift_ramp_s = shift.value("ramp_s", 0.5);
     const json window = c.value("window", json::object());
     const cranio::phantom::PhantomSkull skull(p.skull);
     p.window_axis_model = vec3(window, "axis", Eigen::Vector3d::UnitZ()).normalized();
@@ -197,6 +208,7 @@ class SimHardware {
                 {"dura_exposed", cell_->dura_exposed()},
                 {"breakthrough_time_s", cell_->breakthrough_time_s()},
                 {"max_penetration_mm", cell_->max_penetration_mm()},
+                {"overshoot_mm", cell_->overshoot_mm()},
                 {"dural_injury", cell_->max_penetration_mm() > 0.5},
                 {"removed_mm3", cell_->bone().total_removed_mm3()},
                 {"label", last_label_}}

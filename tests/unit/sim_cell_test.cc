@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "planning/planner.h"
@@ -31,7 +32,7 @@ Eigen::Isometry3d down_at(const Eigen::Vector3d& p) {
 
 struct Cell {
   explicit Cell(const Eigen::Isometry3d& T_model_true = Eigen::Isometry3d::Identity(),
-                uint64_t seed = 3) {
+                uint64_t seed = 3, const std::function<void(SimCellParams&)>& tweak = {}) {
     auto chain = iiwa();
     chain.set_tool(tool());
     SimCellParams p;
@@ -44,6 +45,7 @@ struct Cell {
     p.window_axis_model = Eigen::Vector3d::UnitZ();
     p.window_half_width_mm = 6;
     vertex_base = p.T_base_model * p.window_center_model_mm;
+    if (tweak) tweak(p);
     const auto ik =
         robot::solve_ik(chain, down_at(vertex_base + Eigen::Vector3d(0, 0, 5)),
                         (robot::JointVector(7) << 0, 0.7, 0, -1.2, 0, 1.2, 0).finished());
@@ -138,6 +140,41 @@ TEST(SimCell, AHelixDownTheContourFreesTheFlap) {
   }
   EXPECT_TRUE(c.cell->dura_exposed());
   EXPECT_LE(residual_max(), 0.5) << "the groove should be through all the way round";
+}
+
+TEST(SimCell, ThickerTrueBoneAndASkullShiftMoveBreakthroughByTheirSize) {
+  Cell exact;
+  Cell thicker(Eigen::Isometry3d::Identity(), 3,
+               [](SimCellParams& p) { p.skull.thickness_bias_mm = 1.0; });
+  // The skull drops 1 mm along −z at t = 5 s, before the tool reaches bone.
+  Cell shifted(Eigen::Isometry3d::Identity(), 3, [](SimCellParams& p) {
+    p.skull_shift_mm = Eigen::Vector3d(0, 0, -1.0);
+    p.skull_shift_at_s = 5.0;
+  });
+  double a = 0, b = 0, c = 0;
+  descend(exact, 13.0, &a);
+  descend(thicker, 13.0, &b);
+  descend(shifted, 13.0, &c);
+  EXPECT_NEAR(b - a, 1.0, 0.3);
+  EXPECT_NEAR(c - a, 1.0, 0.3);
+}
+
+TEST(SimCell, OvershootIsMeasuredUntilTheToolStopsDescending) {
+  Cell c;
+  double commanded = 5.0, at = -1;
+  // Descend until breakthrough, then 0.3 mm more, then hold.
+  for (int k = 0; k < 3000; ++k) {
+    if (at < 0 || commanded > -(at + 0.3)) commanded -= 0.01;
+    c.cell->cycle(down_at(c.vertex_base + Eigen::Vector3d(0, 0, commanded)), 1.0, true, &c.fb);
+    if (c.fb.truth_label == 4 && at < 0) at = -commanded;
+    if (at > 0 && k > 0 && commanded <= -(at + 0.3) &&
+        c.cell->time_s() > 1.0 + c.cell->breakthrough_time_s())
+      break;
+  }
+  ASSERT_GT(at, 0);
+  EXPECT_GT(c.cell->overshoot_mm(), 0.05);
+  EXPECT_LT(c.cell->overshoot_mm(), 1.5);
+  EXPECT_LE(c.cell->overshoot_mm(), c.cell->max_penetration_mm() + 1e-12);
 }
 
 TEST(SimCell, SameSeedSameSignals) {
