@@ -96,9 +96,8 @@ Eigen::Vector3d SimCell::skull_shift_at(double t_s) const {
   return w * p_.skull_shift_mm;
 }
 
-void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, double feed_mm_s,
-                    bool spindle_on, CellFeedback* out) {
-  (void)feed_mm_s;  // the chip thickness follows the tip's real speed, not the command
+void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool spindle_on,
+                    CellFeedback* out) {
   if (T_base_target) q_cmd_ = robot::ik_step(chain_, q_cmd_, *T_base_target, kCycleS);
   const double dt = kCycleS / kSubsteps;
   const double servo = 1.0 - std::exp(-dt / p_.servo_time_constant_s);

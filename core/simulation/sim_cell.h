@@ -67,9 +67,11 @@ class SimCell {
   SimCell(const robot::KinematicChain& chain, const SimCellParams& params,
           const robot::JointVector& q0);
 
-  // One cycle. `target` absent: hold. `spindle_on` false: no cutting, idle silence.
-  void cycle(const std::optional<Eigen::Isometry3d>& T_base_target, double feed_mm_s,
-             bool spindle_on, CellFeedback* out);
+  // One cycle. `target` absent: hold. `spindle_on` false: no cutting, idle silence. There is
+  // no feed argument: the motion comes from the targets, and the chip thickness from the
+  // tip's real speed.
+  void cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool spindle_on,
+             CellFeedback* out);
 
   const BoneDexels& bone() const { return *bone_; }
   // Ground truth for the report: penetration, exposure, times.

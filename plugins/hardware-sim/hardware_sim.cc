@@ -147,7 +147,6 @@ class SimHardware {
       return CRANIO_ERROR_BUFFER_TOO_SMALL;
     }
     std::optional<Eigen::Isometry3d> target;
-    double feed = 0;
     bool spindle = false;
     if (cmd && cmd->active && !stopped_) {
       const auto& pq = cmd->T_base_tcp;
@@ -158,10 +157,9 @@ class SimHardware {
                        .toRotationMatrix();
       T.translation() = Eigen::Vector3d(pq.position_mm[0], pq.position_mm[1], pq.position_mm[2]);
       target = T;
-      feed = cmd->feed_mm_s;
     }
     spindle = cmd && cmd->spindle_rpm > 0 && !stopped_;
-    cell_->cycle(target, feed, spindle, &feedback_);
+    cell_->cycle(target, spindle, &feedback_);
     fb->healthy = 1;
     fb->time_s = feedback_.time_s;
     fb->sequence = ++sequence_;

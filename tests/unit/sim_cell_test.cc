@@ -64,7 +64,7 @@ TEST(SimCell, HoldingInAirCutsNothingAndReadsNoForce) {
   Cell c;
   double fsum = 0;
   for (int k = 0; k < 50; ++k) {
-    c.cell->cycle(std::nullopt, 0, true, &c.fb);
+    c.cell->cycle(std::nullopt, true, &c.fb);
     for (int s = 0; s < c.fb.wrench_count; ++s)
       fsum += std::abs(c.fb.wrench[static_cast<size_t>(s)][1]);
     EXPECT_EQ(c.fb.truth_label, 0);
@@ -81,7 +81,7 @@ double descend(Cell& c, double stop_mm, double* breakthrough_depth_mm) {
   *breakthrough_depth_mm = -1;
   for (int k = 0; k < 3000 && commanded > -stop_mm; ++k) {
     commanded -= 0.01;  // 1 mm/s at 100 Hz
-    c.cell->cycle(down_at(c.vertex_base + Eigen::Vector3d(0, 0, commanded)), 1.0, true, &c.fb);
+    c.cell->cycle(down_at(c.vertex_base + Eigen::Vector3d(0, 0, commanded)), true, &c.fb);
     EXPECT_GE(static_cast<int>(c.fb.truth_label), last_label == 4 ? 4 : 0);
     if (c.fb.truth_label == 4 && last_label != 4) *breakthrough_depth_mm = -commanded;
     last_label = c.fb.truth_label;
@@ -125,18 +125,18 @@ TEST(SimCell, AHelixDownTheContourFreesTheFlap) {
   EXPECT_GT(residual_max(), 4.0);
   // Reach the start, then descend along the helix to 1 mm past the thickest bone (9 mm).
   for (int k = 0; k < 200; ++k)
-    c.cell->cycle(down_at(c.vertex_base + Eigen::Vector3d(r, 0, -depth)), 0, true, &c.fb);
+    c.cell->cycle(down_at(c.vertex_base + Eigen::Vector3d(r, 0, -depth)), true, &c.fb);
   while (depth < 9.0 + 2.0) {
     phi += feed_mm_s * 0.01 / r;
     depth += pitch_mm * feed_mm_s * 0.01 / turn_mm;
     const Eigen::Vector3d p(r * std::cos(phi), r * std::sin(phi), -depth);
-    c.cell->cycle(down_at(c.vertex_base + p), feed_mm_s, true, &c.fb);
+    c.cell->cycle(down_at(c.vertex_base + p), true, &c.fb);
   }
   for (int k = 0; k < 100; ++k) {  // one last turn at the bottom
     phi += feed_mm_s * 0.01 / r;
     c.cell->cycle(
         down_at(c.vertex_base + Eigen::Vector3d(r * std::cos(phi), r * std::sin(phi), -depth)),
-        feed_mm_s, true, &c.fb);
+        true, &c.fb);
   }
   EXPECT_TRUE(c.cell->dura_exposed());
   EXPECT_LE(residual_max(), 0.5) << "the groove should be through all the way round";
@@ -165,7 +165,7 @@ TEST(SimCell, OvershootIsMeasuredUntilTheToolStopsDescending) {
   // Descend until breakthrough, then 0.3 mm more, then hold.
   for (int k = 0; k < 3000; ++k) {
     if (at < 0 || commanded > -(at + 0.3)) commanded -= 0.01;
-    c.cell->cycle(down_at(c.vertex_base + Eigen::Vector3d(0, 0, commanded)), 1.0, true, &c.fb);
+    c.cell->cycle(down_at(c.vertex_base + Eigen::Vector3d(0, 0, commanded)), true, &c.fb);
     if (c.fb.truth_label == 4 && at < 0) at = -commanded;
     if (at > 0 && k > 0 && commanded <= -(at + 0.3) &&
         c.cell->time_s() > 1.0 + c.cell->breakthrough_time_s())
@@ -181,8 +181,8 @@ TEST(SimCell, SameSeedSameSignals) {
   Cell a(Eigen::Isometry3d::Identity(), 9), b(Eigen::Isometry3d::Identity(), 9);
   for (int k = 0; k < 300; ++k) {
     const auto target = down_at(a.vertex_base + Eigen::Vector3d(0, 0, 5.0 - 0.01 * k));
-    a.cell->cycle(target, 1.0, true, &a.fb);
-    b.cell->cycle(target, 1.0, true, &b.fb);
+    a.cell->cycle(target, true, &a.fb);
+    b.cell->cycle(target, true, &b.fb);
     ASSERT_EQ(a.fb.wrench, b.fb.wrench);
     ASSERT_EQ(a.audio, b.audio);
   }
