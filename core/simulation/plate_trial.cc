@@ -92,7 +92,8 @@ recording::Recording simulate_plate_trial(const PlateTrialParams& p, PlateTruth*
   const Eigen::Quaterniond q_tcp(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX()));
   PlateTruth truth;
   truth.thickness_mm = t_outer + t_diploe + t_inner;
-  double commanded = z_start, last_density = 0, stopped_at = -1;
+  double commanded = z_start, stopped_at = -1;
+  BurstDetector bursts(dt);
   double tip = z_start;
   AxialCompliance compliance(p.stiffness_n_per_mm, p.compliance_time_constant_s, dt);
   double deepest_tip = z_start, cycle_force = 0;
@@ -140,9 +141,7 @@ recording::Recording simulate_plate_trial(const PlateTrialParams& p, PlateTruth*
            "breakthrough",
            {{"tip_mm", tip}, {"commanded_mm", commanded}, {"released_deflection_mm", deflection}}});
     }
-    if (e.removed_mm3 > 0 && std::abs(e.mean_density_g_cm3 - last_density) > 0.4 && label == 2)
-      cycle_burst = true;
-    if (e.removed_mm3 > 0) last_density = e.mean_density_g_cm3;
+    if (e.removed_mm3 > 0 && bursts.update(e.mean_density_g_cm3, label == 2)) cycle_burst = true;
     cycle_force += f;
     if ((step + 1) % per_cycle == 0) {
       const int cycle = (step + 1) / per_cycle;

@@ -10,10 +10,13 @@
 namespace cranio::simulation {
 namespace {
 
-// Bone density of the true skull: tables dense, diploë heterogeneous in 3-D.
+// Bone density of the true skull: tables dense, diploë heterogeneous in 3-D, with a few thin
+// dense trabecular plates (struts) roughly parallel to the surface: cutting one makes a burst
+// in force and sound that fools a threshold detector.
 class SkullDensity : public DensityField {
  public:
-  explicit SkullDensity(std::mt19937_64& rng) {
+  SkullDensity(std::mt19937_64& rng, const Eigen::Vector3d& window_centre,
+               const Eigen::Vector3d& axis) {
     std::uniform_real_distribution<double> u(0, 1);
     mean_ = 0.35 + 0.6 * u(rng);
     for (auto& w : waves_) {
@@ -22,12 +25,21 @@ class SkullDensity : public DensityField {
       w.amplitude = 0.15 * u(rng);
       w.phase = 2 * M_PI * u(rng);
     }
+    const int struts = static_cast<int>(u(rng) * 4);  // 0–3
+    for (int i = 0; i < struts; ++i) {
+      const Eigen::Vector3d tilt(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5);
+      const Eigen::Vector3d n = (axis + 0.2 * tilt).normalized();
+      // Somewhere in a typical diploë: 2.5–6 mm below the outer surface [A].
+      struts_.push_back({n, n.dot(window_centre - (2.5 + 3.5 * u(rng)) * axis)});
+    }
   }
   double at(const Eigen::Vector3d& p, Layer layer) const override {
     if (layer == Layer::kOuterCortical) return 1.9;
     if (layer == Layer::kInnerCortical) return 1.8;
     double rho = mean_;
     for (const auto& w : waves_) rho *= 1 + w.amplitude * std::sin(w.k.dot(p) + w.phase);
+    for (const auto& s : struts_)
+      if (std::abs(s.normal.dot(p) - s.offset) < 0.15) rho = std::max(rho, 1.5);
     return rho;
   }
 
@@ -36,8 +48,13 @@ class SkullDensity : public DensityField {
     Eigen::Vector3d k;
     double amplitude, phase;
   };
+  struct Strut {
+    Eigen::Vector3d normal;
+    double offset;
+  };
   double mean_ = 0.6;
   std::array<Wave, 4> waves_{};
+  std::vector<Strut> struts_;
 };
 
 }  // namespace
@@ -50,6 +67,7 @@ SimCell::SimCell(const robot::KinematicChain& chain, const SimCellParams& params
       T_base_true_(params.T_base_model * params.T_model_true),
       sensor_(params.cutter, params.noise, 1.0 / (kCycleS / kSubsteps), params.seed * 7919 + 1),
       synth_(params.sound, params.cutter, params.seed * 104729 + 2, params.background),
+      bursts_detector_(kCycleS / kSubsteps),
       compliance_(params.stiffness_n_per_mm, params.compliance_time_constant_s,
                   kCycleS / kSubsteps),
       q_cmd_(q0),
@@ -61,7 +79,9 @@ SimCell::SimCell(const robot::KinematicChain& chain, const SimCellParams& params
     throw std::invalid_argument("sim cell: time constants and stiffness must be > 0");
   chain_.set_tool(p_.T_flange_tcp);
   std::mt19937_64 rng(p_.seed);
-  density_ = std::make_unique<SkullDensity>(rng);
+  density_ =
+      std::make_unique<SkullDensity>(rng, T_base_true_ * p_.window_center_model_mm,
+                                     T_base_true_.linear() * p_.window_axis_model.normalized());
   // The dexel grid sits on the true skull's window, in the base frame.
   const Eigen::Vector3d centre = T_base_true_ * p_.window_center_model_mm;
   const Eigen::Vector3d axis = T_base_true_.linear() * p_.window_axis_model.normalized();
@@ -104,6 +124,7 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
   const double r = p_.cutter.radius_mm;
   double force_sum = 0;
   uint8_t label = 0;
+  bool burst = false;
   const Eigen::Vector3d cycle_start_tip = last_tip_;
   for (int s = 0; s < kSubsteps; ++s) {
     const double t = time_s_ + s * dt;
@@ -140,6 +161,8 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
       label = 4;
     } else if (e.removed_mm3 > 1e-9) {
       label = static_cast<uint8_t>(bone_->original_layer_at(tip_in_skull));
+      // A density jump in the diploë (a strut): a short broadband burst in the sound.
+      if (bursts_detector_.update(e.mean_density_g_cm3, label == 2)) burst = true;
       if (label == 0) label = 1;  // cutting at the outer surface itself
     }
     last_tip_ = tip;
@@ -156,6 +179,8 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
     a.force_n = force_sum / kSubsteps;
     a.remaining_mm = bone_->dura_exposed() ? 1e9 : bone_->remaining_mm(last_tip_);
     a.spindle_on = spindle_on;
+    a.burst = burst;
+    if (burst) ++bursts_;
     synth_.synthesize(a, n, out->audio->data());
   }
   audio_written_ = due;

@@ -81,6 +81,8 @@ class SimCell {
   // DESIGN's overshoot: deepest point beyond the inner surface from true breakthrough until
   // the tool first stops descending (along the window axis) for a cycle.
   double overshoot_mm() const { return overshoot_mm_; }
+  // Cycles whose sound carried a burst (a dense strut cut in the diploë).
+  int bursts() const { return bursts_; }
   Eigen::Vector3d skull_shift_at(double t_s) const;
   double time_s() const { return time_s_; }
   const Eigen::Isometry3d& T_base_true() const { return T_base_true_; }
@@ -99,10 +101,12 @@ class SimCell {
   std::unique_ptr<DensityField> density_;
   ForceSensor sensor_;
   SoundSynth synth_;
+  BurstDetector bursts_detector_;
   AxialCompliance compliance_;
   robot::JointVector q_cmd_, q_meas_;
   double time_s_ = 0, breakthrough_time_s_ = -1, overshoot_mm_ = 0;
   bool overshoot_open_ = false;
+  int bursts_ = 0;
   Eigen::Vector3d last_tip_;
   uint64_t audio_written_ = 0;
   int cycles_ = 0;

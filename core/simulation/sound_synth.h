@@ -39,6 +39,24 @@ struct StepAcoustics {
   bool burst = false;  // a density jump was cut this step
 };
 
+// When cutting makes a burst: the removed-volume-weighted density rises above its slow trend
+// (200 ms average) while in the diploë. The ball's shell spans 2 mm of depth, so a 0.3 mm
+// strut of 1.5 g/cm³ lifts the mean by ~0.1 g/cm³ over the trend; the smooth texture barely
+// moves it [A].
+class BurstDetector {
+ public:
+  explicit BurstDetector(double dt_s) : rate_(dt_s / 0.2) {}
+  bool update(double removed_density_g_cm3, bool in_diploe) {
+    const bool burst = in_diploe && removed_density_g_cm3 - trend_ > 0.06;
+    trend_ += rate_ * (removed_density_g_cm3 - trend_);
+    return burst;
+  }
+
+ private:
+  double rate_;
+  double trend_ = 0;
+};
+
 // Mono samples of a WAV file resampled (linearly) to rate_hz, from libsndfile. Throws
 // std::runtime_error if the file cannot be read.
 std::vector<float> load_wav_mono(const std::filesystem::path& file, double rate_hz);

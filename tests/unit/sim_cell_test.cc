@@ -177,6 +177,18 @@ TEST(SimCell, OvershootIsMeasuredUntilTheToolStopsDescending) {
   EXPECT_LE(c.cell->overshoot_mm(), c.cell->max_penetration_mm() + 1e-12);
 }
 
+TEST(SimCell, DenseStrutsInTheDiploeMakeSoundBurstsOnSomeSkulls) {
+  int with_bursts = 0;
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    Cell c(Eigen::Isometry3d::Identity(), seed);
+    double at = 0;
+    descend(c, 8.0, &at);
+    if (c.cell->bursts() > 0) ++with_bursts;
+  }
+  EXPECT_GT(with_bursts, 0) << "no skull of six had a strut the tool cut";
+  EXPECT_LT(with_bursts, 6) << "struts are random: some skulls have none";
+}
+
 TEST(SimCell, SameSeedSameSignals) {
   Cell a(Eigen::Isometry3d::Identity(), 9), b(Eigen::Isometry3d::Identity(), 9);
   for (int k = 0; k < 300; ++k) {
