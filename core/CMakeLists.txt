@@ -20,6 +20,7 @@ add_library(cranio_core STATIC
   robot/inverse_kinematics.cc
   robot/kinematic_chain.cc
   simulation/bone_dexels.cc
+  simulation/ct_columns.cc
   simulation/cutting_force.cc
   simulation/phantom_columns.cc
   simulation/plate_trial.cc

@@ -57,6 +57,20 @@ class SkullDensity : public DensityField {
   std::vector<Strut> struts_;
 };
 
+// Density of a CT truth: from the CT value at the point.
+class CtDensity : public DensityField {
+ public:
+  CtDensity(std::shared_ptr<const CtVolume> ct, const Eigen::Isometry3d& T_true_base)
+      : ct_(std::move(ct)), T_true_base_(T_true_base) {}
+  double at(const Eigen::Vector3d& p_base, Layer) const override {
+    return density_from_hu(ct_->value_at(T_true_base_ * p_base));
+  }
+
+ private:
+  std::shared_ptr<const CtVolume> ct_;
+  Eigen::Isometry3d T_true_base_;
+};
+
 }  // namespace
 
 SimCell::SimCell(const robot::KinematicChain& chain, const SimCellParams& params,
@@ -91,8 +105,11 @@ SimCell::SimCell(const robot::KinematicChain& chain, const SimCellParams& params
       centre, frame->u, frame->v, frame->n, p_.window_half_width_mm, p_.dexel_spacing_mm};
   const Eigen::Isometry3d T_true_base = T_base_true_.inverse();
   bone_ = std::make_unique<BoneDexels>(spec, [&](const Eigen::Vector3d& p_base) {
+    if (p_.ct)
+      return p_.ct->column(T_true_base * p_base, T_true_base.linear() * axis, p_.ct_params);
     return phantom_column(skull_, T_true_base * p_base, T_true_base.linear() * axis);
   });
+  if (p_.ct) density_ = std::make_unique<CtDensity>(p_.ct, T_true_base);
   last_tip_ = chain_.forward(q_meas_).translation();
 }
 

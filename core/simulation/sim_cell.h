@@ -19,6 +19,7 @@
 #include "robot/kinematic_chain.h"
 #include "simulation/bone_dexels.h"
 #include "simulation/compliance.h"
+#include "simulation/ct_columns.h"
 #include "simulation/cutting_force.h"
 #include "simulation/sound_synth.h"
 
@@ -27,6 +28,9 @@ namespace cranio::simulation {
 struct SimCellParams {
   uint64_t seed = 1;
   phantom::PhantomParams skull;  // the ground-truth skull, model frame
+  // When set, the truth is this CT volume instead of the phantom (model frame = the volume's).
+  std::shared_ptr<const CtVolume> ct;
+  CtTruthParams ct_params;
   Eigen::Vector3d window_center_model_mm = Eigen::Vector3d::Zero();  // where the dexels go
   Eigen::Vector3d window_axis_model = Eigen::Vector3d::UnitZ();      // out of the skull
   double window_half_width_mm = 16;

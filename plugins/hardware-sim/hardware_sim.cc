@@ -95,6 +95,23 @@ class SimHardware {
     p.skull_shift_at_s = shift.value("at_s", -1.0);
     p.skull_shift_ramp_s = shift.value("ramp_s", 0.5);
     const json window = c.value("window", json::object());
+    // A real scan as the truth instead of the phantom.
+    if (c.contains("ct")) {
+      const json ct = c["ct"];
+      if (!ct.is_object() || !ct.contains("file") || !ct["file"].is_string())
+        throw std::invalid_argument(
+            "'ct' must be an object with a 'file' (.mha, .mhd, .nii, .nii.gz)");
+      if (!window.contains("center_mm") || !window.contains("axis"))
+        throw std::invalid_argument(
+            "a CT truth needs window.center_mm and window.axis (model frame of the scan)");
+      try {
+        p.ct = std::make_shared<sim::CtVolume>(sim::CtVolume::read(ct["file"].get<std::string>()));
+      } catch (const std::runtime_error& e) {
+        throw std::invalid_argument(e.what());
+      }
+      p.ct_params.bone_threshold = ct.value("bone_threshold", 300.0);
+      p.ct_params.cortical_threshold = ct.value("cortical_threshold", 800.0);
+    }
     const cranio::phantom::PhantomSkull skull(p.skull);
     p.window_axis_model = vec3(window, "axis", Eigen::Vector3d::UnitZ()).normalized();
     p.window_center_model_mm = vec3(window, "center_mm", skull.outer_point_mm(p.window_axis_model));

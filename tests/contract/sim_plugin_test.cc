@@ -96,6 +96,12 @@ TEST_F(SimPlugin, RefusesSmallBuffersAndBadConfiguration) {
   EXPECT_EQ(sim.hardware()->cycle(sim.get(), nullptr, &fb_, &err), CRANIO_ERROR_BUFFER_TOO_SMALL);
   EXPECT_NE(std::string(err.message).find("audio"), std::string::npos);
   EXPECT_THROW(PluginInstance(host_->loaded()[0], R"({"sed": 1})"), PluginError);
+  EXPECT_THROW(
+      PluginInstance(
+          host_->loaded()[0],
+          R"({"ct": {"file": "/nonexistent.mha"}, "window": {"center_mm": [0,0,0], "axis": [0,0,1]}})"),
+      PluginError);
+  EXPECT_THROW(PluginInstance(host_->loaded()[0], R"({"ct": {"file": "x.mha"}})"), PluginError);
   EXPECT_THROW(PluginInstance(host_->loaded()[0], R"({"seed": "one"})"), PluginError);
   try {
     PluginInstance far(host_->loaded()[0],

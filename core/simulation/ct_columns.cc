@@ -1,0 +1,98 @@
+#include "simulation/ct_columns.h"
+
+#include <vtkDataArray.h>
+#include <vtkImageData.h>
+#include <vtkImageReader2.h>
+#include <vtkMetaImageReader.h>
+#include <vtkNIFTIImageReader.h>
+#include <vtkPointData.h>
+#include <vtkSmartPointer.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace cranio::simulation {
+
+double density_from_hu(double hu) {
+  return std::clamp(1.0 + 0.9 * hu / 1500.0, 0.3, 2.0);
+}
+
+CtVolume CtVolume::read(const std::filesystem::path& file) {
+  const std::string name = file.string();
+  vtkSmartPointer<vtkImageReader2> reader;
+  if (name.ends_with(".mha") || name.ends_with(".mhd"))
+    reader = vtkSmartPointer<vtkMetaImageReader>::New();
+  else if (name.ends_with(".nii") || name.ends_with(".nii.gz"))
+    reader = vtkSmartPointer<vtkNIFTIImageReader>::New();
+  else
+    throw std::runtime_error("CT truth: " + name + " is not .mha, .mhd, .nii or .nii.gz");
+  if (!reader->CanReadFile(name.c_str())) throw std::runtime_error("CT truth: cannot read " + name);
+  reader->SetFileName(name.c_str());
+  reader->Update();
+  vtkImageData* img = reader->GetOutput();
+  if (!img || !img->GetPointData()->GetScalars())
+    throw std::runtime_error("CT truth: " + name + " has no voxels");
+  CtVolume v;
+  img->GetDimensions(v.dims_);
+  img->GetOrigin(v.origin_);
+  img->GetSpacing(v.spacing_);
+  auto* scalars = img->GetPointData()->GetScalars();
+  v.voxels_.resize(static_cast<size_t>(scalars->GetNumberOfTuples()));
+  for (vtkIdType i = 0; i < scalars->GetNumberOfTuples(); ++i)
+    v.voxels_[static_cast<size_t>(i)] = static_cast<float>(scalars->GetComponent(i, 0));
+  return v;
+}
+
+double CtVolume::value_at(const Eigen::Vector3d& p) const {
+  double f[3];
+  int i0[3];
+  for (int k = 0; k < 3; ++k) {
+    const double x = (p[k] - origin_[k]) / spacing_[k];
+    if (x < 0 || x > dims_[k] - 1) return 0;
+    i0[k] = std::min(static_cast<int>(x), dims_[k] - 2);
+    f[k] = x - i0[k];
+  }
+  auto at = [&](int dx, int dy, int dz) {
+    const size_t idx =
+        (static_cast<size_t>(i0[2] + dz) * dims_[1] + (i0[1] + dy)) * dims_[0] + (i0[0] + dx);
+    return static_cast<double>(voxels_[idx]);
+  };
+  double v = 0;
+  for (int dz = 0; dz < 2; ++dz)
+    for (int dy = 0; dy < 2; ++dy)
+      for (int dx = 0; dx < 2; ++dx)
+        v += (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]) *
+             at(dx, dy, dz);
+  return v;
+}
+
+Column CtVolume::column(const Eigen::Vector3d& p, const Eigen::Vector3d& c,
+                        const CtTruthParams& q) const {
+  Column col{0, 0, 0, 0, false};
+  constexpr double kStep = 0.1;
+  // From outside inwards: the first sample above the bone threshold is the outer surface; the
+  // first one below it after that, the inner. Tables: where the value stays above the
+  // cortical threshold next to each surface.
+  double t = q.search_mm;
+  while (t > -q.search_mm && value_at(p + t * c) < q.bone_threshold) t -= kStep;
+  if (t <= -q.search_mm) return col;
+  const double outer = t;
+  while (t > -q.search_mm && value_at(p + t * c) >= q.bone_threshold) t -= kStep;
+  if (t <= -q.search_mm) return col;
+  const double inner = t + kStep;
+  if (outer - inner < 2 * kStep) return col;  // a single-sample speck, not bone
+  double ot = outer;
+  while (ot > inner && value_at(p + ot * c) >= q.cortical_threshold) ot -= kStep;
+  double it = inner;
+  while (it < ot && value_at(p + it * c) >= q.cortical_threshold) it += kStep;
+  // No cortical value at all (a thin or blurred scan): split like the median tables do.
+  if (ot >= outer - 1e-9) ot = outer - 0.4 * (outer - inner);
+  if (it <= inner + 1e-9) it = inner + 0.3 * (outer - inner);
+  if (it > ot) it = ot;
+  col = {static_cast<float>(outer), static_cast<float>(ot), static_cast<float>(it),
+         static_cast<float>(inner), true};
+  return col;
+}
+
+}  // namespace cranio::simulation
