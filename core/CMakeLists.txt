@@ -26,6 +26,7 @@ add_library(cranio_core STATIC
   simulation/plate_trial.cc
   simulation/sim_cell.cc
   simulation/sound_synth.cc
+  simulation/spiral_trial.cc
   storage/audit_log.cc
   storage/blob_store.cc
   storage/database.cc

@@ -1,6 +1,8 @@
 // cranio-sim: writes a labelled dataset of simulated milling trials as recordings.
 //
 //   cranio-sim plates --count N --out DIR [--seed S] [--background FILE] [--realtime]
+//   cranio-sim spirals --count N --out DIR [--seed S] [--radius R] [--pitch P] [--v-set V]
+//              (open-loop spiral craniotomies on phantoms; needs --urdf or the shared iiwa14.urdf)
 //   cranio-sim plot RECORDING --out FILE.svg
 //
 // Trial i uses seed S + i, so a dataset is reproducible from (S, N). DIR gets one
@@ -15,6 +17,7 @@
 #include "plot/trial_plot.h"
 #include "recording/recording.h"
 #include "simulation/plate_trial.h"
+#include "simulation/spiral_trial.h"
 
 namespace po = boost::program_options;
 using nlohmann::json;
@@ -38,13 +41,17 @@ int main(int argc, char** argv) {
   // clang-format off
   opts.add_options()
       ("help,h", "this help")
-      ("kind", po::value<std::string>(), "what to simulate: plates (the paper's rib experiment)")
+      ("kind", po::value<std::string>(), "plates (the paper's rib experiment), spirals (craniotomies), plot")
       ("count,n", po::value<int>()->default_value(10), "number of trials")
       ("seed", po::value<uint64_t>()->default_value(1), "seed of the first trial")
       ("out,o", po::value<std::string>(), "output folder")
       ("background", po::value<std::string>(), "WAV of room noise mixed into the sound")
       ("realtime", "pace each trial to wall-clock time (live demos)")
-      ("input", po::value<std::string>(), "plot: the recording to draw");
+      ("input", po::value<std::string>(), "plot: the recording to draw")
+      ("radius", po::value<double>()->default_value(10.0), "spirals: window radius R, mm")
+      ("pitch", po::value<double>()->default_value(0.5), "spirals: depth per turn P, mm")
+      ("v-set", po::value<double>()->default_value(2.0), "spirals: feed before xi_safe, mm/s")
+      ("urdf", po::value<std::string>()->default_value(CRANIO_DEFAULT_URDF), "spirals: robot description");
   // clang-format on
   po::positional_options_description pos;
   pos.add("kind", 1).add("input", 1);
@@ -56,9 +63,9 @@ int main(int argc, char** argv) {
       std::cout << opts;
       return 0;
     }
-    if (!vm.count("kind") ||
-        (vm["kind"].as<std::string>() != "plates" && vm["kind"].as<std::string>() != "plot"))
-      throw po::error("the first argument must be 'plates' or 'plot'");
+    const std::string kind = vm.count("kind") ? vm["kind"].as<std::string>() : "";
+    if (kind != "plates" && kind != "spirals" && kind != "plot")
+      throw po::error("the first argument must be 'plates', 'spirals' or 'plot'");
     if (!vm.count("out")) throw po::error("--out is required");
     if (vm["kind"].as<std::string>() == "plot") {
       if (!vm.count("input")) throw po::error("plot needs a recording");
@@ -86,24 +93,45 @@ int main(int argc, char** argv) {
   }
   const int count = vm["count"].as<int>();
   const uint64_t seed0 = vm["seed"].as<uint64_t>();
-  json index = {{"kind", "plates"}, {"seed", seed0}, {"count", count}, {"trials", json::array()}};
+  const std::string kind = vm["kind"].as<std::string>();
+  json index = {{"kind", kind}, {"seed", seed0}, {"count", count}, {"trials", json::array()}};
   const auto t0 = std::chrono::steady_clock::now();
   double simulated_s = 0;
   try {
     for (int i = 0; i < count; ++i) {
-      simulation::PlateTrialParams p;
-      p.seed = seed0 + static_cast<uint64_t>(i);
-      if (vm.count("background")) p.background_wav = vm["background"].as<std::string>();
+      const uint64_t seed = seed0 + static_cast<uint64_t>(i);
+      const std::string background =
+          vm.count("background") ? vm["background"].as<std::string>() : "";
       const auto trial_start = std::chrono::steady_clock::now();
-      simulation::PlateTruth truth;
-      const auto rec = simulation::simulate_plate_trial(p, &truth);
-      const std::string name = "plate-" + std::to_string(p.seed) + ".crec";
+      recording::Recording rec;
+      double duration_s = 0;
+      if (kind == "plates") {
+        simulation::PlateTrialParams p;
+        p.seed = seed;
+        p.background_wav = background;
+        simulation::PlateTruth truth;
+        rec = simulation::simulate_plate_trial(p, &truth);
+        duration_s = truth.duration_s;
+      } else {
+        simulation::SpiralTrialParams p;
+        p.seed = seed;
+        p.background_wav = background;
+        p.radius_mm = vm["radius"].as<double>();
+        p.depth_per_turn_mm = vm["pitch"].as<double>();
+        p.v_set_mm_s = vm["v-set"].as<double>();
+        p.v_safe_mm_s = std::min(p.v_set_mm_s, 1.0);
+        p.urdf = vm["urdf"].as<std::string>();
+        simulation::SpiralTruth truth;
+        rec = simulation::simulate_spiral_trial(p, &truth);
+        duration_s = truth.duration_s;
+      }
+      const std::string name =
+          (kind == "plates" ? "plate-" : "spiral-") + std::to_string(seed) + ".crec";
       recording::write(out / name, rec);
-      simulated_s += truth.duration_s;
+      simulated_s += duration_s;
       if (vm.count("realtime"))
-        std::this_thread::sleep_until(trial_start +
-                                      std::chrono::duration<double>(truth.duration_s));
-      index["trials"].push_back({{"file", name}, {"seed", p.seed}, {"metadata", rec.metadata}});
+        std::this_thread::sleep_until(trial_start + std::chrono::duration<double>(duration_s));
+      index["trials"].push_back({{"file", name}, {"seed", seed}, {"metadata", rec.metadata}});
       progress(i + 1, count, simulated_s,
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }

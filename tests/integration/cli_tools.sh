@@ -35,6 +35,8 @@ cmp -s "$work/ds/plate-9.crec" "$work/ds2/plate-9.crec" || fail "cranio-sim is n
 "$sim" plot "$work/ds/plate-9.crec" --out "$work/p.svg" || fail "cranio-sim plot failed"
 grep -q "4 breakthrough" "$work/p.svg" || fail "plot has no label legend"
 "$sim" plot "$work/aux.csv" --out "$work/q.svg" 2>/dev/null && fail "plotted a CSV as a recording"
+"$sim" spirals --count 1 --seed 3 --radius 3 --pitch 1.5 --v-set 4 --out "$work/sp" 2>/dev/null || fail "cranio-sim spirals failed"
+grep -q '"flap_free"' "$work/sp/index.json" || fail "spiral index has no truth"
 "$sim" plates --out "$work/x" --count 0 2>/dev/null; rc=$?
 [ $rc -eq 2 ] || fail "cranio-sim accepted --count 0: rc $rc"
 echo "cli tools: all passed"

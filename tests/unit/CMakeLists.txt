@@ -9,6 +9,7 @@ add_executable(unit_tests
   plate_trial_test.cc
   recording_test.cc
   sim_cell_test.cc
+  spiral_trial_test.cc
   router_test.cc
   static_files_test.cc
   storage_test.cc

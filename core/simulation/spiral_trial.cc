@@ -1,0 +1,189 @@
+#include "simulation/spiral_trial.h"
+
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include "planning/planner.h"
+#include "robot/inverse_kinematics.h"
+
+namespace cranio::simulation {
+namespace {
+
+struct PathPoint {
+  Eigen::Vector3d p;
+  Eigen::Quaterniond q;
+  double s;  // arc length
+  double xi;
+  int phase;  // 1 main, 2 aux
+};
+
+// Pose at arc length s along the path (linear position, slerp orientation).
+Eigen::Isometry3d pose_at(const std::vector<PathPoint>& path, double s, size_t* hint) {
+  size_t i = *hint;
+  while (i + 1 < path.size() && path[i + 1].s < s) ++i;
+  *hint = i;
+  const size_t j = std::min(i + 1, path.size() - 1);
+  const double span = path[j].s - path[i].s;
+  const double w = span > 0 ? std::clamp((s - path[i].s) / span, 0.0, 1.0) : 0.0;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = path[i].q.slerp(w, path[j].q).toRotationMatrix();
+  T.translation() = (1 - w) * path[i].p + w * path[j].p;
+  return T;
+}
+
+}  // namespace
+
+recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTruth* truth_out) {
+  std::mt19937_64 rng(sp.seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  SimCellParams p;
+  p.seed = sp.seed;
+  p.skull.seed = sp.seed;
+  const phantom::PhantomSkull skull(p.skull);
+  // Window centre: a random direction within max_tilt of the vertex.
+  const double tilt = sp.max_tilt_from_vertex_deg * M_PI / 180 * std::sqrt(u(rng));
+  const double azimuth = 2 * M_PI * u(rng);
+  const Eigen::Vector3d dir(std::sin(tilt) * std::cos(azimuth), std::sin(tilt) * std::sin(azimuth),
+                            std::cos(tilt));
+  const auto mesh = skull.mesh();
+  planning::PlanRequest req;
+  req.center_mm = skull.outer_point_mm(dir);
+  req.radius_mm = sp.radius_mm;
+  req.depth_per_turn_mm = sp.depth_per_turn_mm;
+  req.feed_mm_s = sp.v_set_mm_s;
+  const auto plan = planning::plan(mesh, req);
+
+  std::ifstream in(sp.urdf);
+  if (!in) throw std::runtime_error("spiral trial: cannot read " + sp.urdf.string());
+  std::ostringstream urdf;
+  urdf << in.rdbuf();
+  auto chain = robot::KinematicChain::from_urdf(urdf.str(), "link_0", "link_ee");
+  p.T_flange_tcp =
+      Eigen::Translation3d(0, 0, 150) * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX());
+  chain.set_tool(p.T_flange_tcp);
+  p.window_center_model_mm = plan.origin_mm;
+  p.window_axis_model = plan.n;
+  p.window_half_width_mm = sp.radius_mm + 3;
+  // The window faces up, 220 mm above the robot's base plane, 550 mm in front of it.
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() =
+      Eigen::Quaterniond::FromTwoVectors(plan.n, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(550, 0, 220) - T.linear() * plan.origin_mm;
+  p.T_base_model = T;
+  if (!sp.background_wav.empty()) p.background = load_wav_mono(sp.background_wav, p.sound.rate_hz);
+
+  // T_main (then T_aux) in the base frame, by arc length.
+  std::vector<PathPoint> path;
+  auto append = [&](const std::vector<planning::Waypoint>& w, int phase) {
+    for (const auto& x : w) {
+      const Eigen::Vector3d pb = T * x.position_mm;
+      const double s = path.empty() ? 0 : path.back().s + (pb - path.back().p).norm();
+      path.push_back({pb, Eigen::Quaterniond(T.linear() * x.orientation.toRotationMatrix()), s,
+                      phase == 1 ? x.progress : 1.0, phase});
+    }
+  };
+  append(plan.main_path, 1);
+  if (sp.follow_aux) append(plan.aux_path, 2);
+  const double main_length = plan.main_length_mm;
+
+  // Start 10 mm above the first waypoint, along the window axis.
+  size_t first = 0;
+  Eigen::Isometry3d start = pose_at(path, 0, &first);
+  start.translation() += 10 * Eigen::Vector3d::UnitZ();
+  const auto ik = robot::solve_ik(chain, start,
+                                  (robot::JointVector(7) << 0, 0.7, 0, -1.2, 0, 1.2, 0).finished());
+  if (!ik.converged) throw std::runtime_error("spiral trial: the robot cannot reach the window");
+  SimCell cell(chain, p, ik.q);
+
+  recording::Recording rec;
+  rec.metadata = {{"force_rate_hz", 1000},
+                  {"audio_rate_hz", p.sound.rate_hz},
+                  {"source", "sim"},
+                  {"trial", "spiral"},
+                  {"seed", sp.seed},
+                  {"labels", "truth"},
+                  {"spindle_rpm", p.cutter.spindle_rpm},
+                  {"radius_mm", sp.radius_mm},
+                  {"depth_per_turn_mm", sp.depth_per_turn_mm},
+                  {"n_turns", plan.n_turns},
+                  {"v_set_mm_s", sp.v_set_mm_s},
+                  {"v_safe_mm_s", sp.v_safe_mm_s},
+                  {"xi_safe", sp.xi_safe},
+                  {"executor", "open_loop"}};
+  std::vector<float> audio;
+  audio.reserve(512);
+  CellFeedback fb;
+  fb.audio = &audio;
+  auto record = [&](const Eigen::Isometry3d& target, double feed, double xi, int phase) {
+    cell.cycle(target, true, &fb);
+    for (int k = 0; k < fb.wrench_count; ++k) {
+      rec.wrench.push_back(fb.wrench[static_cast<size_t>(k)]);
+      rec.labels.push_back(fb.truth_label);
+    }
+    rec.audio.insert(rec.audio.end(), audio.begin(), audio.end());
+    recording::CycleRecord c;
+    c.time_s = fb.time_s;
+    const Eigen::Quaterniond qm(fb.T_base_tcp.linear()), qc(target.linear());
+    const Eigen::Vector3d pm = fb.T_base_tcp.translation(), pc = target.translation();
+    c.tcp_measured = {pm.x(), pm.y(), pm.z(), qm.w(), qm.x(), qm.y(), qm.z()};
+    c.tcp_commanded = {pc.x(), pc.y(), pc.z(), qc.w(), qc.x(), qc.y(), qc.z()};
+    c.feed_mm_s = feed;
+    c.progress = xi;
+    for (int i = 0; i < 7; ++i) c.joints_rad[static_cast<size_t>(i)] = fb.q[i];
+    c.phase = phase;
+    c.state = -1;
+    rec.cycles.push_back(c);
+  };
+  // Approach in 1 s, then follow at v_set / v_safe.
+  for (int k = 1; k <= 100; ++k) {
+    Eigen::Isometry3d a = start;
+    a.translation() -= 10 * Eigen::Vector3d::UnitZ() * (k / 100.0);
+    record(a, 10.0, 0, 0);
+  }
+  size_t hint = 0;
+  bool broke = false;
+  for (double s = 0; s < path.back().s;) {
+    const double xi = std::min(1.0, s / main_length);
+    const double v = xi < sp.xi_safe ? sp.v_set_mm_s : sp.v_safe_mm_s;
+    s = std::min(path.back().s, s + v * SimCell::kCycleS);
+    record(pose_at(path, s, &hint), v, xi, path[hint].phase);
+    if (!broke && cell.dura_exposed()) {
+      broke = true;
+      rec.events.push_back({cell.breakthrough_time_s(), "breakthrough", {{"xi", xi}}});
+    }
+  }
+  // Retract 10 mm in 1 s.
+  Eigen::Isometry3d end = pose_at(path, path.back().s, &hint);
+  for (int k = 1; k <= 100; ++k) {
+    Eigen::Isometry3d r = end;
+    r.translation() += 10 * Eigen::Vector3d::UnitZ() * (k / 100.0);
+    record(r, 10.0, 1.0, 3);
+  }
+  const auto residual = cell.residual_along_circle(sp.radius_mm, 72);
+  SpiralTruth t;
+  for (double r : residual) {
+    t.residual_mean_mm += r / residual.size();
+    t.residual_max_mm = std::max(t.residual_max_mm, r);
+  }
+  t.breakthrough_time_s = cell.breakthrough_time_s();
+  t.max_penetration_mm = cell.max_penetration_mm();
+  t.overshoot_mm = cell.overshoot_mm();
+  t.dura_exposed = cell.dura_exposed();
+  t.flap_free = t.residual_max_mm <= 0.5;
+  t.duration_s = cell.time_s();
+  rec.metadata["truth"] = {{"breakthrough_time_s", t.breakthrough_time_s},
+                           {"max_penetration_mm", t.max_penetration_mm},
+                           {"overshoot_mm", t.overshoot_mm},
+                           {"dura_exposed", t.dura_exposed},
+                           {"dural_injury", t.max_penetration_mm > 0.5},
+                           {"residual_mean_mm", t.residual_mean_mm},
+                           {"residual_max_mm", t.residual_max_mm},
+                           {"flap_free", t.flap_free},
+                           {"duration_s", t.duration_s}};
+  if (truth_out) *truth_out = t;
+  return rec;
+}
+
+}  // namespace cranio::simulation
