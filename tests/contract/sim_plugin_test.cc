@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "phantom/phantom_skull.h"
+#include "planning/planner.h"
 #include "plugin_host/plugin_host.h"
 
 namespace cranio::plugins {
@@ -86,6 +87,52 @@ TEST_F(SimPlugin, CutsThroughTheVertexAndReportsTruth) {
   const Eigen::Vector3d after(fb_.T_base_tcp.position_mm[0], fb_.T_base_tcp.position_mm[1],
                               fb_.T_base_tcp.position_mm[2]);
   EXPECT_LT((after - held).norm(), 0.5) << "after safe_stop commands are ignored";
+}
+
+// The plugin drives a real plan end to end: plan a small window on the phantom with the
+// paper's planner, follow T_main then T_aux through the hardware ABI, read the truth.
+TEST_F(SimPlugin, DrivesAPlanEndToEndAndReportsSurgicalTruth) {
+  const phantom::PhantomSkull skull{phantom::PhantomParams{}};
+  planning::PlanRequest req;
+  req.center_mm = skull.outer_point_mm(Eigen::Vector3d::UnitZ());
+  req.radius_mm = 3;
+  req.depth_per_turn_mm = 1.5;
+  const auto plan = planning::plan(skull.mesh(), req);
+  PluginInstance sim(host_->loaded()[0],
+                     R"({"seed": 2, "window": {"half_width_mm": 6, "radius_mm": 3}})");
+  const auto* api = sim.hardware();
+  CranioError err{};
+  ASSERT_EQ(api->start(sim.get(), &err), CRANIO_OK) << err.message;
+  const Eigen::Vector3d base_to_model(550, 0, 150);  // the plugin's default placement
+  auto command = [&](const planning::Waypoint& w) {
+    CranioHardwareCommand c{};
+    c.struct_size = sizeof c;
+    c.active = 1;
+    const Eigen::Vector3d p = base_to_model + w.position_mm;
+    c.T_base_tcp = {{p.x(), p.y(), p.z()},
+                    {w.orientation.w(), w.orientation.x(), w.orientation.y(), w.orientation.z()}};
+    c.feed_mm_s = 4;
+    c.spindle_rpm = 40000;
+    return c;
+  };
+  // Approach the first waypoint, then walk the trajectories at ~4 mm/s (0.5 mm spacing).
+  for (int k = 0; k < 150; ++k) {
+    const auto c = command(plan.main_path.front());
+    ASSERT_EQ(api->cycle(sim.get(), &c, &fb_, &err), CRANIO_OK) << err.message;
+  }
+  for (const auto* path : {&plan.main_path, &plan.aux_path})
+    for (size_t i = 0; i < path->size(); ++i)
+      for (int rep = 0; rep < 12; ++rep) {  // 12 cycles per 0.5 mm ≈ 4 mm/s
+        const auto c = command((*path)[i]);
+        ASSERT_EQ(api->cycle(sim.get(), &c, &fb_, &err), CRANIO_OK) << err.message;
+      }
+  CranioBuffer truth{nullptr, 0};
+  ASSERT_EQ(api->truth(sim.get(), &truth, &err), CRANIO_OK);
+  const auto j = nlohmann::json::parse(sim.take(truth));
+  EXPECT_EQ(j["dura_exposed"], true) << j.dump();
+  EXPECT_EQ(j["flap_free"], true) << "residual max " << j["residual_max_mm"];
+  EXPECT_EQ(j["dural_injury"], false) << "max penetration " << j["max_penetration_mm"];
+  EXPECT_GE(j["overshoot_mm"].get<double>(), 0.0);
 }
 
 TEST_F(SimPlugin, RefusesSmallBuffersAndBadConfiguration) {
