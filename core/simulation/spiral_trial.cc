@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "planning/planner.h"
+#include "robot/cell_layout.h"
 #include "robot/inverse_kinematics.h"
 
 namespace cranio::simulation {
@@ -60,8 +61,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   std::ostringstream urdf;
   urdf << in.rdbuf();
   auto chain = robot::KinematicChain::from_urdf(urdf.str(), "link_0", "link_ee");
-  p.T_flange_tcp =
-      Eigen::Translation3d(0, 0, 150) * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX());
+  p.T_flange_tcp = robot::spindle_tool(150);
   chain.set_tool(p.T_flange_tcp);
   p.window_center_model_mm = plan.origin_mm;
   p.window_axis_model = plan.n;
@@ -92,8 +92,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   size_t first = 0;
   Eigen::Isometry3d start = pose_at(path, 0, &first);
   start.translation() += 10 * Eigen::Vector3d::UnitZ();
-  const auto ik = robot::solve_ik(chain, start,
-                                  (robot::JointVector(7) << 0, 0.7, 0, -1.2, 0, 1.2, 0).finished());
+  const auto ik = robot::solve_ik(chain, start, robot::ready_pose());
   if (!ik.converged) throw std::runtime_error("spiral trial: the robot cannot reach the window");
   SimCell cell(chain, p, ik.q);
 

@@ -14,6 +14,7 @@
 #include <set>
 #include <sstream>
 
+#include "robot/cell_layout.h"
 #include "robot/inverse_kinematics.h"
 #include "simulation/sim_cell.h"
 
@@ -79,8 +80,7 @@ class SimHardware {
     sim::SimCellParams p;
     p.seed = c.value("seed", uint64_t{1});
     p.skull.seed = c.value("skull_seed", uint64_t{1});
-    p.T_flange_tcp =
-        Eigen::Translation3d(0, 0, tool_mm) * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX());
+    p.T_flange_tcp = robot::spindle_tool(tool_mm);
     p.T_base_model = pose(c, "base_to_model", {550, 0, 150});
     p.T_model_true = pose(c, "registration_error", Eigen::Vector3d::Zero());
     // The true skull differs from the planning model by a thickness bias and noise.
@@ -138,8 +138,7 @@ class SimHardware {
     Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
     start.linear() = R;
     start.translation() = above;
-    const auto ik = robot::solve_ik(
-        chain, start, (robot::JointVector(7) << 0, 0.7, 0, -1.2, 0, 1.2, 0).finished());
+    const auto ik = robot::solve_ik(chain, start, robot::ready_pose());
     if (!ik.converged)
       throw std::invalid_argument("the robot cannot reach the window (" +
                                   std::to_string(ik.position_error_mm) +

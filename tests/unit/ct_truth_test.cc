@@ -7,6 +7,7 @@
 
 #include "geometry/model_import.h"
 #include "planning/planner.h"
+#include "robot/cell_layout.h"
 #include "robot/inverse_kinematics.h"
 #include "simulation/ct_columns.h"
 #include "simulation/sim_cell.h"
@@ -72,8 +73,7 @@ TEST(CtTruth, TheCellCutsThroughTheRealSkull) {
   std::ostringstream s;
   s << in.rdbuf();
   auto chain = robot::KinematicChain::from_urdf(s.str(), "link_0", "link_ee");
-  const Eigen::Isometry3d tool =
-      Eigen::Translation3d(0, 0, 150) * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX());
+  const Eigen::Isometry3d tool = robot::spindle_tool(150);
   chain.set_tool(tool);
   SimCellParams p;
   p.ct = h.ct;
@@ -92,8 +92,7 @@ TEST(CtTruth, TheCellCutsThroughTheRealSkull) {
     return Eigen::Isometry3d(Eigen::Translation3d(q) *
                              Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX()));
   };
-  const auto ik = robot::solve_ik(chain, down_at({550, 0, 225}),
-                                  (robot::JointVector(7) << 0, 0.7, 0, -1.2, 0, 1.2, 0).finished());
+  const auto ik = robot::solve_ik(chain, down_at({550, 0, 225}), robot::ready_pose());
   ASSERT_TRUE(ik.converged);
   SimCell cell(chain, p, ik.q);
   std::vector<float> audio;

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "planning/planner.h"
+#include "robot/cell_layout.h"
 #include "robot/inverse_kinematics.h"
 
 namespace cranio::simulation {
@@ -22,7 +23,7 @@ robot::KinematicChain iiwa() {
 
 // Tool 150 mm along the flange's z; TCP Y (the tool axis) = flange z.
 Eigen::Isometry3d tool() {
-  return Eigen::Translation3d(0, 0, 150) * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX());
+  return robot::spindle_tool(150);
 }
 
 // A tool pointing straight down (Y = −z base) with its tip at p.
@@ -46,9 +47,8 @@ struct Cell {
     p.window_half_width_mm = 6;
     vertex_base = p.T_base_model * p.window_center_model_mm;
     if (tweak) tweak(p);
-    const auto ik =
-        robot::solve_ik(chain, down_at(vertex_base + Eigen::Vector3d(0, 0, 5)),
-                        (robot::JointVector(7) << 0, 0.7, 0, -1.2, 0, 1.2, 0).finished());
+    const auto ik = robot::solve_ik(chain, down_at(vertex_base + Eigen::Vector3d(0, 0, 5)),
+                                    robot::ready_pose());
     EXPECT_TRUE(ik.converged) << ik.position_error_mm;
     cell = std::make_unique<SimCell>(chain, p, ik.q);
     audio.reserve(512);

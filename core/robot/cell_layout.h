@@ -1,0 +1,23 @@
+// The cell's fixed geometry shared by the simulator, its plugin and tests: the spindle tool on
+// the flange and the arm's ready pose (an IK seed that keeps the elbow up over a table).
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include "robot/kinematic_chain.h"
+
+namespace cranio::robot {
+
+// T_flange_tcp of a straight spindle `length_mm` long: the tool axis (TCP Y, pointing to the
+// tip) is the flange's z; TCP X is flange x; Z = X × Y.
+inline Eigen::Isometry3d spindle_tool(double length_mm) {
+  return Eigen::Translation3d(0, 0, length_mm) *
+         Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX());
+}
+
+// Joints (rad) of the LBR iiwa with the flange pointing down in front of the robot.
+inline JointVector ready_pose() {
+  return (JointVector(7) << 0, 0.7, 0, -1.2, 0, 1.2, 0).finished();
+}
+
+}  // namespace cranio::robot
