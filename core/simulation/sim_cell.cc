@@ -125,6 +125,17 @@ std::vector<double> SimCell::residual_along_circle(double radius_mm, int samples
   return out;
 }
 
+SimCell::ContourTruth SimCell::contour_truth(double radius_mm) const {
+  ContourTruth t;
+  t.residual_mm = residual_along_circle(radius_mm, 72);
+  for (double r : t.residual_mm) {
+    t.mean_mm += r / static_cast<double>(t.residual_mm.size());
+    t.max_mm = std::max(t.max_mm, r);
+  }
+  t.flap_free = t.max_mm <= kFreeFlapResidualMm;
+  return t;
+}
+
 Eigen::Vector3d SimCell::skull_shift_at(double t_s) const {
   if (p_.skull_shift_at_s < 0 || t_s < p_.skull_shift_at_s) return Eigen::Vector3d::Zero();
   const double w = p_.skull_shift_ramp_s > 0

@@ -96,6 +96,18 @@ class SimCell {
   // from the window centre, at `samples` angles (residual-bone map, mm).
   std::vector<double> residual_along_circle(double radius_mm, int samples) const;
 
+  // The DESIGN's default truth thresholds: an injury is > 0.5 mm into the dura; a flap is free
+  // when at most 0.5 mm of bone is left all the way round (breakable with forceps).
+  static constexpr double kDuralInjuryMm = 0.5;
+  static constexpr double kFreeFlapResidualMm = 0.5;
+  struct ContourTruth {
+    std::vector<double> residual_mm;  // every 5°
+    double mean_mm = 0, max_mm = 0;
+    bool flap_free = false;
+  };
+  ContourTruth contour_truth(double radius_mm) const;
+  bool dural_injury() const { return max_penetration_mm() > kDuralInjuryMm; }
+
  private:
   robot::KinematicChain chain_;
   SimCellParams p_;

@@ -160,23 +160,21 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
     r.translation() += 10 * Eigen::Vector3d::UnitZ() * (k / 100.0);
     record(r, 10.0, 1.0, 3);
   }
-  const auto residual = cell.residual_along_circle(sp.radius_mm, 72);
+  const auto contour = cell.contour_truth(sp.radius_mm);
   SpiralTruth t;
-  for (double r : residual) {
-    t.residual_mean_mm += r / residual.size();
-    t.residual_max_mm = std::max(t.residual_max_mm, r);
-  }
+  t.residual_mean_mm = contour.mean_mm;
+  t.residual_max_mm = contour.max_mm;
   t.breakthrough_time_s = cell.breakthrough_time_s();
   t.max_penetration_mm = cell.max_penetration_mm();
   t.overshoot_mm = cell.overshoot_mm();
   t.dura_exposed = cell.dura_exposed();
-  t.flap_free = t.residual_max_mm <= 0.5;
+  t.flap_free = contour.flap_free;
   t.duration_s = cell.time_s();
   rec.metadata["truth"] = {{"breakthrough_time_s", t.breakthrough_time_s},
                            {"max_penetration_mm", t.max_penetration_mm},
                            {"overshoot_mm", t.overshoot_mm},
                            {"dura_exposed", t.dura_exposed},
-                           {"dural_injury", t.max_penetration_mm > 0.5},
+                           {"dural_injury", cell.dural_injury()},
                            {"residual_mean_mm", t.residual_mean_mm},
                            {"residual_max_mm", t.residual_max_mm},
                            {"flap_free", t.flap_free},

@@ -204,26 +204,19 @@ class SimHardware {
 
   std::string truth() const {
     if (!cell_) throw Error(CRANIO_ERROR_NOT_READY, "sim: nothing simulated yet (start() first)");
-    // Residual bone under the groove along the planned contour, every 5°; the flap is free
-    // when it is at most 0.5 mm all the way round (breakable with forceps).
-    const auto residual = cell_->residual_along_circle(contour_radius_mm_, 72);
-    double mean = 0, worst = 0;
-    for (double r : residual) {
-      mean += r / static_cast<double>(residual.size());
-      worst = std::max(worst, r);
-    }
-    return json{{"residual_mm", residual},
-                {"residual_mean_mm", mean},
-                {"residual_max_mm", worst},
+    const auto contour = cell_->contour_truth(contour_radius_mm_);
+    return json{{"residual_mm", contour.residual_mm},
+                {"residual_mean_mm", contour.mean_mm},
+                {"residual_max_mm", contour.max_mm},
                 {"contour_radius_mm", contour_radius_mm_},
-                {"flap_free", worst <= 0.5},
+                {"flap_free", contour.flap_free},
                 {"simulated", true},
                 {"time_s", cell_->time_s()},
                 {"dura_exposed", cell_->dura_exposed()},
                 {"breakthrough_time_s", cell_->breakthrough_time_s()},
                 {"max_penetration_mm", cell_->max_penetration_mm()},
                 {"overshoot_mm", cell_->overshoot_mm()},
-                {"dural_injury", cell_->max_penetration_mm() > 0.5},
+                {"dural_injury", cell_->dural_injury()},
                 {"removed_mm3", cell_->bone().total_removed_mm3()},
                 {"label", last_label_}}
         .dump();
