@@ -41,6 +41,7 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
 pkg_check_modules(FFTW REQUIRED IMPORTED_TARGET fftw3)
 find_package(VTK 9 REQUIRED COMPONENTS IOImage FiltersCore CommonDataModel)
+find_package(Torch REQUIRED)  # libtorch-dev: training only (cranio-train, its tests)
 
 # Where built plugins land, so craniod and the contract tests find them in one folder.
 set(CRANIO_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)

@@ -7,6 +7,14 @@ add_library(cranio_core STATIC
   geometry/mesh_io.cc
   geometry/model_import.cc
   geometry/triangle_mesh.cc
+  perception/abf.cc
+  perception/cma_engine.cc
+  perception/dataset.cc
+  perception/features.cc
+  perception/metrics.cc
+  perception/model_file.cc
+  perception/net_config.cc
+  perception/threshold_detector.cc
   phantom/phantom_skull.cc
   planning/contours.cc
   plot/trial_plot.cc
@@ -36,5 +44,14 @@ add_library(cranio_core STATIC
 add_library(cranio::core ALIAS cranio_core)
 target_include_directories(cranio_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cranio_core PUBLIC cranio::api Eigen3::Eigen nlohmann_json::nlohmann_json
-  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PRIVATE PkgConfig::SNDFILE PkgConfig::FFTW ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES})
+  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PkgConfig::FFTW PRIVATE PkgConfig::SNDFILE ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES})
 target_compile_options(cranio_core PRIVATE ${CRANIO_WARNINGS})
+
+# Training needs libtorch; nothing on the control path links it (the engine runs the weights
+# with Eigen), so craniod and the plugins stay free of it.
+add_library(cranio_perception_train STATIC
+  perception/train/cma_net.cc
+  perception/train/trainer.cc)
+add_library(cranio::perception_train ALIAS cranio_perception_train)
+target_link_libraries(cranio_perception_train PUBLIC cranio::core ${TORCH_LIBRARIES})
+target_compile_options(cranio_perception_train PRIVATE ${CRANIO_WARNINGS})

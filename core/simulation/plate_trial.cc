@@ -52,6 +52,10 @@ recording::Recording simulate_plate_trial(const PlateTrialParams& p, PlateTruth*
   CutterParams cutter;
   cutter.spindle_rpm = p.spindle_rpm.value_or(30000 + 30000 * u(rng));
   const double diploe_rho = p.diploe_density_g_cm3.value_or(0.35 + 0.6 * u(rng));
+  // Its own stream, so the draws above (and every existing dataset) stay as they were.
+  std::mt19937_64 plan_rng(p.seed ^ 0x5eed0f9a7ULL);
+  const double start_above = p.start_above_mm.value_or(0.5 + 1.5 * u(plan_rng));
+  const double plan_error = p.plan_thickness_error.value_or(-0.15 + 0.3 * u(plan_rng));
   const float z_out = 0, z_ot = static_cast<float>(-t_outer);
   const float z_it = static_cast<float>(-t_outer - t_diploe);
   const float z_in = static_cast<float>(-t_outer - t_diploe - t_inner);
@@ -86,12 +90,15 @@ recording::Recording simulate_plate_trial(const PlateTrialParams& p, PlateTruth*
                   {"units", {{"force", "N"}, {"torque", "N*mm"}, {"length", "mm"}}}};
   const double dt = 1.0 / p.force_rate_hz;
   const int per_cycle = static_cast<int>(std::lround(p.force_rate_hz / 100.0));
-  const double z_start = p.start_above_mm, z_end = z_in - p.end_below_mm;
+  const double z_start = start_above, z_end = z_in - p.end_below_mm;
+  const double planned_thickness = (t_outer + t_diploe + t_inner) * (1 + plan_error);
+  const double z_end_planned = -planned_thickness - p.end_below_mm;
   const double dwell_s = 0.3;  // keep recording after the stop: the idle-spindle spectrum
   // TCP frame for a straight-down cut: X = +x, tool axis Y = −z (into the plate), Z = +y.
   const Eigen::Quaterniond q_tcp(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX()));
   PlateTruth truth;
   truth.thickness_mm = t_outer + t_diploe + t_inner;
+  truth.planned_thickness_mm = planned_thickness;
   double commanded = z_start, stopped_at = -1;
   BurstDetector bursts(dt);
   double tip = z_start;
@@ -161,7 +168,7 @@ recording::Recording simulate_plate_trial(const PlateTrialParams& p, PlateTruth*
       c.tcp_measured = {0, 0, tip, q_tcp.w(), q_tcp.x(), q_tcp.y(), q_tcp.z()};
       c.tcp_commanded = {0, 0, commanded, q_tcp.w(), q_tcp.x(), q_tcp.y(), q_tcp.z()};
       c.feed_mm_s = stopped_at < 0 ? feed : 0;
-      c.progress = std::clamp((z_start - commanded) / (z_start - z_end), 0.0, 1.0);
+      c.progress = std::clamp((z_start - commanded) / (z_start - z_end_planned), 0.0, 1.0);
       c.phase = stopped_at < 0 ? 1 : 4;
       c.state = -1;
       rec.cycles.push_back(c);
@@ -172,6 +179,8 @@ recording::Recording simulate_plate_trial(const PlateTrialParams& p, PlateTruth*
   }
   truth.duration_s = rec.cycles.empty() ? 0 : rec.cycles.back().time_s;
   rec.metadata["truth"] = {{"thickness_mm", truth.thickness_mm},
+                           {"planned_thickness_mm", truth.planned_thickness_mm},
+                           {"start_above_mm", start_above},
                            {"breakthrough_time_s", truth.breakthrough_time_s},
                            {"released_deflection_mm", truth.overshoot_mm},
                            {"penetration_mm", z_in - deepest_tip},

@@ -1,0 +1,6 @@
+# Perception: the network (libtorch) and its control-cycle engine, ABF, features, training.
+add_executable(perception_tests
+  cma_engine_test.cc)
+target_link_libraries(perception_tests PRIVATE cranio::perception_train GTest::gtest_main)
+target_compile_options(perception_tests PRIVATE ${CRANIO_WARNINGS})
+gtest_discover_tests(perception_tests DISCOVERY_TIMEOUT 60)
