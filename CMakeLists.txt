@@ -15,6 +15,8 @@ option(CRANIO_BUILD_TESTS "Build the test suites" ON)
 option(CRANIO_BUILD_BENCH "Build the benchmarks" ON)
 set(CRANIO_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
     "The project's shared real data (CT, meshes, point clouds) used by tests")
+set(CRANIO_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models" CACHE PATH
+    "Where the shipped perception models are (the plugins' default model files)")
 option(CRANIO_WERROR "Treat warnings as errors" OFF)
 
 set(CRANIO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align

@@ -16,3 +16,7 @@ target_compile_options(planner_bench PRIVATE ${CRANIO_WARNINGS})
 add_executable(sim_bench sim_bench.cc)
 target_link_libraries(sim_bench PRIVATE cranio::core benchmark::benchmark)
 target_compile_options(sim_bench PRIVATE ${CRANIO_WARNINGS})
+
+add_executable(perception_bench perception_bench.cc)
+target_link_libraries(perception_bench PRIVATE cranio::perception_train benchmark::benchmark)
+target_compile_options(perception_bench PRIVATE ${CRANIO_WARNINGS})

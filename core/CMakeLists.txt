@@ -10,6 +10,7 @@ add_library(cranio_core STATIC
   perception/abf.cc
   perception/cma_engine.cc
   perception/dataset.cc
+  perception/evaluate.cc
   perception/features.cc
   perception/metrics.cc
   perception/model_file.cc
@@ -17,6 +18,7 @@ add_library(cranio_core STATIC
   perception/threshold_detector.cc
   phantom/phantom_skull.cc
   planning/contours.cc
+  plot/perception_plot.cc
   plot/trial_plot.cc
   planning/cylinder_frame.cc
   planning/plan_json.cc

@@ -18,3 +18,13 @@ target_link_libraries(cranio-sim PRIVATE cranio::core Boost::program_options)
 target_compile_options(cranio-sim PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(cranio-sim PRIVATE CRANIO_DEFAULT_URDF="${CRANIO_SHARED_DATA}/robot/iiwa14.urdf")
 install(TARGETS cranio-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(cranio-train cranio_train.cc)
+target_link_libraries(cranio-train PRIVATE cranio::perception_train Boost::program_options)
+target_compile_options(cranio-train PRIVATE ${CRANIO_WARNINGS})
+install(TARGETS cranio-train RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(cranio-eval cranio_eval.cc)
+target_link_libraries(cranio-eval PRIVATE cranio::core Boost::program_options)
+target_compile_options(cranio-eval PRIVATE ${CRANIO_WARNINGS})
+install(TARGETS cranio-eval RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

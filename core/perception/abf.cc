@@ -14,10 +14,14 @@ int argmax(const Belief& b) {
 }
 
 nlohmann::json AbfParams::to_json() const {
-  return {{"A", A},         {"tau", tau},
-          {"alpha_st", alpha_st}, {"alpha_tr", alpha_tr},
-          {"lambda_pen", lambda_pen}, {"lambda_bst", lambda_bst},
-          {"w", w},         {"epsilon", epsilon},
+  return {{"A", A},
+          {"tau", tau},
+          {"alpha_st", alpha_st},
+          {"alpha_tr", alpha_tr},
+          {"lambda_pen", lambda_pen},
+          {"lambda_bst", lambda_bst},
+          {"w", w},
+          {"epsilon", epsilon},
           {"b0", b0}};
 }
 
@@ -33,16 +37,26 @@ AbfParams AbfParams::from_json(const nlohmann::json& j, const AbfParams& base) {
   };
   for (const auto& [key, value] : j.items()) {
     try {
-      if (key == "tau") number(key, p.tau, 0, 1);
-      else if (key == "alpha_st") number(key, p.alpha_st, 0, 1);
-      else if (key == "alpha_tr") number(key, p.alpha_tr, 0, 1);
-      else if (key == "lambda_pen") number(key, p.lambda_pen, 0, 1);
-      else if (key == "lambda_bst") number(key, p.lambda_bst, 0, 100);
-      else if (key == "epsilon") number(key, p.epsilon, 0, 1);
-      else if (key == "w") p.w = value.get<std::array<double, 2>>();
-      else if (key == "b0") p.b0 = value.get<Belief>();
-      else if (key == "A") p.A = value.get<std::array<Belief, kNumStates>>();
-      else throw std::invalid_argument("abf." + key + " is not a filter setting");
+      if (key == "tau")
+        number(key, p.tau, 0, 1);
+      else if (key == "alpha_st")
+        number(key, p.alpha_st, 0, 1);
+      else if (key == "alpha_tr")
+        number(key, p.alpha_tr, 0, 1);
+      else if (key == "lambda_pen")
+        number(key, p.lambda_pen, 0, 1);
+      else if (key == "lambda_bst")
+        number(key, p.lambda_bst, 0, 100);
+      else if (key == "epsilon")
+        number(key, p.epsilon, 0, 1);
+      else if (key == "w")
+        p.w = value.get<std::array<double, 2>>();
+      else if (key == "b0")
+        p.b0 = value.get<Belief>();
+      else if (key == "A")
+        p.A = value.get<std::array<Belief, kNumStates>>();
+      else
+        throw std::invalid_argument("abf." + key + " is not a filter setting");
     } catch (const nlohmann::json::exception&) {
       throw std::invalid_argument("abf." + key + " has the wrong shape or type");
     }
@@ -51,7 +65,8 @@ AbfParams AbfParams::from_json(const nlohmann::json& j, const AbfParams& base) {
     double sum = 0;
     for (int k = 0; k < kNumStates; ++k) {
       const double a = p.A[static_cast<size_t>(i)][static_cast<size_t>(k)];
-      if (a < 0) throw std::invalid_argument("abf.A has a negative entry in row " + std::to_string(i));
+      if (a < 0)
+        throw std::invalid_argument("abf.A has a negative entry in row " + std::to_string(i));
       if (k < i && a > 0)
         throw std::invalid_argument("abf.A row " + std::to_string(i) +
                                     " goes back a layer: bone-layer progression is one-way");
@@ -64,7 +79,9 @@ AbfParams AbfParams::from_json(const nlohmann::json& j, const AbfParams& base) {
   return p;
 }
 
-AdaptiveBayesianFilter::AdaptiveBayesianFilter(const AbfParams& params) : p_(params) { reset(); }
+AdaptiveBayesianFilter::AdaptiveBayesianFilter(const AbfParams& params) : p_(params) {
+  reset();
+}
 
 void AdaptiveBayesianFilter::reset() {
   b_ = p_.b0;

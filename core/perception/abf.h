@@ -22,11 +22,11 @@ struct AbfParams {
                                        {0, 0, 0.95, 0.05, 0},
                                        {0, 0, 0, 0.90, 0.10},
                                        {0, 0, 0, 0, 1}}};
-  double tau = 0.5;        // O_t[break] above this, from the inner cortex, switches to α_tr
-  double alpha_st = 0.5;   // observation smoothing in steady state
-  double alpha_tr = 0.9;   // … and in a suspected transition (follows the new evidence fast)
-  double lambda_pen = 0.2; // evidence kept for the inner layers while the belief is above them
-  double lambda_bst = 1.5; // breakthrough likelihood boost from the inner cortex
+  double tau = 0.5;         // O_t[break] above this, from the inner cortex, switches to α_tr
+  double alpha_st = 0.5;    // observation smoothing in steady state
+  double alpha_tr = 0.9;    // … and in a suspected transition (follows the new evidence fast)
+  double lambda_pen = 0.2;  // evidence kept for the inner layers while the belief is above them
+  double lambda_bst = 1.5;  // breakthrough likelihood boost from the inner cortex
   std::array<double, 2> w = {0.5, 0.5};  // where the removed evidence goes: Cort1, Canc
   double epsilon = 1e-6;
   Belief b0 = {1, 0, 0, 0, 0};  // the run starts in air

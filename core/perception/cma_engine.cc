@@ -93,8 +93,12 @@ struct StreamConv {
   }
 };
 
-void relu(VectorXf& v) { v = v.cwiseMax(0.0f); }
-void relu(MatrixXf& v) { v = v.cwiseMax(0.0f); }
+void relu(VectorXf& v) {
+  v = v.cwiseMax(0.0f);
+}
+void relu(MatrixXf& v) {
+  v = v.cwiseMax(0.0f);
+}
 
 struct TcnBlock {
   StreamConv conv1, conv2;

@@ -11,10 +11,10 @@ Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
   const double force_hz = rec.metadata.value("force_rate_hz", 0.0);
   const double audio_hz = rec.metadata.value("audio_rate_hz", 0.0);
   if (force_hz != config.force_rate_hz || audio_hz != config.audio_rate_hz)
-    throw std::invalid_argument(name + ": recorded at " + std::to_string(force_hz) + " Hz force / " +
-                                std::to_string(audio_hz) + " Hz audio, the features expect " +
-                                std::to_string(config.force_rate_hz) + " / " +
-                                std::to_string(config.audio_rate_hz));
+    throw std::invalid_argument(
+        name + ": recorded at " + std::to_string(force_hz) + " Hz force / " +
+        std::to_string(audio_hz) + " Hz audio, the features expect " +
+        std::to_string(config.force_rate_hz) + " / " + std::to_string(config.audio_rate_hz));
   if (rec.metadata.value("labels", "") != "truth")
     throw std::invalid_argument(name + ": has no truth labels (metadata.labels is not \"truth\")");
   if (rec.cycles.empty()) throw std::invalid_argument(name + ": has no control cycles");
@@ -29,8 +29,10 @@ Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
   t.labels.resize(cycles);
   for (size_t i = 0; i < rec.labels.size(); ++i) {
     const int l = rec.labels[i];
-    if (l >= kNumStates) throw std::invalid_argument(name + ": label " + std::to_string(l) + " out of range");
-    if (t.onset_s[static_cast<size_t>(l)] < 0) t.onset_s[static_cast<size_t>(l)] = static_cast<double>(i) / force_hz;
+    if (l >= kNumStates)
+      throw std::invalid_argument(name + ": label " + std::to_string(l) + " out of range");
+    if (t.onset_s[static_cast<size_t>(l)] < 0)
+      t.onset_s[static_cast<size_t>(l)] = static_cast<double>(i) / force_hz;
   }
   StreamingFeatures features(config);
   std::vector<double> wrench(6 * per_cycle);
@@ -48,11 +50,12 @@ Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
     cs.audio = rec.audio.data() + audio_from;
     cs.audio_count = audio_to - audio_from;
     cs.progress = c.progress;
-    cs.T_base_tcp.translation() = Eigen::Vector3d(c.tcp_measured[0], c.tcp_measured[1], c.tcp_measured[2]);
-    cs.T_base_tcp.linear() =
-        Eigen::Quaterniond(c.tcp_measured[3], c.tcp_measured[4], c.tcp_measured[5], c.tcp_measured[6])
-            .normalized()
-            .toRotationMatrix();
+    cs.T_base_tcp.translation() =
+        Eigen::Vector3d(c.tcp_measured[0], c.tcp_measured[1], c.tcp_measured[2]);
+    cs.T_base_tcp.linear() = Eigen::Quaterniond(c.tcp_measured[3], c.tcp_measured[4],
+                                                c.tcp_measured[5], c.tcp_measured[6])
+                                 .normalized()
+                                 .toRotationMatrix();
     features.push(cs, t.frames.data() + k * static_cast<size_t>(t.dim));
     t.labels[k] = rec.labels[k * per_cycle + per_cycle - 1];
     audio_from = audio_to;
@@ -69,7 +72,8 @@ std::vector<Trial> load_trials(const std::filesystem::path& folder, const Featur
   std::sort(files.begin(), files.end());
   if (files.empty()) throw std::invalid_argument(folder.string() + " holds no .crec recordings");
   std::vector<Trial> trials;
-  for (const auto& f : files) trials.push_back(make_trial(recording::read(f), config, f.filename().string()));
+  for (const auto& f : files)
+    trials.push_back(make_trial(recording::read(f), config, f.filename().string()));
   return trials;
 }
 
@@ -91,7 +95,8 @@ Normalization fit_normalization(const std::vector<Trial>& trials) {
   for (size_t i = 0; i < dim; ++i) {
     const double m = sum[i] / n;
     norm.mean.push_back(static_cast<float>(m));
-    norm.std.push_back(static_cast<float>(std::max(1e-6, std::sqrt(std::max(0.0, sq[i] / n - m * m)))));
+    norm.std.push_back(
+        static_cast<float>(std::max(1e-6, std::sqrt(std::max(0.0, sq[i] / n - m * m)))));
   }
   return norm;
 }

@@ -5,7 +5,6 @@
 #include <mutex>
 #include <stdexcept>
 
-
 namespace cranio::perception {
 namespace {
 
@@ -18,10 +17,14 @@ std::mutex& fftw_planner_mutex() {
 }  // namespace
 
 nlohmann::json FeatureConfig::to_json() const {
-  return {{"cycle_s", cycle_s},           {"force_rate_hz", force_rate_hz},
-          {"audio_rate_hz", audio_rate_hz}, {"fft_size", fft_size},
-          {"sound_bands", sound_bands},   {"band_low_hz", band_low_hz},
-          {"band_high_hz", band_high_hz}, {"depth_scale_mm", depth_scale_mm},
+  return {{"cycle_s", cycle_s},
+          {"force_rate_hz", force_rate_hz},
+          {"audio_rate_hz", audio_rate_hz},
+          {"fft_size", fft_size},
+          {"sound_bands", sound_bands},
+          {"band_low_hz", band_low_hz},
+          {"band_high_hz", band_high_hz},
+          {"depth_scale_mm", depth_scale_mm},
           {"frame_dim", frame_dim()}};
 }
 
@@ -30,12 +33,14 @@ FeatureConfig FeatureConfig::from_json(const nlohmann::json& j) {
   FeatureConfig c;
   auto num = [&](const char* key, double& v) {
     if (!j.contains(key)) return;
-    if (!j[key].is_number()) throw std::invalid_argument(std::string("feature.") + key + " must be a number");
+    if (!j[key].is_number())
+      throw std::invalid_argument(std::string("feature.") + key + " must be a number");
     v = j[key].get<double>();
   };
   auto integer = [&](const char* key, int& v) {
     if (!j.contains(key)) return;
-    if (!j[key].is_number_integer()) throw std::invalid_argument(std::string("feature.") + key + " must be an integer");
+    if (!j[key].is_number_integer())
+      throw std::invalid_argument(std::string("feature.") + key + " must be an integer");
     v = j[key].get<int>();
   };
   num("cycle_s", c.cycle_s);
@@ -46,10 +51,14 @@ FeatureConfig FeatureConfig::from_json(const nlohmann::json& j) {
   num("band_low_hz", c.band_low_hz);
   num("band_high_hz", c.band_high_hz);
   num("depth_scale_mm", c.depth_scale_mm);
-  if (c.fft_size < 64 || c.fft_size > 65536) throw std::invalid_argument("feature.fft_size must be in [64, 65536]");
-  if (c.sound_bands < 1 || c.sound_bands > 256) throw std::invalid_argument("feature.sound_bands must be in [1, 256]");
-  if (!(c.band_low_hz > 0 && c.band_high_hz > c.band_low_hz && c.band_high_hz <= c.audio_rate_hz / 2))
-    throw std::invalid_argument("feature bands must satisfy 0 < band_low_hz < band_high_hz <= audio_rate_hz/2");
+  if (c.fft_size < 64 || c.fft_size > 65536)
+    throw std::invalid_argument("feature.fft_size must be in [64, 65536]");
+  if (c.sound_bands < 1 || c.sound_bands > 256)
+    throw std::invalid_argument("feature.sound_bands must be in [1, 256]");
+  if (!(c.band_low_hz > 0 && c.band_high_hz > c.band_low_hz &&
+        c.band_high_hz <= c.audio_rate_hz / 2))
+    throw std::invalid_argument(
+        "feature bands must satisfy 0 < band_low_hz < band_high_hz <= audio_rate_hz/2");
   if (!(c.cycle_s > 0) || !(c.force_rate_hz > 0) || !(c.depth_scale_mm > 0))
     throw std::invalid_argument("feature.cycle_s, force_rate_hz and depth_scale_mm must be > 0");
   if (j.contains("frame_dim") && j["frame_dim"] != c.frame_dim())
@@ -67,8 +76,8 @@ std::string FeatureConfig::mismatch(const FeatureConfig& o) const {
 }
 
 std::vector<std::string> feature_names(const FeatureConfig& c) {
-  std::vector<std::string> n = {"Fx_N", "Fy_N", "Fz_N", "Tx_Nmm", "Ty_Nmm", "Tz_Nmm",
-                                "force_norm_N", "force_sd_N", "force_delta_N"};
+  std::vector<std::string> n = {"Fx_N",   "Fy_N",         "Fz_N",       "Tx_Nmm",       "Ty_Nmm",
+                                "Tz_Nmm", "force_norm_N", "force_sd_N", "force_delta_N"};
   for (int b = 0; b < c.sound_bands; ++b) n.push_back("sound_band_" + std::to_string(b));
   n.push_back("sound_log_rms");
   n.push_back("progress");
@@ -83,7 +92,8 @@ StreamingFeatures::StreamingFeatures(const FeatureConfig& config)
       fft_in_(static_cast<size_t>(config.fft_size)),
       fft_out_(static_cast<size_t>(config.fft_size / 2 + 1)) {
   const int n = config.fft_size;
-  for (int i = 0; i < n; ++i) window_[static_cast<size_t>(i)] = 0.5 - 0.5 * std::cos(2 * M_PI * i / n);
+  for (int i = 0; i < n; ++i)
+    window_[static_cast<size_t>(i)] = 0.5 - 0.5 * std::cos(2 * M_PI * i / n);
   {
     std::lock_guard lock(fftw_planner_mutex());
     plan_ = fftw_plan_dft_r2c_1d(n, fft_in_.data(), fft_out_.data(), FFTW_ESTIMATE);
@@ -92,8 +102,8 @@ StreamingFeatures::StreamingFeatures(const FeatureConfig& config)
   const double bin_hz = config.audio_rate_hz / n;
   int last = 0;
   for (int b = 0; b <= config.sound_bands; ++b) {
-    const double f = config.band_low_hz *
-                     std::pow(config.band_high_hz / config.band_low_hz, double(b) / config.sound_bands);
+    const double f = config.band_low_hz * std::pow(config.band_high_hz / config.band_low_hz,
+                                                   double(b) / config.sound_bands);
     // Every band gets at least one bin of its own.
     int bin = std::max(b == 0 ? 1 : last + 1, static_cast<int>(std::lround(f / bin_hz)));
     bin = std::min(bin, n / 2);
@@ -148,7 +158,8 @@ void StreamingFeatures::push(const CycleSamples& c, float* out) {
   fftw_execute(plan_);
   float* sound = out + config_.force_dim();
   for (int b = 0; b < config_.sound_bands; ++b) {
-    const int lo = band_edges_[static_cast<size_t>(b)], hi = band_edges_[static_cast<size_t>(b) + 1];
+    const int lo = band_edges_[static_cast<size_t>(b)],
+              hi = band_edges_[static_cast<size_t>(b) + 1];
     double p = 0;
     for (int k = lo; k < hi; ++k) {
       const auto& z = fft_out_[static_cast<size_t>(k)];

@@ -20,7 +20,7 @@ struct FeatureConfig {
   double cycle_s = 0.01;
   double force_rate_hz = 1000;
   double audio_rate_hz = 44100;
-  int fft_size = 1024;  // samples in the sound window ending at the newest sample
+  int fft_size = 1024;   // samples in the sound window ending at the newest sample
   int sound_bands = 24;  // log-spaced between the two edges below
   double band_low_hz = 200, band_high_hz = 20000;
   double depth_scale_mm = 10;  // the position prior is depth along the tool axis / this

@@ -30,12 +30,11 @@ DelayStats stats(std::vector<double> v, int missed) {
   return s;
 }
 
-
 }  // namespace
 
 nlohmann::json DelayStats::to_json() const {
-  return {{"n", n}, {"missed", missed}, {"mean_s", mean_s}, {"sd_s", sd_s},
-          {"median_s", median_s}, {"p95_s", p95_s}};
+  return {{"n", n},       {"missed", missed},     {"mean_s", mean_s},
+          {"sd_s", sd_s}, {"median_s", median_s}, {"p95_s", p95_s}};
 }
 
 nlohmann::json Scores::to_json() const {
@@ -47,9 +46,11 @@ nlohmann::json Scores::to_json() const {
                       {"layer_aware", layer_aware},
                       {"confusion", confusion}};
   nlohmann::json acc = nlohmann::json::array(), delays = nlohmann::json::object();
-  for (double a : class_accuracy) acc.push_back(std::isnan(a) ? nlohmann::json() : nlohmann::json(a));
+  for (double a : class_accuracy)
+    acc.push_back(std::isnan(a) ? nlohmann::json() : nlohmann::json(a));
   j["class_accuracy"] = acc;
-  for (int k = 1; k < kNumStates; ++k) delays[std::to_string(k)] = delay[static_cast<size_t>(k)].to_json();
+  for (int k = 1; k < kNumStates; ++k)
+    delays[std::to_string(k)] = delay[static_cast<size_t>(k)].to_json();
   j["delay"] = delays;
   return j;
 }
@@ -97,7 +98,8 @@ Scores score(const std::vector<Trial>& trials, const std::vector<std::vector<int
   }
   for (int c = 0; c < kNumStates; ++c) {
     int64_t row = 0;
-    for (int k = 0; k < kNumStates; ++k) row += s.confusion[static_cast<size_t>(c)][static_cast<size_t>(k)];
+    for (int k = 0; k < kNumStates; ++k)
+      row += s.confusion[static_cast<size_t>(c)][static_cast<size_t>(k)];
     s.class_accuracy[static_cast<size_t>(c)] =
         row ? double(s.confusion[static_cast<size_t>(c)][static_cast<size_t>(c)]) / double(row)
             : std::numeric_limits<double>::quiet_NaN();
@@ -105,7 +107,8 @@ Scores score(const std::vector<Trial>& trials, const std::vector<std::vector<int
   s.accuracy = total ? double(correct) / double(total) : 0;
   s.breakthrough_accuracy = total ? double(bt_correct) / double(total) : 0;
   for (int k = 1; k < kNumStates; ++k)
-    s.delay[static_cast<size_t>(k)] = stats(delays[static_cast<size_t>(k)], missed[static_cast<size_t>(k)]);
+    s.delay[static_cast<size_t>(k)] =
+        stats(delays[static_cast<size_t>(k)], missed[static_cast<size_t>(k)]);
   s.missed_breakthrough = missed[kBreak];
   return s;
 }

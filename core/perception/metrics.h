@@ -22,7 +22,7 @@ struct Scores {
   std::array<std::array<int64_t, kNumStates>, kNumStates> confusion{};  // [truth][predicted]
   std::array<double, kNumStates> class_accuracy{};  // recall per truth class (NaN: no frames)
   double accuracy = 0;
-  double breakthrough_accuracy = 0;  // breakthrough vs not, over every cycle
+  double breakthrough_accuracy = 0;          // breakthrough vs not, over every cycle
   std::array<DelayStats, kNumStates> delay;  // [k]: entering state k (k = 1 … 4)
   int trials = 0, premature_trials = 0, missed_breakthrough = 0;
   bool layer_aware = true;  // false for a detector that only knows contact / breakthrough

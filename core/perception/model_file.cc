@@ -18,7 +18,8 @@ std::string shape_text(const std::vector<int64_t>& s) {
 
 template <typename T>
 void put(std::ostream& out, T v) {
-  out.write(reinterpret_cast<const char*>(&v), sizeof v);  // little-endian hosts only (x86-64, arm64)
+  out.write(reinterpret_cast<const char*>(&v),
+            sizeof v);  // little-endian hosts only (x86-64, arm64)
 }
 
 }  // namespace

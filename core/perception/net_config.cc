@@ -7,9 +7,12 @@ namespace cranio::perception {
 
 std::string to_string(Modalities m) {
   switch (m) {
-    case Modalities::kFused: return "fused";
-    case Modalities::kForce: return "force";
-    case Modalities::kSound: return "sound";
+    case Modalities::kFused:
+      return "fused";
+    case Modalities::kForce:
+      return "force";
+    case Modalities::kSound:
+      return "sound";
   }
   return "?";
 }
@@ -61,20 +64,34 @@ NetConfig NetConfig::from_json(const nlohmann::json& j) {
     if (key == "modalities") {
       if (!value.is_string()) throw std::invalid_argument("net.modalities must be a string");
       c.modalities = modalities_from_string(value.get<std::string>());
-    } else if (key == "window") as_int(c.window, 1, 1024);
-    else if (key == "d_model") as_int(c.d_model, 4, 1024);
-    else if (key == "heads") as_int(c.heads, 1, 64);
-    else if (key == "ffn") as_int(c.ffn, 1, 4096);
-    else if (key == "tcn_levels") as_int(c.tcn_levels, 1, 10);
-    else if (key == "tcn_kernel") as_int(c.tcn_kernel, 1, 15);
-    else if (key == "sound_layers") as_int(c.sound_layers, 1, 8);
-    else if (key == "sound_kernel") as_int(c.sound_kernel, 1, 15);
-    else if (key == "se_reduction") as_int(c.se_reduction, 1, 64);
-    else if (key == "se_window") as_int(c.se_window, 1, 256);
-    else if (key == "prior_hidden") as_int(c.prior_hidden, 1, 1024);
-    else if (key == "trend_kernel") as_int(c.trend_kernel, 1, 31);
-    else if (key == "transformer_layers") as_int(c.transformer_layers, 1, 8);
-    else if (key == "td_kernel") as_int(c.td_kernel, 1, 15);
+    } else if (key == "window")
+      as_int(c.window, 1, 1024);
+    else if (key == "d_model")
+      as_int(c.d_model, 4, 1024);
+    else if (key == "heads")
+      as_int(c.heads, 1, 64);
+    else if (key == "ffn")
+      as_int(c.ffn, 1, 4096);
+    else if (key == "tcn_levels")
+      as_int(c.tcn_levels, 1, 10);
+    else if (key == "tcn_kernel")
+      as_int(c.tcn_kernel, 1, 15);
+    else if (key == "sound_layers")
+      as_int(c.sound_layers, 1, 8);
+    else if (key == "sound_kernel")
+      as_int(c.sound_kernel, 1, 15);
+    else if (key == "se_reduction")
+      as_int(c.se_reduction, 1, 64);
+    else if (key == "se_window")
+      as_int(c.se_window, 1, 256);
+    else if (key == "prior_hidden")
+      as_int(c.prior_hidden, 1, 1024);
+    else if (key == "trend_kernel")
+      as_int(c.trend_kernel, 1, 31);
+    else if (key == "transformer_layers")
+      as_int(c.transformer_layers, 1, 8);
+    else if (key == "td_kernel")
+      as_int(c.td_kernel, 1, 15);
     else if (key == "dropout") {
       if (!value.is_number() || value.get<double>() < 0 || value.get<double>() >= 1)
         throw std::invalid_argument("net.dropout must be a number in [0, 1)");
@@ -83,8 +100,10 @@ NetConfig NetConfig::from_json(const nlohmann::json& j) {
       throw std::invalid_argument("net." + key + " is not a network setting");
     }
   }
-  if (c.d_model % c.heads != 0) throw std::invalid_argument("net.d_model must be a multiple of net.heads");
-  if (c.d_model / c.se_reduction < 1) throw std::invalid_argument("net.se_reduction is larger than net.d_model");
+  if (c.d_model % c.heads != 0)
+    throw std::invalid_argument("net.d_model must be a multiple of net.heads");
+  if (c.d_model / c.se_reduction < 1)
+    throw std::invalid_argument("net.se_reduction is larger than net.d_model");
   return c;
 }
 

@@ -15,21 +15,21 @@ enum class Modalities { kFused, kForce, kSound };  // the paper's ablation: both
 
 struct NetConfig {
   Modalities modalities = Modalities::kFused;
-  int window = 32;        // frames (10 ms each) the attention stages see
-  int d_model = 32;       // width of every branch and of the fused sequence
+  int window = 32;   // frames (10 ms each) the attention stages see
+  int d_model = 32;  // width of every branch and of the fused sequence
   int heads = 4;
-  int ffn = 64;           // hidden width of the attention blocks' feed-forward part
-  int tcn_levels = 3;     // force TCN residual blocks, dilation 1, 2, 4, …
+  int ffn = 64;        // hidden width of the attention blocks' feed-forward part
+  int tcn_levels = 3;  // force TCN residual blocks, dilation 1, 2, 4, …
   int tcn_kernel = 3;
-  int sound_layers = 2;   // 1-D convolutions before squeeze-and-excitation
+  int sound_layers = 2;  // 1-D convolutions before squeeze-and-excitation
   int sound_kernel = 3;
   int se_reduction = 4;
-  int se_window = 8;      // the causal squeeze averages this many frames
+  int se_window = 8;  // the causal squeeze averages this many frames
   int prior_hidden = 16;
   int trend_kernel = 5;
   int transformer_layers = 1;
-  int td_kernel = 3;      // eq. (4)
-  double dropout = 0.1;   // training only
+  int td_kernel = 3;     // eq. (4)
+  double dropout = 0.1;  // training only
 
   bool has_force() const { return modalities != Modalities::kSound; }
   bool has_sound() const { return modalities != Modalities::kForce; }

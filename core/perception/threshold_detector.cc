@@ -7,8 +7,10 @@
 namespace cranio::perception {
 
 nlohmann::json ThresholdParams::to_json() const {
-  return {{"smoothing", smoothing},         {"contact_n", contact_n},
-          {"min_peak_n", min_peak_n},       {"drop_fraction", drop_fraction},
+  return {{"smoothing", smoothing},
+          {"contact_n", contact_n},
+          {"min_peak_n", min_peak_n},
+          {"drop_fraction", drop_fraction},
           {"falling_n_per_cycle", falling_n_per_cycle}};
 }
 
@@ -18,15 +20,23 @@ ThresholdParams ThresholdParams::from_json(const nlohmann::json& j) {
   for (const auto& [key, value] : j.items()) {
     if (!value.is_number()) throw std::invalid_argument("threshold." + key + " must be a number");
     const double v = value.get<double>();
-    if (key == "smoothing") p.smoothing = v;
-    else if (key == "contact_n") p.contact_n = v;
-    else if (key == "min_peak_n") p.min_peak_n = v;
-    else if (key == "drop_fraction") p.drop_fraction = v;
-    else if (key == "falling_n_per_cycle") p.falling_n_per_cycle = v;
-    else throw std::invalid_argument("threshold." + key + " is not a detector setting");
+    if (key == "smoothing")
+      p.smoothing = v;
+    else if (key == "contact_n")
+      p.contact_n = v;
+    else if (key == "min_peak_n")
+      p.min_peak_n = v;
+    else if (key == "drop_fraction")
+      p.drop_fraction = v;
+    else if (key == "falling_n_per_cycle")
+      p.falling_n_per_cycle = v;
+    else
+      throw std::invalid_argument("threshold." + key + " is not a detector setting");
   }
-  if (!(p.smoothing > 0 && p.smoothing <= 1)) throw std::invalid_argument("threshold.smoothing must be in (0, 1]");
-  if (!(p.drop_fraction > 0 && p.drop_fraction < 1)) throw std::invalid_argument("threshold.drop_fraction must be in (0, 1)");
+  if (!(p.smoothing > 0 && p.smoothing <= 1))
+    throw std::invalid_argument("threshold.smoothing must be in (0, 1]");
+  if (!(p.drop_fraction > 0 && p.drop_fraction < 1))
+    throw std::invalid_argument("threshold.drop_fraction must be in (0, 1)");
   return p;
 }
 

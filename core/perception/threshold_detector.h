@@ -10,10 +10,10 @@
 namespace cranio::perception {
 
 struct ThresholdParams {
-  double smoothing = 0.3;        // EMA weight of the newest cycle
-  double contact_n = 1.0;        // |F| above this means the tool is cutting
-  double min_peak_n = 3.0;       // no breakthrough before the force has reached this
-  double drop_fraction = 0.5;    // declare when the force is below (1 − this) × peak …
+  double smoothing = 0.3;             // EMA weight of the newest cycle
+  double contact_n = 1.0;             // |F| above this means the tool is cutting
+  double min_peak_n = 3.0;            // no breakthrough before the force has reached this
+  double drop_fraction = 0.5;         // declare when the force is below (1 − this) × peak …
   double falling_n_per_cycle = 0.05;  // … and falling at least this fast
 
   nlohmann::json to_json() const;

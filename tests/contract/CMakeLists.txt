@@ -29,8 +29,17 @@ target_compile_options(contract_tests PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(contract_tests PRIVATE
   CRANIO_FIXTURE_DIR="${FIXTURE_DIR}"
   CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
-add_dependencies(contract_tests hardware_sim planner_spiral ${CRANIO_FIXTURES})
+add_dependencies(contract_tests hardware_sim planner_spiral perception_cma perception_threshold ${CRANIO_FIXTURES})
 gtest_discover_tests(contract_tests DISCOVERY_TIMEOUT 30)
+
+# Its own executable: it replaces malloc to count allocations in the control-cycle step.
+add_executable(perception_plugin_tests perception_plugin_test.cc)
+target_link_libraries(perception_plugin_tests PRIVATE cranio_server GTest::gtest_main)
+target_compile_options(perception_plugin_tests PRIVATE ${CRANIO_WARNINGS})
+target_compile_definitions(perception_plugin_tests PRIVATE
+  CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}" CRANIO_MODEL_DIR="${CRANIO_MODEL_DIR}")
+add_dependencies(perception_plugin_tests perception_cma perception_threshold)
+gtest_discover_tests(perception_plugin_tests DISCOVERY_TIMEOUT 30)
 
 # A plugin built out of tree against the installed package: proves find_package(Cranio).
 add_test(NAME out_of_tree_plugin

@@ -39,10 +39,10 @@ TEST_P(EngineMatchesNetwork, OnEveryCycleOfAStream) {
     double posterior[kNumStates];
     engine.step(raw.data() + k * dim, posterior);
     const auto x = padded.narrow(0, k, c.chunk()).unsqueeze(0);
-    const auto expected = torch::softmax(
-        net(x.narrow(2, 0, f.force_dim()), x.narrow(2, f.force_dim(), f.sound_dim()),
-            x.narrow(2, f.force_dim() + f.sound_dim(), f.prior_dim())),
-        1);
+    const auto expected =
+        torch::softmax(net(x.narrow(2, 0, f.force_dim()), x.narrow(2, f.force_dim(), f.sound_dim()),
+                           x.narrow(2, f.force_dim() + f.sound_dim(), f.prior_dim())),
+                       1);
     for (int s = 0; s < kNumStates; ++s) {
       worst = std::max(worst, std::abs(posterior[s] - expected[0][s].item<double>()));
       lo = std::min(lo, posterior[s]);
@@ -62,7 +62,8 @@ TEST_P(EngineMatchesNetwork, OnEveryCycleOfAStream) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, EngineMatchesNetwork,
-                         ::testing::Values(Modalities::kFused, Modalities::kForce, Modalities::kSound),
+                         ::testing::Values(Modalities::kFused, Modalities::kForce,
+                                           Modalities::kSound),
                          [](const auto& p) { return to_string(p.param); });
 
 TEST(CmaEngine, RefusesAModelWhoseTensorsDoNotFitItsConfiguration) {

@@ -1,9 +1,9 @@
 // Small networks and exports shared by the perception tests.
 #pragma once
 
+#include "perception/features.h"
 #include "perception/model_file.h"
 #include "perception/net_config.h"
-#include "perception/features.h"
 #include "perception/train/cma_net.h"
 #include "perception/train/trainer.h"
 

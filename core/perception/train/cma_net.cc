@@ -8,8 +8,8 @@ namespace F = torch::nn::functional;
 
 CausalConvImpl::CausalConvImpl(int in, int out, int kernel, int dilation)
     : pad((kernel - 1) * dilation) {
-  conv = register_module("conv", torch::nn::Conv1d(torch::nn::Conv1dOptions(in, out, kernel)
-                                                        .dilation(dilation)));
+  conv = register_module(
+      "conv", torch::nn::Conv1d(torch::nn::Conv1dOptions(in, out, kernel).dilation(dilation)));
 }
 
 torch::Tensor CausalConvImpl::forward(const torch::Tensor& x) {
@@ -20,7 +20,8 @@ ResidualBlockImpl::ResidualBlockImpl(int in, int out, int kernel, int dilation, 
   conv1 = register_module("conv1", CausalConv(in, out, kernel, dilation));
   conv2 = register_module("conv2", CausalConv(out, out, kernel, dilation));
   if (in != out)
-    downsample = register_module("downsample", torch::nn::Conv1d(torch::nn::Conv1dOptions(in, out, 1)));
+    downsample =
+        register_module("downsample", torch::nn::Conv1d(torch::nn::Conv1dOptions(in, out, 1)));
   drop = register_module("drop", torch::nn::Dropout(dropout));
 }
 
@@ -33,7 +34,8 @@ torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x) {
 ForceTcnImpl::ForceTcnImpl(int in, const NetConfig& c) {
   blocks = register_module("blocks", torch::nn::ModuleList());
   for (int i = 0; i < c.tcn_levels; ++i)
-    blocks->push_back(ResidualBlock(i == 0 ? in : c.d_model, c.d_model, c.tcn_kernel, 1 << i, c.dropout));
+    blocks->push_back(
+        ResidualBlock(i == 0 ? in : c.d_model, c.d_model, c.tcn_kernel, 1 << i, c.dropout));
 }
 
 torch::Tensor ForceTcnImpl::forward(const torch::Tensor& x) {

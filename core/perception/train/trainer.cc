@@ -17,7 +17,8 @@ struct PaddedTrial {
   std::vector<uint8_t> labels;
 };
 
-std::vector<PaddedTrial> pad(const std::vector<Trial>& trials, const Normalization& norm, int chunk) {
+std::vector<PaddedTrial> pad(const std::vector<Trial>& trials, const Normalization& norm,
+                             int chunk) {
   std::vector<PaddedTrial> out;
   for (const auto& t : trials) {
     const int64_t n = static_cast<int64_t>(t.cycles()), dim = t.dim;
@@ -25,8 +26,9 @@ std::vector<PaddedTrial> pad(const std::vector<Trial>& trials, const Normalizati
     auto acc = x.accessor<float, 2>();
     for (int64_t k = 0; k < n; ++k)
       for (int64_t i = 0; i < dim; ++i)
-        acc[k + chunk - 1][i] = (t.frame(static_cast<size_t>(k))[i] - norm.mean[static_cast<size_t>(i)]) /
-                                norm.std[static_cast<size_t>(i)];
+        acc[k + chunk - 1][i] =
+            (t.frame(static_cast<size_t>(k))[i] - norm.mean[static_cast<size_t>(i)]) /
+            norm.std[static_cast<size_t>(i)];
     out.push_back({x, t.labels});
   }
   return out;
@@ -93,8 +95,8 @@ void draw_progress(int epoch, int epochs, size_t done, size_t total, double loss
 }  // namespace
 
 TrainResult train_network(const NetConfig& net_config, const FeatureConfig& features,
-                          const std::vector<Trial>& train_trials, const std::vector<Trial>& val_trials,
-                          const TrainOptions& o) {
+                          const std::vector<Trial>& train_trials,
+                          const std::vector<Trial>& val_trials, const TrainOptions& o) {
   if (train_trials.empty()) throw std::invalid_argument("no training trials");
   if (val_trials.empty()) throw std::invalid_argument("no validation trials");
   torch::manual_seed(o.seed);
@@ -114,26 +116,30 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
   const auto class_weights = torch::tensor(weights);
 
   CmaNet net(net_config, features.force_dim(), features.sound_dim(), features.prior_dim());
-  torch::optim::AdamW optimizer(net->parameters(),
-                                torch::optim::AdamWOptions(o.learning_rate).weight_decay(o.weight_decay));
+  torch::optim::AdamW optimizer(
+      net->parameters(), torch::optim::AdamWOptions(o.learning_rate).weight_decay(o.weight_decay));
   TrainResult result;
-  result.model.meta = {{"kind", "cma"},
-                       {"net", net_config.to_json()},
-                       {"features", features.to_json()},
-                       {"feature_names", feature_names(features)},
-                       {"normalization", norm.to_json()},
-                       {"classes", {"air", "outer_cortical", "cancellous", "inner_cortical", "breakthrough"}},
-                       {"class_weights", weights}};
+  result.model.meta = {
+      {"kind", "cma"},
+      {"net", net_config.to_json()},
+      {"features", features.to_json()},
+      {"feature_names", feature_names(features)},
+      {"normalization", norm.to_json()},
+      {"classes", {"air", "outer_cortical", "cancellous", "inner_cortical", "breakthrough"}},
+      {"class_weights", weights}};
   std::mt19937_64 rng(o.seed);
   double best_val = std::numeric_limits<double>::infinity();
   int since_best = 0;
   {
     torch::NoGradGuard no_grad;
     net->eval();
-    const auto b = gather(train_data, train_samples, 0, std::min<size_t>(train_samples.size(), size_t(o.batch)), chunk, features);
-    result.initial_loss = torch::nn::functional::cross_entropy(
-        net(b.force, b.sound, b.prior), b.labels,
-        torch::nn::functional::CrossEntropyFuncOptions().weight(class_weights)).item<double>();
+    const auto b = gather(train_data, train_samples, 0,
+                          std::min<size_t>(train_samples.size(), size_t(o.batch)), chunk, features);
+    result.initial_loss =
+        torch::nn::functional::cross_entropy(
+            net(b.force, b.sound, b.prior), b.labels,
+            torch::nn::functional::CrossEntropyFuncOptions().weight(class_weights))
+            .item<double>();
   }
   double last_val_acc = -1;
   for (int epoch = 1; epoch <= o.epochs; ++epoch) {
@@ -144,7 +150,8 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
     net->train();
     double loss_sum = 0;
     for (size_t bi = 0; bi < batches; ++bi) {
-      const size_t from = bi * size_t(o.batch), to = std::min(train_samples.size(), from + size_t(o.batch));
+      const size_t from = bi * size_t(o.batch),
+                   to = std::min(train_samples.size(), from + size_t(o.batch));
       const auto b = gather(train_data, train_samples, from, to, chunk, features);
       optimizer.zero_grad();
       auto loss = torch::nn::functional::cross_entropy(
@@ -168,10 +175,12 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
         const size_t to = std::min(val_samples.size(), from + 512);
         const auto b = gather(val_data, val_samples, from, to, chunk, features);
         const auto logits = net(b.force, b.sound, b.prior);
-        val_loss += torch::nn::functional::cross_entropy(
-                        logits, b.labels,
-                        torch::nn::functional::CrossEntropyFuncOptions().weight(class_weights).reduction(torch::kSum))
-                        .item<double>();
+        val_loss +=
+            torch::nn::functional::cross_entropy(logits, b.labels,
+                                                 torch::nn::functional::CrossEntropyFuncOptions()
+                                                     .weight(class_weights)
+                                                     .reduction(torch::kSum))
+                .item<double>();
         correct += logits.argmax(1).eq(b.labels).sum().item<int64_t>();
       }
       rec.val_loss = val_loss / double(val_samples.size());
@@ -188,7 +197,8 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
     const bool better = rec.val_loss < best_val;
     if (better || !o.checkpoint_dir.empty()) {
       snapshot.meta = result.model.meta;
-      snapshot.meta["training"] = {{"epoch", epoch}, {"val_loss", rec.val_loss}, {"val_accuracy", rec.val_accuracy}};
+      snapshot.meta["training"] = {
+          {"epoch", epoch}, {"val_loss", rec.val_loss}, {"val_accuracy", rec.val_accuracy}};
       export_tensors(net, &snapshot);
     }
     if (!o.checkpoint_dir.empty()) {
@@ -201,19 +211,22 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
       result.model.tensors = std::move(snapshot.tensors);
       since_best = 0;
     } else if (++since_best >= o.patience) {
-      if (o.progress) std::fprintf(stderr, "early stop: no better validation loss for %d epochs\n", o.patience);
+      if (o.progress)
+        std::fprintf(stderr, "early stop: no better validation loss for %d epochs\n", o.patience);
       break;
     } else {
       // Plateau: halve the step size.
       for (auto& group : optimizer.param_groups())
-        static_cast<torch::optim::AdamWOptions&>(group.options()).lr(
-            static_cast<torch::optim::AdamWOptions&>(group.options()).lr() * 0.5);
+        static_cast<torch::optim::AdamWOptions&>(group.options())
+            .lr(static_cast<torch::optim::AdamWOptions&>(group.options()).lr() * 0.5);
     }
   }
   nlohmann::json history = nlohmann::json::array();
   for (const auto& e : result.epochs)
-    history.push_back({{"train_loss", e.train_loss}, {"val_loss", e.val_loss},
-                       {"val_accuracy", e.val_accuracy}, {"seconds", e.seconds}});
+    history.push_back({{"train_loss", e.train_loss},
+                       {"val_loss", e.val_loss},
+                       {"val_accuracy", e.val_accuracy},
+                       {"seconds", e.seconds}});
   result.model.meta["training"] = {{"best_epoch", result.best_epoch},
                                    {"epochs", history},
                                    {"initial_loss", result.initial_loss},

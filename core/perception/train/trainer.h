@@ -19,9 +19,9 @@ struct TrainOptions {
   double learning_rate = 2e-3;
   double weight_decay = 1e-4;
   uint64_t seed = 1;
-  int threads = 0;  // 0: all cores
-  int stride = 1;   // use every stride-th cycle as a training sample
-  int max_batches_per_epoch = 0;  // 0: the whole training set each epoch
+  int threads = 0;                       // 0: all cores
+  int stride = 1;                        // use every stride-th cycle as a training sample
+  int max_batches_per_epoch = 0;         // 0: the whole training set each epoch
   std::filesystem::path checkpoint_dir;  // empty: no checkpoints
   bool progress = true;                  // progress bar on stderr
 };
@@ -31,7 +31,7 @@ struct EpochRecord {
 };
 
 struct TrainResult {
-  ModelFile model;  // the best epoch's weights, with full metadata
+  ModelFile model;          // the best epoch's weights, with full metadata
   double initial_loss = 0;  // on the first training batch, before any update
   std::vector<EpochRecord> epochs;
   int best_epoch = -1;

@@ -1,0 +1,129 @@
+// Perception plugin "cma": the CMA-TCN-Transformer (paper §IV-B) from a model file written by
+// cranio-train, then Algorithm 1. Configuration (JSON, all optional):
+//   {"model": "path/to/model.cpm",          default: the model shipped in models/
+//    "abf": {"tau": 0.4, …},                overrides of the model's tuned ABF settings
+//    "features": {"audio_rate_hz": 48000}}  what the sensors deliver; the model must match
+// A model whose feature configuration differs from the sensors' is refused at create, naming
+// the field. step() allocates nothing and takes no lock once the instance exists.
+#include <cranio/plugin.hpp>
+
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "perception/abf.h"
+#include "perception/cma_engine.h"
+#include "perception/evaluate.h"
+#include "perception/perception_step.h"
+
+namespace {
+
+using nlohmann::json;
+using namespace cranio::perception;
+
+class CmaPerception {
+ public:
+  explicit CmaPerception(std::string_view config) {
+    json c = json::object();
+    if (!config.empty()) {
+      c = json::parse(config, nullptr, false);
+      if (c.is_discarded() || !c.is_object())
+        throw std::invalid_argument("cma perception configuration must be a JSON object");
+    }
+    for (const auto& [key, value] : c.items())
+      if (key != "model" && key != "abf" && key != "features")
+        throw std::invalid_argument("cma perception: unknown configuration key '" + key + "'");
+    const std::string path = c.value("model", std::string(CRANIO_DEFAULT_MODEL));
+    ModelFile model;
+    try {
+      model = read_model(path);
+    } catch (const ModelFileError& e) {
+      throw std::invalid_argument(e.what());
+    }
+    if (model_kind(model) != "cma")
+      throw std::invalid_argument(path + " is a '" + model_kind(model) + "' model, not a network");
+    const FeatureConfig sensors = FeatureConfig::from_json(c.value("features", json::object()));
+    const std::string why = sensors.mismatch(FeatureConfig::from_json(model.meta.at("features")));
+    if (!why.empty()) throw std::invalid_argument(path + " does not fit the sensors: " + why);
+    try {
+      engine_ = std::make_unique<CmaEngine>(model);
+    } catch (const ModelFileError& e) {
+      throw std::invalid_argument(path + ": " + e.what());
+    }
+    abf_ = std::make_unique<AdaptiveBayesianFilter>(
+        AbfParams::from_json(c.value("abf", json::object()), abf_params(model)));
+    features_ = std::make_unique<StreamingFeatures>(sensors);
+    frame_.resize(static_cast<size_t>(sensors.frame_dim()));
+  }
+
+  void reset() {
+    engine_->reset();
+    abf_->reset();
+    features_->reset();
+  }
+
+  CranioStatus step(const CranioSensorFrame* f, CranioPerceptionOutput* out, CranioError* error) {
+    if (out == nullptr || out->struct_size < sizeof(CranioPerceptionOutput)) {
+      cranio::plugin::set_error(error, "perception output is null or too small");
+      return CRANIO_ERROR_INVALID_ARGUMENT;
+    }
+    if (const auto why = check_frame(f, features_->config()); !why.empty()) {
+      cranio::plugin::set_error(error, why);
+      return CRANIO_ERROR_INVALID_ARGUMENT;
+    }
+    features_->push(to_samples(*f), frame_.data());
+    Belief o;
+    engine_->step(frame_.data(), o.data());
+    out->state = static_cast<CranioBoneState>(abf_->step(o));
+    for (size_t i = 0; i < kNumStates; ++i) {
+      out->raw_posterior[i] = o[i];
+      out->belief[i] = abf_->belief()[i];
+    }
+    out->locked = abf_->locked();
+    return CRANIO_OK;
+  }
+
+ private:
+  std::unique_ptr<CmaEngine> engine_;
+  std::unique_ptr<AdaptiveBayesianFilter> abf_;
+  std::unique_ptr<StreamingFeatures> features_;
+  std::vector<float> frame_;
+};
+
+CranioStatus reset(void* self, CranioError* error) {
+  return cranio::plugin::guard(error, [&] { cranio::plugin::self<CmaPerception>(self).reset(); });
+}
+
+CranioStatus step(void* self, const CranioSensorFrame* frame, CranioPerceptionOutput* out,
+                  CranioError* error) {
+  if (self == nullptr) {
+    cranio::plugin::set_error(error, "instance is null");
+    return CRANIO_ERROR_INVALID_ARGUMENT;
+  }
+  return static_cast<CmaPerception*>(self)->step(frame, out, error);
+}
+
+const CranioPerceptionApi kApi = {sizeof(CranioPerceptionApi), reset, step};
+
+const CranioPluginDescriptor kDescriptor = {
+    sizeof(CranioPluginDescriptor),
+    CRANIO_ABI_VERSION_MAJOR,
+    CRANIO_ABI_VERSION_MINOR,
+    CRANIO_KIND_PERCEPTION,
+    0,
+    "cma",
+    "1.0.0",
+    "CMA-TCN-Transformer over force, sound and progress with the adaptive Bayesian filter "
+    "(Le et al., Sec. IV-B, Algorithm 1)",
+    nullptr,
+    nullptr,
+    cranio::plugin::create_instance<CmaPerception>,
+    cranio::plugin::destroy_instance<CmaPerception>,
+    cranio::plugin::free_buffer,
+    &kApi,
+};
+
+}  // namespace
+
+extern "C" CRANIO_PLUGIN_EXPORT const CranioPluginDescriptor* cranio_plugin_entry(void) {
+  return &kDescriptor;
+}

@@ -1,0 +1,119 @@
+// Perception plugin "force-threshold": the classic force-drop breakthrough detector
+// (Ong & Bouazza-Marouf 1999 style, perception/threshold_detector.h), the baseline the network
+// is compared against. Configuration (JSON, all optional):
+//   {"model": "path/to/threshold.cpm",   default: the tuned settings shipped in models/
+//    "threshold": {"drop_fraction": 0.5, …}, "features": {…}}
+// It knows no layers: it reports air, outer cortical (cutting) or breakthrough, as a one-hot
+// posterior and belief, and latches breakthrough.
+#include <cranio/plugin.hpp>
+
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "perception/evaluate.h"
+#include "perception/perception_step.h"
+#include "perception/threshold_detector.h"
+
+namespace {
+
+using nlohmann::json;
+using namespace cranio::perception;
+
+class ThresholdPerception {
+ public:
+  explicit ThresholdPerception(std::string_view config) {
+    json c = json::object();
+    if (!config.empty()) {
+      c = json::parse(config, nullptr, false);
+      if (c.is_discarded() || !c.is_object())
+        throw std::invalid_argument("force-threshold configuration must be a JSON object");
+    }
+    for (const auto& [key, value] : c.items())
+      if (key != "model" && key != "threshold" && key != "features")
+        throw std::invalid_argument("force-threshold: unknown configuration key '" + key + "'");
+    const std::string path = c.value("model", std::string(CRANIO_DEFAULT_THRESHOLD_MODEL));
+    ModelFile model;
+    try {
+      model = read_model(path);
+    } catch (const ModelFileError& e) {
+      throw std::invalid_argument(e.what());
+    }
+    if (model_kind(model) != "threshold")
+      throw std::invalid_argument(path + " is a '" + model_kind(model) +
+                                  "' model, not threshold settings");
+    json params = model.meta.value("threshold", json::object());
+    params.update(c.value("threshold", json::object()));
+    detector_ = ThresholdDetector(ThresholdParams::from_json(params));
+    const FeatureConfig sensors = FeatureConfig::from_json(c.value("features", json::object()));
+    const std::string why = sensors.mismatch(FeatureConfig::from_json(model.meta.at("features")));
+    if (!why.empty()) throw std::invalid_argument(path + " does not fit the sensors: " + why);
+    features_ = std::make_unique<StreamingFeatures>(sensors);
+    frame_.resize(static_cast<size_t>(sensors.frame_dim()));
+  }
+
+  void reset() {
+    detector_.reset();
+    features_->reset();
+  }
+
+  CranioStatus step(const CranioSensorFrame* f, CranioPerceptionOutput* out, CranioError* error) {
+    if (out == nullptr || out->struct_size < sizeof(CranioPerceptionOutput)) {
+      cranio::plugin::set_error(error, "perception output is null or too small");
+      return CRANIO_ERROR_INVALID_ARGUMENT;
+    }
+    if (const auto why = check_frame(f, features_->config()); !why.empty()) {
+      cranio::plugin::set_error(error, why);
+      return CRANIO_ERROR_INVALID_ARGUMENT;
+    }
+    features_->push(to_samples(*f), frame_.data());
+    const int s = detector_.step(frame_[6]);  // force_norm_N
+    out->state = static_cast<CranioBoneState>(s);
+    for (int i = 0; i < kNumStates; ++i) out->raw_posterior[i] = out->belief[i] = i == s ? 1 : 0;
+    out->locked = detector_.locked();
+    return CRANIO_OK;
+  }
+
+ private:
+  ThresholdDetector detector_;
+  std::unique_ptr<StreamingFeatures> features_;
+  std::vector<float> frame_;
+};
+
+CranioStatus reset(void* self, CranioError* error) {
+  return cranio::plugin::guard(error,
+                               [&] { cranio::plugin::self<ThresholdPerception>(self).reset(); });
+}
+
+CranioStatus step(void* self, const CranioSensorFrame* frame, CranioPerceptionOutput* out,
+                  CranioError* error) {
+  if (self == nullptr) {
+    cranio::plugin::set_error(error, "instance is null");
+    return CRANIO_ERROR_INVALID_ARGUMENT;
+  }
+  return static_cast<ThresholdPerception*>(self)->step(frame, out, error);
+}
+
+const CranioPerceptionApi kApi = {sizeof(CranioPerceptionApi), reset, step};
+
+const CranioPluginDescriptor kDescriptor = {
+    sizeof(CranioPluginDescriptor),
+    CRANIO_ABI_VERSION_MAJOR,
+    CRANIO_ABI_VERSION_MINOR,
+    CRANIO_KIND_PERCEPTION,
+    0,
+    "force-threshold",
+    "1.0.0",
+    "Classic force-drop breakthrough detector (baseline, Ong & Bouazza-Marouf 1999 style)",
+    nullptr,
+    nullptr,
+    cranio::plugin::create_instance<ThresholdPerception>,
+    cranio::plugin::destroy_instance<ThresholdPerception>,
+    cranio::plugin::free_buffer,
+    &kApi,
+};
+
+}  // namespace
+
+extern "C" CRANIO_PLUGIN_EXPORT const CranioPluginDescriptor* cranio_plugin_entry(void) {
+  return &kDescriptor;
+}

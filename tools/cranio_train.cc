@@ -1,0 +1,131 @@
+// cranio-train: trains the CMA-TCN-Transformer (or tunes the force-drop baseline) on labelled
+// recordings and writes one model file with everything the plugin needs to run it.
+//
+//   cranio-train --data DIR [--data DIR …] --out MODEL.cpm [--modalities fused|force|sound]
+//                [--detector cma|threshold] [--epochs N] [--seed S] [--checkpoints DIR] …
+//
+// The last --val-fraction of the trials (sorted by file name) are held out for validation:
+// early stopping and the ABF tuning use them, never the training loss.
+#include <boost/program_options.hpp>
+#include <cmath>
+#include <iostream>
+
+#include "perception/dataset.h"
+#include "perception/evaluate.h"
+#include "perception/train/trainer.h"
+
+namespace po = boost::program_options;
+using namespace cranio::perception;
+
+int main(int argc, char** argv) {
+  po::options_description opts("cranio-train --data DIR --out MODEL.cpm [options]");
+  // clang-format off
+  opts.add_options()
+      ("help,h", "this help")
+      ("data", po::value<std::vector<std::string>>()->multitoken(), "folder of labelled .crec recordings (repeatable)")
+      ("out,o", po::value<std::string>(), "model file to write")
+      ("detector", po::value<std::string>()->default_value("cma"), "cma (the network) or threshold (the force-drop baseline)")
+      ("modalities", po::value<std::string>()->default_value("fused"), "fused, force or sound (the ablation)")
+      ("net", po::value<std::string>()->default_value("{}"), "JSON overrides of the network sizes, e.g. '{\"d_model\":48}'")
+      ("epochs", po::value<int>()->default_value(30), "most epochs")
+      ("patience", po::value<int>()->default_value(4), "stop after this many epochs without a better validation loss")
+      ("batch", po::value<int>()->default_value(128), "batch size")
+      ("lr", po::value<double>()->default_value(2e-3), "AdamW learning rate")
+      ("stride", po::value<int>()->default_value(1), "use every n-th cycle as a sample")
+      ("max-batches", po::value<int>()->default_value(0), "cap on batches per epoch (0: all)")
+      ("val-fraction", po::value<double>()->default_value(0.2), "share of trials held out for validation")
+      ("seed", po::value<uint64_t>()->default_value(1), "seed of initialisation and shuffling")
+      ("threads", po::value<int>()->default_value(0), "libtorch threads (0: all cores)")
+      ("checkpoints", po::value<std::string>(), "folder for one model file per epoch")
+      ("quiet,q", "no progress bar");
+  // clang-format on
+  po::variables_map vm;
+  try {
+    po::store(po::parse_command_line(argc, argv, opts), vm);
+    po::notify(vm);
+    if (vm.count("help")) {
+      std::cout << opts;
+      return 0;
+    }
+    if (!vm.count("data")) throw po::error("--data is required");
+    if (!vm.count("out")) throw po::error("--out is required");
+    const std::string detector = vm["detector"].as<std::string>();
+    if (detector != "cma" && detector != "threshold")
+      throw po::error("--detector must be 'cma' or 'threshold'");
+    const double val_fraction = vm["val-fraction"].as<double>();
+    if (!(val_fraction > 0 && val_fraction < 1))
+      throw po::error("--val-fraction must be in (0, 1)");
+  } catch (const po::error& e) {
+    std::cerr << "cranio-train: " << e.what() << "\n" << opts;
+    return 2;
+  }
+  try {
+    const FeatureConfig features;
+    std::vector<Trial> trials;
+    for (const auto& dir : vm["data"].as<std::vector<std::string>>()) {
+      auto more = load_trials(dir, features);
+      trials.insert(trials.end(), std::make_move_iterator(more.begin()),
+                    std::make_move_iterator(more.end()));
+    }
+    std::sort(trials.begin(), trials.end(),
+              [](const Trial& a, const Trial& b) { return a.name < b.name; });
+    const size_t n_val = std::max<size_t>(
+        1, static_cast<size_t>(std::ceil(vm["val-fraction"].as<double>() * double(trials.size()))));
+    if (trials.size() < n_val + 1)
+      throw std::invalid_argument("need at least two trials (training and validation)");
+    std::vector<Trial> val(std::make_move_iterator(trials.end() - static_cast<long>(n_val)),
+                           std::make_move_iterator(trials.end()));
+    trials.resize(trials.size() - n_val);
+    std::cerr << "cranio-train: " << trials.size() << " training and " << val.size()
+              << " validation trials\n";
+    ModelFile model;
+    if (vm["detector"].as<std::string>() == "threshold") {
+      model.meta = {{"kind", "threshold"},
+                    {"features", features.to_json()},
+                    {"threshold", tune_threshold(trials).to_json()},
+                    {"training", {{"train_trials", trials.size()}}}};
+    } else {
+      nlohmann::json net_json = NetConfig{}.to_json();
+      net_json["modalities"] = vm["modalities"].as<std::string>();
+      net_json.update(nlohmann::json::parse(vm["net"].as<std::string>()));
+      const NetConfig net = NetConfig::from_json(net_json);
+      train::TrainOptions o;
+      o.epochs = vm["epochs"].as<int>();
+      o.patience = vm["patience"].as<int>();
+      o.batch = vm["batch"].as<int>();
+      o.learning_rate = vm["lr"].as<double>();
+      o.stride = vm["stride"].as<int>();
+      o.max_batches_per_epoch = vm["max-batches"].as<int>();
+      o.seed = vm["seed"].as<uint64_t>();
+      o.threads = vm["threads"].as<int>();
+      o.progress = !vm.count("quiet");
+      if (vm.count("checkpoints")) o.checkpoint_dir = vm["checkpoints"].as<std::string>();
+      auto result = train::train_network(net, features, trials, val, o);
+      model = std::move(result.model);
+      // Tune Algorithm 1 on the validation trials, through the engine that will run it.
+      const auto runs = run_detector(model, val, AbfParams{});
+      const AbfTuning tuning = tune_abf(val, runs);
+      model.meta["abf"] = tuning.params.to_json();
+      model.meta["abf_tuning"] = {{"candidates", tuning.candidates},
+                                  {"validation", tuning.scores.to_json()}};
+      std::cerr << "ABF tuned over " << tuning.candidates
+                << " settings: validation breakthrough delay median "
+                << tuning.scores.delay[kBreak].median_s * 1000 << " ms, premature "
+                << tuning.scores.premature_trials << ", missed "
+                << tuning.scores.missed_breakthrough << "\n";
+    }
+    nlohmann::json names = nlohmann::json::array();
+    for (const auto& t : trials) names.push_back(t.name);
+    model.meta["training"]["trials"] = names;
+    names = nlohmann::json::array();
+    for (const auto& t : val) names.push_back(t.name);
+    model.meta["training"]["validation_trials"] = names;
+    model.meta["version"] = 1;
+    write_model(vm["out"].as<std::string>(), model);
+    std::cerr << "wrote " << vm["out"].as<std::string>() << "\n";
+  } catch (const std::exception& e) {
+    std::cerr << "cranio-train: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
