@@ -13,6 +13,7 @@
 #include "perception/dataset.h"
 #include "perception/evaluate.h"
 #include "perception/train/trainer.h"
+#include "simulation/plate_trial.h"
 
 namespace po = boost::program_options;
 using namespace cranio::perception;
@@ -35,7 +36,8 @@ int main(int argc, char** argv) {
       ("max-batches", po::value<int>()->default_value(0), "cap on batches per epoch (0: all)")
       ("val-fraction", po::value<double>()->default_value(0.2), "share of trials held out for validation")
       ("seed", po::value<uint64_t>()->default_value(1), "seed of initialisation and shuffling")
-      ("threads", po::value<int>()->default_value(0), "libtorch threads (0: all cores)")
+      ("threads", po::value<int>()->default_value(1), "libtorch threads (1: OpenMP spin-waits badly when cores are shared)")
+      ("check-seeds", po::value<std::string>(), "FIRST:COUNT plate trials simulated after training; their scores are recorded in the model (meta.check) for the shipped-model test")
       ("checkpoints", po::value<std::string>(), "folder for one model file per epoch")
       ("quiet,q", "no progress bar");
   // clang-format on
@@ -113,6 +115,32 @@ int main(int argc, char** argv) {
                 << tuning.scores.delay[kBreak].median_s * 1000 << " ms, premature "
                 << tuning.scores.premature_trials << ", missed "
                 << tuning.scores.missed_breakthrough << "\n";
+    }
+    if (vm.count("check-seeds")) {
+      const std::string spec = vm["check-seeds"].as<std::string>();
+      const auto colon = spec.find(':');
+      if (colon == std::string::npos) throw std::invalid_argument("--check-seeds must be FIRST:COUNT");
+      const uint64_t first = std::stoull(spec.substr(0, colon));
+      const int count = std::stoi(spec.substr(colon + 1));
+      std::vector<Trial> check;
+      for (int i = 0; i < count; ++i) {
+        cranio::simulation::PlateTrialParams p;
+        p.seed = first + static_cast<uint64_t>(i);
+        check.push_back(make_trial(cranio::simulation::simulate_plate_trial(p), features,
+                                   "plate-" + std::to_string(p.seed)));
+      }
+      const auto runs = run_detector(model, check, model_kind(model) == "cma" ? abf_params(model) : AbfParams{});
+      std::vector<std::vector<int>> states;
+      nlohmann::json first_bt = nlohmann::json::array();
+      for (const auto& r : runs) {
+        states.push_back(r.abf_state.empty() ? r.raw_state : r.abf_state);
+        const auto it = std::find(states.back().begin(), states.back().end(), int(kBreak));
+        first_bt.push_back(it == states.back().end() ? -1 : it - states.back().begin());
+      }
+      const Scores s = score(check, states, model_kind(model) == "cma");
+      model.meta["check"] = {{"first_seed", first}, {"count", count}, {"accuracy", s.accuracy},
+                             {"breakthrough_accuracy", s.breakthrough_accuracy},
+                             {"first_breakthrough_cycle", first_bt}};
     }
     nlohmann::json names = nlohmann::json::array();
     for (const auto& t : trials) names.push_back(t.name);

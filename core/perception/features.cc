@@ -51,6 +51,9 @@ FeatureConfig FeatureConfig::from_json(const nlohmann::json& j) {
   num("band_low_hz", c.band_low_hz);
   num("band_high_hz", c.band_high_hz);
   num("depth_scale_mm", c.depth_scale_mm);
+  num("speed_smoothing", c.speed_smoothing);
+  if (!(c.speed_smoothing > 0 && c.speed_smoothing <= 1))
+    throw std::invalid_argument("feature.speed_smoothing must be in (0, 1]");
   if (c.fft_size < 64 || c.fft_size > 65536)
     throw std::invalid_argument("feature.fft_size must be in [64, 65536]");
   if (c.sound_bands < 1 || c.sound_bands > 256)
@@ -82,6 +85,7 @@ std::vector<std::string> feature_names(const FeatureConfig& c) {
   n.push_back("sound_log_rms");
   n.push_back("progress");
   n.push_back("depth_along_tool");
+  n.push_back("tool_speed_mm_s");
   return n;
 }
 
@@ -120,7 +124,7 @@ StreamingFeatures::~StreamingFeatures() {
 void StreamingFeatures::reset() {
   std::fill(ring_.begin(), ring_.end(), 0.0);
   ring_pos_ = 0;
-  last_force_n_ = 0;
+  last_force_n_ = last_depth_mm_ = speed_mm_s_ = 0;
   have_origin_ = false;
 }
 
@@ -170,7 +174,7 @@ void StreamingFeatures::push(const CycleSamples& c, float* out) {
   sound[config_.sound_bands] =
       static_cast<float>(0.5 * std::log10(1e-12 + sq / std::max<size_t>(1, c.audio_count)));
 
-  // Prior: progress along the plan, and how far the tip has gone along the tool axis it had
+  // Prior: progress along the plan, how far the tip has gone along the tool axis it had
   // at the start of the run (the depth a surgeon feels, in units of depth_scale_mm).
   const Eigen::Vector3d p_mm = c.T_base_tcp.translation();
   if (!have_origin_) {
@@ -180,7 +184,13 @@ void StreamingFeatures::push(const CycleSamples& c, float* out) {
   }
   float* prior = sound + config_.sound_dim();
   prior[0] = static_cast<float>(c.progress);
-  prior[1] = static_cast<float>((p_mm - origin_mm_).dot(axis0_) / config_.depth_scale_mm);
+  const double depth_mm = (p_mm - origin_mm_).dot(axis0_);
+  prior[1] = static_cast<float>(depth_mm / config_.depth_scale_mm);
+  // How fast the tip advances: the cutting force scales with it, so a slow feed in cortical
+  // bone must not look like the force drop of a breakthrough.
+  speed_mm_s_ += config_.speed_smoothing * ((depth_mm - last_depth_mm_) / config_.cycle_s - speed_mm_s_);
+  last_depth_mm_ = depth_mm;
+  prior[2] = static_cast<float>(speed_mm_s_);
 }
 
 }  // namespace cranio::perception

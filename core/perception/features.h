@@ -24,10 +24,11 @@ struct FeatureConfig {
   int sound_bands = 24;  // log-spaced between the two edges below
   double band_low_hz = 200, band_high_hz = 20000;
   double depth_scale_mm = 10;  // the position prior is depth along the tool axis / this
+  double speed_smoothing = 0.3;  // EMA weight of the newest cycle in the tool-speed prior
 
   int force_dim() const { return 9; }
   int sound_dim() const { return sound_bands + 1; }
-  int prior_dim() const { return 2; }
+  int prior_dim() const { return 3; }
   int frame_dim() const { return force_dim() + sound_dim() + prior_dim(); }
 
   nlohmann::json to_json() const;
@@ -67,7 +68,7 @@ class StreamingFeatures {
   std::vector<fftw_complex> fft_out_;
   fftw_plan plan_ = nullptr;
   std::vector<int> band_edges_;  // fft bins, sound_bands + 1 of them
-  double last_force_n_ = 0;
+  double last_force_n_ = 0, last_depth_mm_ = 0, speed_mm_s_ = 0;
   bool have_origin_ = false;
   Eigen::Vector3d origin_mm_ = Eigen::Vector3d::Zero(), axis0_ = Eigen::Vector3d::UnitY();
 };

@@ -4,7 +4,10 @@ add_executable(perception_tests
   blocks_test.cc
   cma_engine_test.cc
   features_test.cc
+  shipped_model_test.cc
   training_test.cc)
 target_link_libraries(perception_tests PRIVATE cranio::perception_train GTest::gtest_main)
 target_compile_options(perception_tests PRIVATE ${CRANIO_WARNINGS})
-gtest_discover_tests(perception_tests DISCOVERY_TIMEOUT 60)
+# One OpenMP thread: ctest runs suites side by side, and spin-waiting threads starve each other.
+gtest_discover_tests(perception_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT OMP_NUM_THREADS=1)
+target_compile_definitions(perception_tests PRIVATE CRANIO_MODEL_DIR="${CRANIO_MODEL_DIR}")

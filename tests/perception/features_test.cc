@@ -52,6 +52,8 @@ TEST(Features, AToneLandsInItsBandAndForceStatisticsAreRight) {
   const float* prior = sound + c.sound_dim();
   EXPECT_FLOAT_EQ(prior[0], 0.25f);
   EXPECT_NEAR(prior[1], 1.5 / c.depth_scale_mm, 1e-6);  // 1.5 mm along the tool (−z)
+  // 0.5 mm a cycle is 50 mm/s; the EMA (0.3) from 0 after three moves: 15, 25.5, 32.85.
+  EXPECT_NEAR(prior[2], 32.85, 1e-3);
   EXPECT_EQ(feature_names(c).size(), static_cast<size_t>(c.frame_dim()));
 }
 
