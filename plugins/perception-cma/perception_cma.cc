@@ -13,7 +13,7 @@
 #include "perception/abf.h"
 #include "perception/cma_engine.h"
 #include "perception/evaluate.h"
-#include "perception/perception_step.h"
+#include "perception/plugin_support.h"
 
 namespace {
 
@@ -23,27 +23,10 @@ using namespace cranio::perception;
 class CmaPerception {
  public:
   explicit CmaPerception(std::string_view config) {
-    json c = json::object();
-    if (!config.empty()) {
-      c = json::parse(config, nullptr, false);
-      if (c.is_discarded() || !c.is_object())
-        throw std::invalid_argument("cma perception configuration must be a JSON object");
-    }
-    for (const auto& [key, value] : c.items())
-      if (key != "model" && key != "abf" && key != "features")
-        throw std::invalid_argument("cma perception: unknown configuration key '" + key + "'");
+    const json c = parse_plugin_config(config, {"model", "abf", "features"}, "cma perception");
     const std::string path = c.value("model", std::string(CRANIO_DEFAULT_MODEL));
-    ModelFile model;
-    try {
-      model = read_model(path);
-    } catch (const ModelFileError& e) {
-      throw std::invalid_argument(e.what());
-    }
-    if (model_kind(model) != "cma")
-      throw std::invalid_argument(path + " is a '" + model_kind(model) + "' model, not a network");
     const FeatureConfig sensors = FeatureConfig::from_json(c.value("features", json::object()));
-    const std::string why = sensors.mismatch(FeatureConfig::from_json(model.meta.at("features")));
-    if (!why.empty()) throw std::invalid_argument(path + " does not fit the sensors: " + why);
+    const ModelFile model = load_model_for(path, "cma", sensors);
     try {
       engine_ = std::make_unique<CmaEngine>(model);
     } catch (const ModelFileError& e) {

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "perception/evaluate.h"
-#include "perception/perception_step.h"
+#include "perception/plugin_support.h"
 #include "perception/threshold_detector.h"
 
 namespace {
@@ -22,31 +22,13 @@ using namespace cranio::perception;
 class ThresholdPerception {
  public:
   explicit ThresholdPerception(std::string_view config) {
-    json c = json::object();
-    if (!config.empty()) {
-      c = json::parse(config, nullptr, false);
-      if (c.is_discarded() || !c.is_object())
-        throw std::invalid_argument("force-threshold configuration must be a JSON object");
-    }
-    for (const auto& [key, value] : c.items())
-      if (key != "model" && key != "threshold" && key != "features")
-        throw std::invalid_argument("force-threshold: unknown configuration key '" + key + "'");
+    const json c = parse_plugin_config(config, {"model", "threshold", "features"}, "force-threshold");
     const std::string path = c.value("model", std::string(CRANIO_DEFAULT_THRESHOLD_MODEL));
-    ModelFile model;
-    try {
-      model = read_model(path);
-    } catch (const ModelFileError& e) {
-      throw std::invalid_argument(e.what());
-    }
-    if (model_kind(model) != "threshold")
-      throw std::invalid_argument(path + " is a '" + model_kind(model) +
-                                  "' model, not threshold settings");
+    const FeatureConfig sensors = FeatureConfig::from_json(c.value("features", json::object()));
+    const ModelFile model = load_model_for(path, "threshold", sensors);
     json params = model.meta.value("threshold", json::object());
     params.update(c.value("threshold", json::object()));
     detector_ = ThresholdDetector(ThresholdParams::from_json(params));
-    const FeatureConfig sensors = FeatureConfig::from_json(c.value("features", json::object()));
-    const std::string why = sensors.mismatch(FeatureConfig::from_json(model.meta.at("features")));
-    if (!why.empty()) throw std::invalid_argument(path + " does not fit the sensors: " + why);
     features_ = std::make_unique<StreamingFeatures>(sensors);
     frame_.resize(static_cast<size_t>(sensors.frame_dim()));
   }

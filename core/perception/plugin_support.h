@@ -1,6 +1,6 @@
-// What a perception plugin does each control cycle, shared by the "cma" and "force-threshold"
-// plugins: check the frame against the feature configuration, turn it into a feature frame,
-// and copy the result out. No allocation, no lock, no exception on the normal path.
+// What the "cma" and "force-threshold" perception plugins share: reading their configuration
+// and model file at create (may throw), and, each control cycle, checking the frame and turning
+// it into samples for the feature extractor (no allocation, no lock, no exception).
 #pragma once
 
 #include <cranio/plugin.h>
@@ -8,7 +8,13 @@
 #include <cmath>
 #include <string_view>
 
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "perception/evaluate.h"
 #include "perception/features.h"
+#include "perception/model_file.h"
 
 namespace cranio::perception {
 
@@ -45,6 +51,39 @@ inline CycleSamples to_samples(const CranioSensorFrame& f) {
                               .normalized()
                               .toRotationMatrix();
   return s;
+}
+
+// The configuration JSON (empty: {}), refusing keys other than `keys`.
+inline nlohmann::json parse_plugin_config(std::string_view config, std::initializer_list<const char*> keys,
+                                          const std::string& plugin) {
+  nlohmann::json c = nlohmann::json::object();
+  if (!config.empty()) {
+    c = nlohmann::json::parse(config, nullptr, false);
+    if (c.is_discarded() || !c.is_object())
+      throw std::invalid_argument(plugin + " configuration must be a JSON object");
+  }
+  for (const auto& [key, value] : c.items()) {
+    bool known = false;
+    for (const char* k : keys) known |= key == k;
+    if (!known) throw std::invalid_argument(plugin + ": unknown configuration key '" + key + "'");
+  }
+  return c;
+}
+
+// Reads a model of `kind` and checks it was made for what the sensors deliver.
+inline ModelFile load_model_for(const std::string& path, const std::string& kind,
+                                const FeatureConfig& sensors) {
+  ModelFile model;
+  try {
+    model = read_model(path);
+    if (model_kind(model) != kind)
+      throw std::invalid_argument(path + " is a '" + model_kind(model) + "' model, not '" + kind + "'");
+    const std::string why = sensors.mismatch(FeatureConfig::from_json(model.meta.at("features")));
+    if (!why.empty()) throw std::invalid_argument(path + " does not fit the sensors: " + why);
+  } catch (const ModelFileError& e) {
+    throw std::invalid_argument(e.what());
+  }
+  return model;
 }
 
 }  // namespace cranio::perception
