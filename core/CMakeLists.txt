@@ -3,6 +3,9 @@
 add_library(cranio_core STATIC
   auth/roles.cc
   auth/token_store.cc
+  execution/executor.cc
+  execution/path.cc
+  execution/projection.cc
   geometry/ct_import.cc
   geometry/mesh_io.cc
   geometry/model_import.cc

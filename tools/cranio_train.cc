@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
       ("batch", po::value<int>()->default_value(128), "batch size")
       ("lr", po::value<double>()->default_value(2e-3), "AdamW learning rate")
       ("stride", po::value<int>()->default_value(1), "use every n-th cycle as a sample")
+      ("inner-cortical-weight", po::value<double>()->default_value(2.0), "extra loss weight of inner-cortical cycles (premature breakthrough is the costly error)")
       ("max-batches", po::value<int>()->default_value(0), "cap on batches per epoch (0: all)")
       ("val-fraction", po::value<double>()->default_value(0.2), "share of trials held out for validation")
       ("seed", po::value<uint64_t>()->default_value(1), "seed of initialisation and shuffling")
@@ -97,6 +98,7 @@ int main(int argc, char** argv) {
       o.batch = vm["batch"].as<int>();
       o.learning_rate = vm["lr"].as<double>();
       o.stride = vm["stride"].as<int>();
+      o.inner_cortical_weight = vm["inner-cortical-weight"].as<double>();
       o.max_batches_per_epoch = vm["max-batches"].as<int>();
       o.seed = vm["seed"].as<uint64_t>();
       o.threads = vm["threads"].as<int>();

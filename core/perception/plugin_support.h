@@ -54,7 +54,8 @@ inline CycleSamples to_samples(const CranioSensorFrame& f) {
 }
 
 // The configuration JSON (empty: {}), refusing keys other than `keys`.
-inline nlohmann::json parse_plugin_config(std::string_view config, std::initializer_list<const char*> keys,
+inline nlohmann::json parse_plugin_config(std::string_view config,
+                                          std::initializer_list<const char*> keys,
                                           const std::string& plugin) {
   nlohmann::json c = nlohmann::json::object();
   if (!config.empty()) {
@@ -77,7 +78,8 @@ inline ModelFile load_model_for(const std::string& path, const std::string& kind
   try {
     model = read_model(path);
     if (model_kind(model) != kind)
-      throw std::invalid_argument(path + " is a '" + model_kind(model) + "' model, not '" + kind + "'");
+      throw std::invalid_argument(path + " is a '" + model_kind(model) + "' model, not '" + kind +
+                                  "'");
     const std::string why = sensors.mismatch(FeatureConfig::from_json(model.meta.at("features")));
     if (!why.empty()) throw std::invalid_argument(path + " does not fit the sensors: " + why);
   } catch (const ModelFileError& e) {

@@ -22,7 +22,8 @@ using namespace cranio::perception;
 class ThresholdPerception {
  public:
   explicit ThresholdPerception(std::string_view config) {
-    const json c = parse_plugin_config(config, {"model", "threshold", "features"}, "force-threshold");
+    const json c =
+        parse_plugin_config(config, {"model", "threshold", "features"}, "force-threshold");
     const std::string path = c.value("model", std::string(CRANIO_DEFAULT_THRESHOLD_MODEL));
     const FeatureConfig sensors = FeatureConfig::from_json(c.value("features", json::object()));
     const ModelFile model = load_model_for(path, "threshold", sensors);

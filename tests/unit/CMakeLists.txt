@@ -1,6 +1,7 @@
 add_executable(unit_tests
   bone_dexels_test.cc
   config_test.cc
+  executor_test.cc
   ct_truth_test.cc
   openapi_test.cc
   kinematics_test.cc

@@ -113,6 +113,7 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
   for (double c : count)
     weights.push_back(static_cast<float>(
         std::clamp(c > 0 ? double(train_samples.size()) / (kNumStates * c) : 1.0, 0.1, 10.0)));
+  weights[kCort2] *= static_cast<float>(o.inner_cortical_weight);
   const auto class_weights = torch::tensor(weights);
 
   CmaNet net(net_config, features.force_dim(), features.sound_dim(), features.prior_dim());
@@ -234,6 +235,7 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
                                    {"batch", o.batch},
                                    {"learning_rate", o.learning_rate},
                                    {"stride", o.stride},
+                                   {"inner_cortical_weight", o.inner_cortical_weight},
                                    {"train_trials", train_trials.size()},
                                    {"val_trials", val_trials.size()},
                                    {"train_samples", train_samples.size()}};

@@ -22,6 +22,9 @@ struct TrainOptions {
   int threads = 0;                       // 0: all cores
   int stride = 1;                        // use every stride-th cycle as a training sample
   int max_batches_per_epoch = 0;         // 0: the whole training set each epoch
+  // Extra weight of inner-cortical samples: calling breakthrough there is the costly error
+  // (the executor would leave T_main early), so it is made costlier to learn.
+  double inner_cortical_weight = 2.0;
   std::filesystem::path checkpoint_dir;  // empty: no checkpoints
   bool progress = true;                  // progress bar on stderr
 };

@@ -1,0 +1,57 @@
+#include "execution/path.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace cranio::execution {
+
+Path::Path(std::vector<PathPoint> points) : points_(std::move(points)) {
+  if (points_.size() < 2) throw std::invalid_argument("a path needs at least two waypoints");
+  points_[0].s_mm = 0;
+  for (size_t i = 0; i < points_.size(); ++i) {
+    if (!points_[i].p_mm.allFinite() || !points_[i].q.coeffs().allFinite())
+      throw std::invalid_argument("waypoint " + std::to_string(i) + " is not finite");
+    points_[i].q.normalize();
+    if (i > 0) {
+      // Keep consecutive quaternions in one hemisphere so slerp takes the short way.
+      if (points_[i].q.dot(points_[i - 1].q) < 0) points_[i].q.coeffs() *= -1;
+      points_[i].s_mm = points_[i - 1].s_mm + (points_[i].p_mm - points_[i - 1].p_mm).norm();
+    }
+  }
+  closed_ = (points_.front().p_mm - points_.back().p_mm).norm() < 1.0;
+}
+
+size_t Path::segment(double s, size_t* hint) const {
+  size_t i = hint && *hint < points_.size() ? *hint : 0;
+  if (points_[i].s_mm > s) i = 0;
+  while (i + 2 < points_.size() && points_[i + 1].s_mm < s) ++i;
+  if (hint) *hint = i;
+  return i;
+}
+
+Eigen::Isometry3d Path::pose_at(double s, size_t* hint) const {
+  s = std::clamp(s, 0.0, length_mm());
+  const size_t i = segment(s, hint), j = i + 1;
+  const double span = points_[j].s_mm - points_[i].s_mm;
+  const double w = span > 0 ? std::clamp((s - points_[i].s_mm) / span, 0.0, 1.0) : 0.0;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = points_[i].q.slerp(w, points_[j].q).toRotationMatrix();
+  T.translation() = (1 - w) * points_[i].p_mm + w * points_[j].p_mm;
+  return T;
+}
+
+double Path::xi_at(double s, size_t* hint) const {
+  s = std::clamp(s, 0.0, length_mm());
+  const size_t i = segment(s, hint), j = i + 1;
+  const double span = points_[j].s_mm - points_[i].s_mm;
+  const double w = span > 0 ? std::clamp((s - points_[i].s_mm) / span, 0.0, 1.0) : 0.0;
+  return (1 - w) * points_[i].xi + w * points_[j].xi;
+}
+
+Path Path::translated(const Eigen::Vector3d& offset_mm) const {
+  std::vector<PathPoint> moved = points_;
+  for (auto& p : moved) p.p_mm += offset_mm;
+  return Path(std::move(moved));
+}
+
+}  // namespace cranio::execution

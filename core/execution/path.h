@@ -1,0 +1,42 @@
+// A trajectory in the robot base frame, parametrised by arc length: what the executors follow.
+// Positions interpolate linearly between waypoints, orientations by slerp.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <vector>
+
+namespace cranio::execution {
+
+struct PathPoint {
+  Eigen::Vector3d p_mm;
+  Eigen::Quaterniond q;
+  double s_mm = 0;  // arc length from the first point
+  double xi = 0;    // progress ξ as planned
+};
+
+class Path {
+ public:
+  Path() = default;
+  // Waypoints already in the base frame. Throws std::invalid_argument on fewer than 2 points
+  // or non-finite values.
+  explicit Path(std::vector<PathPoint> points);
+
+  double length_mm() const { return points_.empty() ? 0 : points_.back().s_mm; }
+  bool empty() const { return points_.empty(); }
+  const std::vector<PathPoint>& points() const { return points_; }
+  // A closed loop (first and last point within 1 mm): arc length wraps around.
+  bool closed() const { return closed_; }
+
+  // Pose and ξ at arc length s (clamped to the path). `hint` speeds up monotone walks.
+  Eigen::Isometry3d pose_at(double s_mm, size_t* hint = nullptr) const;
+  double xi_at(double s_mm, size_t* hint = nullptr) const;
+  // The same path moved by `offset_mm` (T_mod = T_aux + δ).
+  Path translated(const Eigen::Vector3d& offset_mm) const;
+
+ private:
+  size_t segment(double s_mm, size_t* hint) const;
+  std::vector<PathPoint> points_;
+  bool closed_ = false;
+};
+
+}  // namespace cranio::execution
