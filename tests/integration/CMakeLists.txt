@@ -28,3 +28,8 @@ add_test(NAME cli_tools
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_tools.sh $<TARGET_FILE:cranio-phantom>
           $<TARGET_FILE:cranio-plan> ${CRANIO_SHARED_DATA} $<TARGET_FILE:cranio-sim>)
 set_tests_properties(cli_tools PROPERTIES TIMEOUT 120)
+
+add_test(NAME perception_cli
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/perception_cli.sh $<TARGET_FILE:cranio-sim>
+          $<TARGET_FILE:cranio-train> $<TARGET_FILE:cranio-eval>)
+set_tests_properties(perception_cli PROPERTIES TIMEOUT 180)
