@@ -10,31 +10,7 @@
 #include "robot/inverse_kinematics.h"
 
 namespace cranio::simulation {
-namespace {
-
-struct PathPoint {
-  Eigen::Vector3d p;
-  Eigen::Quaterniond q;
-  double s;  // arc length
-  double xi;
-  int phase;  // 1 main, 2 aux
-};
-
-// Pose at arc length s along the path (linear position, slerp orientation).
-Eigen::Isometry3d pose_at(const std::vector<PathPoint>& path, double s, size_t* hint) {
-  size_t i = *hint;
-  while (i + 1 < path.size() && path[i + 1].s < s) ++i;
-  *hint = i;
-  const size_t j = std::min(i + 1, path.size() - 1);
-  const double span = path[j].s - path[i].s;
-  const double w = span > 0 ? std::clamp((s - path[i].s) / span, 0.0, 1.0) : 0.0;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = path[i].q.slerp(w, path[j].q).toRotationMatrix();
-  T.translation() = (1 - w) * path[i].p + w * path[j].p;
-  return T;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTruth* truth_out) {
   std::mt19937_64 rng(sp.seed);
@@ -42,7 +18,8 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   SimCellParams p;
   p.seed = sp.seed;
   p.skull.seed = sp.seed;
-  const phantom::PhantomSkull skull(p.skull);
+  const phantom::PhantomSkull skull(p.skull);  // what the CT showed: the plan is made on it
+  p.skull.thickness_bias_mm = sp.truth_thickness_bias_mm;
   // Window centre: a random direction within max_tilt of the vertex.
   const double tilt = sp.max_tilt_from_vertex_deg * M_PI / 180 * std::sqrt(u(rng));
   const double azimuth = 2 * M_PI * u(rng);
@@ -72,25 +49,32 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
       Eigen::Quaterniond::FromTwoVectors(plan.n, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   T.translation() = Eigen::Vector3d(550, 0, 220) - T.linear() * plan.origin_mm;
   p.T_base_model = T;
+  p.T_model_true = sp.T_model_true;
+  p.skull_shift_mm = sp.skull_shift_mm;
+  p.skull_shift_at_s = sp.skull_shift_at_s;
   if (!sp.background_wav.empty()) p.background = load_wav_mono(sp.background_wav, p.sound.rate_hz);
 
-  // T_main (then T_aux) in the base frame, by arc length.
-  std::vector<PathPoint> path;
-  auto append = [&](const std::vector<planning::Waypoint>& w, int phase) {
-    for (const auto& x : w) {
-      const Eigen::Vector3d pb = T * x.position_mm;
-      const double s = path.empty() ? 0 : path.back().s + (pb - path.back().p).norm();
-      path.push_back({pb, Eigen::Quaterniond(T.linear() * x.orientation.toRotationMatrix()), s,
-                      phase == 1 ? x.progress : 1.0, phase});
-    }
+  // T_main and T_aux in the base frame (the executor plugins get them in the model frame and
+  // T_base_model; here the trial maps them itself).
+  auto to_base = [&](const std::vector<planning::Waypoint>& w) {
+    std::vector<execution::PathPoint> pts;
+    for (const auto& x : w)
+      pts.push_back({T * x.position_mm,
+                     Eigen::Quaterniond(T.linear() * x.orientation.toRotationMatrix()), 0,
+                     x.progress});
+    return execution::Path(std::move(pts));
   };
-  append(plan.main_path, 1);
-  if (sp.follow_aux) append(plan.aux_path, 2);
-  const double main_length = plan.main_length_mm;
+  execution::ClosedLoopExecutor executor(sp.strategy);
+  execution::ExecutorParams ep;
+  ep.v_set_mm_s = sp.v_set_mm_s;
+  ep.v_safe_mm_s = sp.v_safe_mm_s;
+  ep.xi_safe = sp.xi_safe;
+  executor.load(to_base(plan.main_path), to_base(plan.aux_path), T.linear() * plan.n, ep);
+  if (sp.strategy != execution::Strategy::kOpenLoop && !sp.perception)
+    throw std::invalid_argument("spiral trial: a closed-loop executor needs a perception callback");
 
   // Start 10 mm above the first waypoint, along the window axis.
-  size_t first = 0;
-  Eigen::Isometry3d start = pose_at(path, 0, &first);
+  Eigen::Isometry3d start = to_base(plan.main_path).pose_at(0);
   start.translation() += 10 * Eigen::Vector3d::UnitZ();
   const auto ik = robot::solve_ik(chain, start, robot::ready_pose());
   if (!ik.converged) throw std::runtime_error("spiral trial: the robot cannot reach the window");
@@ -110,7 +94,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
                   {"v_set_mm_s", sp.v_set_mm_s},
                   {"v_safe_mm_s", sp.v_safe_mm_s},
                   {"xi_safe", sp.xi_safe},
-                  {"executor", "open_loop"}};
+                  {"executor", execution::to_string(sp.strategy)}};
   std::vector<float> audio;
   audio.reserve(512);
   CellFeedback fb;
@@ -141,24 +125,39 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
     a.translation() -= 10 * Eigen::Vector3d::UnitZ() * (k / 100.0);
     record(a, 10.0, 0, 0);
   }
-  size_t hint = 0;
   bool broke = false;
-  for (double s = 0; s < path.back().s;) {
-    const double xi = std::min(1.0, s / main_length);
-    const double v = xi < sp.xi_safe ? sp.v_set_mm_s : sp.v_safe_mm_s;
-    s = std::min(path.back().s, s + v * SimCell::kCycleS);
-    record(pose_at(path, s, &hint), v, xi, path[hint].phase);
+  double detected_s = -1;
+  execution::ExecutorOutput out;
+  // At most twice the planned time plus a minute: a stuck executor ends the trial, not the run.
+  const int max_cycles = static_cast<int>((2 * plan.expected_time_s + 60) / SimCell::kCycleS);
+  for (int k = 0; k < max_cycles && out.phase != execution::Phase::kDone; ++k) {
+    execution::ExecutorInput x;
+    x.dt_s = SimCell::kCycleS;
+    x.T_base_tcp = fb.T_base_tcp;
+    if (sp.perception && sp.strategy != execution::Strategy::kOpenLoop) {
+      CycleSensing cs;
+      cs.wrench = fb.wrench.data();
+      cs.wrench_count = fb.wrench_count;
+      cs.audio = &audio;
+      cs.progress = out.xi;
+      cs.T_base_tcp = fb.T_base_tcp;
+      cs.truth_label = fb.truth_label;
+      x.perception_state = sp.perception(cs);
+    }
+    executor.step(x, &out);
+    if (out.breakthrough && detected_s < 0) {
+      detected_s = fb.time_s;
+      rec.events.push_back(
+          {fb.time_s,
+           "breakthrough_detected",
+           {{"xi", out.xi}, {"delta_mm", {out.delta_mm.x(), out.delta_mm.y(), out.delta_mm.z()}}}});
+    }
+    record(out.T_base_target, out.feed_mm_s, out.xi, static_cast<int>(out.phase));
+    rec.cycles.back().state = x.perception_state.value_or(-1);
     if (!broke && cell.dura_exposed()) {
       broke = true;
-      rec.events.push_back({cell.breakthrough_time_s(), "breakthrough", {{"xi", xi}}});
+      rec.events.push_back({cell.breakthrough_time_s(), "breakthrough", {{"xi", out.xi}}});
     }
-  }
-  // Retract 10 mm in 1 s.
-  Eigen::Isometry3d end = pose_at(path, path.back().s, &hint);
-  for (int k = 1; k <= 100; ++k) {
-    Eigen::Isometry3d r = end;
-    r.translation() += 10 * Eigen::Vector3d::UnitZ() * (k / 100.0);
-    record(r, 10.0, 1.0, 3);
   }
   const auto contour = cell.contour_truth(sp.radius_mm);
   SpiralTruth t;
@@ -170,6 +169,9 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   t.dura_exposed = cell.dura_exposed();
   t.flap_free = contour.flap_free;
   t.duration_s = cell.time_s();
+  t.detected_time_s = detected_s;
+  t.delta_mm = out.delta_mm;
+  t.dural_injury = cell.dural_injury();
   rec.metadata["truth"] = {{"breakthrough_time_s", t.breakthrough_time_s},
                            {"max_penetration_mm", t.max_penetration_mm},
                            {"overshoot_mm", t.overshoot_mm},
@@ -178,7 +180,9 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
                            {"residual_mean_mm", t.residual_mean_mm},
                            {"residual_max_mm", t.residual_max_mm},
                            {"flap_free", t.flap_free},
-                           {"duration_s", t.duration_s}};
+                           {"duration_s", t.duration_s},
+                           {"detected_time_s", t.detected_time_s},
+                           {"delta_mm", {t.delta_mm.x(), t.delta_mm.y(), t.delta_mm.z()}}};
   if (truth_out) *truth_out = t;
   return rec;
 }

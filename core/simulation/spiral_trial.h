@@ -1,21 +1,44 @@
-// A spiral craniotomy on a phantom in simulation, open loop: plan the window with the paper's
-// planner, then follow T_main (v_set, v_safe for ξ ≥ ξ_safe) and T_aux with no perception —
-// the paper's failing baseline, and the training data for a detector that must stop it.
+// A spiral craniotomy on a phantom in simulation: plan the window with the paper's planner,
+// then run one of the executors of core/execution (open loop by default: T_main at v_set /
+// v_safe and T_aux, the paper's failing baseline and the training data for a detector; or
+// Algorithm 2 / stop, with a perception callback) with the plant's perturbations.
 #pragma once
 
 #include <filesystem>
+#include <functional>
+#include <optional>
+
+#include "execution/executor.h"
 
 #include "recording/recording.h"
 #include "simulation/sim_cell.h"
 
 namespace cranio::simulation {
 
+// What perception sees each cycle (the frame the perception ABI hands a plugin).
+struct CycleSensing {
+  const std::array<double, 6>* wrench = nullptr;
+  int wrench_count = 0;
+  const std::vector<float>* audio = nullptr;
+  double progress = 0;
+  Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
+  uint8_t truth_label = 0;  // for oracle perception in experiments only
+};
+using PerceptionFn = std::function<int(const CycleSensing&)>;
+
 struct SpiralTrialParams {
   uint64_t seed = 1;
   double radius_mm = 10;
   double depth_per_turn_mm = 0.5;
   double v_set_mm_s = 2.0, v_safe_mm_s = 1.0, xi_safe = 0.9;  // [C] the seed paper
-  bool follow_aux = true;
+  execution::Strategy strategy = execution::Strategy::kOpenLoop;
+  PerceptionFn perception;  // required unless open loop; called once per cycle after approach
+  // Perturbations of the plant (SimCellParams): registration error [model ← true], a skull
+  // shift ramped in at shift_at_s, and the truth skull's thickness bias against the plan.
+  Eigen::Isometry3d T_model_true = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d skull_shift_mm = Eigen::Vector3d::Zero();
+  double skull_shift_at_s = -1;
+  double truth_thickness_bias_mm = 0;    // > 0: the real bone is thicker than the plan's CT
   double max_tilt_from_vertex_deg = 25;  // window centre drawn within this of the vertex
   std::filesystem::path urdf;            // the iiwa description (required)
   std::filesystem::path background_wav;
@@ -23,6 +46,9 @@ struct SpiralTrialParams {
 
 struct SpiralTruth {
   double breakthrough_time_s = -1, max_penetration_mm = 0, overshoot_mm = 0;
+  double detected_time_s = -1;  // when the executor latched a breakthrough (−1: never)
+  Eigen::Vector3d delta_mm = Eigen::Vector3d::Zero();
+  bool dural_injury = false;
   double residual_mean_mm = 0, residual_max_mm = 0;
   bool dura_exposed = false, flap_free = false;
   double duration_s = 0;

@@ -34,3 +34,53 @@ TEST(SpiralTrial, OpenLoopMillsThroughAndFreesTheFlapOnAnExactSkull) {
 
 }  // namespace
 }  // namespace cranio::simulation
+
+namespace cranio::simulation {
+namespace {
+
+// Oracle perception: the truth label, 3 cycles (30 ms) late, latched at breakthrough.
+PerceptionFn oracle() {
+  auto history = std::make_shared<std::vector<int>>();
+  return [history](const CycleSensing& s) {
+    history->push_back(s.truth_label);
+    const size_t n = history->size();
+    return n > 3 ? (*history)[n - 4] : 0;
+  };
+}
+
+SpiralTruth craniotomy(execution::Strategy strategy, double bias_mm) {
+  SpiralTrialParams p;
+  p.seed = 5;
+  p.radius_mm = 3;
+  p.depth_per_turn_mm = 1.0;
+  p.v_set_mm_s = 4.0;
+  p.v_safe_mm_s = 1.0;
+  p.urdf = CRANIO_SHARED_DATA "/robot/iiwa14.urdf";
+  p.strategy = strategy;
+  p.perception = oracle();
+  p.truth_thickness_bias_mm = bias_mm;
+  SpiralTruth t;
+  simulate_spiral_trial(p, &t);
+  return t;
+}
+
+// The paper's comparison in miniature, with perception taken out of the question: the CT
+// says the bone is 1.2 mm thicker than it is. Open loop follows the plan into the dura;
+// stopping at breakthrough leaves bone; Algorithm 2 frees the flap without injury.
+TEST(SpiralTrial, ProjectionIsSafeWhereOpenLoopInjuresAndStopLeavesBone) {
+  const SpiralTruth open = craniotomy(execution::Strategy::kOpenLoop, -1.2);
+  EXPECT_TRUE(open.dural_injury) << "max penetration " << open.max_penetration_mm << " mm";
+  const SpiralTruth stop = craniotomy(execution::Strategy::kStop, -1.2);
+  EXPECT_GE(stop.detected_time_s, stop.breakthrough_time_s);
+  EXPECT_FALSE(stop.dural_injury);
+  EXPECT_FALSE(stop.flap_free) << "residual max " << stop.residual_max_mm << " mm";
+  const SpiralTruth proj = craniotomy(execution::Strategy::kProjection, -1.2);
+  EXPECT_GE(proj.detected_time_s, proj.breakthrough_time_s);
+  EXPECT_FALSE(proj.dural_injury) << "max penetration " << proj.max_penetration_mm << " mm";
+  EXPECT_TRUE(proj.flap_free) << "residual max " << proj.residual_max_mm << " mm";
+  // δ moves T_aux up (out of the skull) by about the thickness error.
+  EXPECT_GT(proj.delta_mm.norm(), 0.3);
+}
+
+}  // namespace
+}  // namespace cranio::simulation
