@@ -28,3 +28,11 @@ add_executable(cranio-eval cranio_eval.cc)
 target_link_libraries(cranio-eval PRIVATE cranio::core Boost::program_options)
 target_compile_options(cranio-eval PRIVATE ${CRANIO_WARNINGS})
 install(TARGETS cranio-eval RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(cranio-experiment cranio_experiment.cc)
+target_link_libraries(cranio-experiment PRIVATE cranio::core Boost::program_options)
+target_compile_options(cranio-experiment PRIVATE ${CRANIO_WARNINGS})
+target_compile_definitions(cranio-experiment PRIVATE
+  CRANIO_DEFAULT_URDF="${CRANIO_SHARED_DATA}/robot/iiwa14.urdf"
+  CRANIO_DEFAULT_MODEL="${CRANIO_MODEL_DIR}/cma-fused.cpm")
+install(TARGETS cranio-experiment RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,264 @@
+// cranio-experiment: the paper's executor comparison on seeded, randomised simulated
+// craniotomies. Each trial draws a skull, a window (radius, position), a feed, a registration
+// error (≤ 2 mm, ≤ 2°), a CT thickness bias (±1 mm) and maybe a skull shift; every executor
+// runs the same draws. Perception is the shipped CMA model with its ABF, another model file,
+// or "oracle" (the truth label 30 ms late) to judge the executors alone.
+//
+//   cranio-experiment [--trials N] [--seed S] [--executors projection,stop,open_loop]
+//                     [--perception oracle|MODEL.cpm] [--radius-min R] [--radius-max R] [--json]
+#include <boost/program_options.hpp>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "perception/abf.h"
+#include "perception/cma_engine.h"
+#include "perception/evaluate.h"
+#include "simulation/spiral_trial.h"
+
+namespace po = boost::program_options;
+using namespace cranio;
+
+namespace {
+
+struct Draw {
+  uint64_t seed;
+  double radius_mm, v_set_mm_s, bias_mm;
+  Eigen::Isometry3d T_model_true;
+  Eigen::Vector3d shift_mm;
+  double shift_at_s;
+};
+
+Draw draw(uint64_t seed, double r_min, double r_max) {
+  std::mt19937_64 rng(seed * 7919 + 17);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> g(0, 1);
+  Draw d;
+  d.seed = seed;
+  d.radius_mm = r_min + (r_max - r_min) * u(rng);
+  d.v_set_mm_s = 1.5 + 1.0 * u(rng);
+  d.bias_mm = -1 + 2 * u(rng);
+  Eigen::Vector3d t(g(rng), g(rng), g(rng)), axis(g(rng), g(rng), g(rng));
+  t = t.normalized() * 2.0 * u(rng);
+  d.T_model_true = Eigen::Isometry3d::Identity();
+  d.T_model_true.linear() = Eigen::AngleAxisd(2.0 * M_PI / 180 * u(rng), axis.normalized()).toRotationMatrix();
+  d.T_model_true.translation() = t;
+  d.shift_mm = Eigen::Vector3d::Zero();
+  d.shift_at_s = -1;
+  if (u(rng) < 0.3) {  // a third of the trials: the head moves 0.3–0.8 mm sideways and down
+    d.shift_mm = Eigen::Vector3d(g(rng), g(rng), -std::abs(g(rng))).normalized() * (0.3 + 0.5 * u(rng));
+    d.shift_at_s = 20 + 60 * u(rng);
+  }
+  return d;
+}
+
+simulation::PerceptionFn make_perception(const std::string& spec, const perception::ModelFile* model) {
+  if (spec == "oracle") {
+    auto history = std::make_shared<std::vector<int>>();
+    return [history](const simulation::CycleSensing& s) {
+      history->push_back(s.truth_label);
+      return history->size() > 3 ? (*history)[history->size() - 4] : 0;
+    };
+  }
+  struct State {
+    perception::StreamingFeatures features;
+    perception::CmaEngine engine;
+    perception::AdaptiveBayesianFilter abf;
+    std::vector<float> frame;
+    std::vector<double> wrench;
+    State(const perception::ModelFile& m)
+        : features(perception::FeatureConfig::from_json(m.meta.at("features"))),
+          engine(m),
+          abf(perception::abf_params(m)),
+          frame(static_cast<size_t>(features.config().frame_dim())) {}
+  };
+  auto st = std::make_shared<State>(*model);
+  return [st](const simulation::CycleSensing& s) {
+    st->wrench.clear();
+    for (int k = 0; k < s.wrench_count; ++k) st->wrench.insert(st->wrench.end(), s.wrench[k].begin(), s.wrench[k].end());
+    perception::CycleSamples cs;
+    cs.wrench = st->wrench.data();
+    cs.wrench_count = static_cast<size_t>(s.wrench_count);
+    cs.audio = s.audio->data();
+    cs.audio_count = s.audio->size();
+    cs.progress = s.progress;
+    cs.T_base_tcp = s.T_base_tcp;
+    st->features.push(cs, st->frame.data());
+    perception::Belief o;
+    st->engine.step(st->frame.data(), o.data());
+    return st->abf.step(o);
+  };
+}
+
+struct Outcome {
+  std::string executor;
+  Draw d;
+  simulation::SpiralTruth truth;
+  std::string error;
+};
+
+double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? NAN : s / double(v.size());
+}
+double sd(const std::vector<double>& v) {
+  const double m = mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return v.size() > 1 ? std::sqrt(s / double(v.size() - 1)) : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  po::options_description opts("cranio-experiment [options]");
+  // clang-format off
+  opts.add_options()
+      ("help,h", "this help")
+      ("trials,n", po::value<int>()->default_value(100), "trials per executor")
+      ("seed", po::value<uint64_t>()->default_value(1), "seed of the first trial")
+      ("executors", po::value<std::string>()->default_value("projection,stop,open_loop"), "comma-separated")
+      ("perception", po::value<std::string>()->default_value(CRANIO_DEFAULT_MODEL), "oracle, or a .cpm model file")
+      ("radius-min", po::value<double>()->default_value(5.0), "smallest window radius, mm")
+      ("radius-max", po::value<double>()->default_value(10.0), "largest window radius, mm")
+      ("pitch", po::value<double>()->default_value(0.5), "depth per turn, mm")
+      ("threads", po::value<int>()->default_value(2), "trials run side by side")
+      ("urdf", po::value<std::string>()->default_value(CRANIO_DEFAULT_URDF), "robot description")
+      ("json", "print every trial and the summary as JSON");
+  // clang-format on
+  po::variables_map vm;
+  std::vector<execution::Strategy> executors;
+  try {
+    po::store(po::parse_command_line(argc, argv, opts), vm);
+    po::notify(vm);
+    if (vm.count("help")) {
+      std::cout << opts;
+      return 0;
+    }
+    if (vm["trials"].as<int>() < 1) throw po::error("--trials must be at least 1");
+    if (!(vm["radius-min"].as<double>() >= 2 && vm["radius-max"].as<double>() >= vm["radius-min"].as<double>()))
+      throw po::error("need 2 <= --radius-min <= --radius-max");
+    std::stringstream list(vm["executors"].as<std::string>());
+    for (std::string name; std::getline(list, name, ',');) executors.push_back(execution::strategy_from_string(name));
+  } catch (const std::exception& e) {
+    std::cerr << "cranio-experiment: " << e.what() << "\n" << opts;
+    return 2;
+  }
+  try {
+    const std::string spec = vm["perception"].as<std::string>();
+    std::unique_ptr<perception::ModelFile> model;
+    if (spec != "oracle") {
+      model = std::make_unique<perception::ModelFile>(perception::read_model(spec));
+      if (perception::model_kind(*model) != "cma") throw std::invalid_argument(spec + " is not a CMA model");
+    }
+    const int n = vm["trials"].as<int>();
+    std::vector<Outcome> outcomes;
+    for (auto s : executors)
+      for (int i = 0; i < n; ++i)
+        outcomes.push_back({execution::to_string(s),
+                            draw(vm["seed"].as<uint64_t>() + uint64_t(i), vm["radius-min"].as<double>(),
+                                 vm["radius-max"].as<double>()),
+                            {},
+                            {}});
+    std::mutex m;
+    size_t next = 0, done = 0;
+    auto worker = [&] {
+      for (;;) {
+        size_t i;
+        {
+          std::lock_guard lock(m);
+          if (next >= outcomes.size()) return;
+          i = next++;
+        }
+        Outcome& o = outcomes[i];
+        simulation::SpiralTrialParams p;
+        p.seed = o.d.seed;
+        p.radius_mm = o.d.radius_mm;
+        p.depth_per_turn_mm = vm["pitch"].as<double>();
+        p.v_set_mm_s = o.d.v_set_mm_s;
+        p.urdf = vm["urdf"].as<std::string>();
+        p.strategy = execution::strategy_from_string(o.executor);
+        p.perception = make_perception(spec, model.get());
+        p.T_model_true = o.d.T_model_true;
+        p.skull_shift_mm = o.d.shift_mm;
+        p.skull_shift_at_s = o.d.shift_at_s;
+        p.truth_thickness_bias_mm = o.d.bias_mm;
+        try {
+          simulation::simulate_spiral_trial(p, &o.truth);
+        } catch (const std::exception& e) {
+          o.error = e.what();
+        }
+        std::lock_guard lock(m);
+        std::fprintf(stderr, "\r%zu/%zu trials   ", ++done, outcomes.size());
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 0; t < std::max(1, vm["threads"].as<int>()); ++t) pool.emplace_back(worker);
+    for (auto& t : pool) t.join();
+    std::fprintf(stderr, "\n");
+
+    nlohmann::json summary = nlohmann::json::array(), trials = nlohmann::json::array();
+    std::ostringstream table;
+    table << "| executor | trials | flap free | dural injury | overshoot mm (mean ± sd) | residual mm (mean ± sd) "
+             "| breakthrough latency ms (mean ± sd) | missed | time s |\n|---|---|---|---|---|---|---|---|---|\n";
+    for (auto s : executors) {
+      const std::string name = execution::to_string(s);
+      int count = 0, free = 0, injury = 0, missed = 0, failed = 0;
+      std::vector<double> overshoot, residual, latency, time;
+      for (const auto& o : outcomes) {
+        if (o.executor != name) continue;
+        const auto& t = o.truth;
+        trials.push_back({{"executor", name}, {"seed", o.d.seed}, {"radius_mm", o.d.radius_mm},
+                          {"v_set_mm_s", o.d.v_set_mm_s}, {"thickness_bias_mm", o.d.bias_mm},
+                          {"registration_mm", o.d.T_model_true.translation().norm()},
+                          {"skull_shift_mm", o.d.shift_mm.norm()}, {"error", o.error},
+                          {"flap_free", t.flap_free}, {"dural_injury", t.dural_injury},
+                          {"overshoot_mm", t.overshoot_mm}, {"residual_mean_mm", t.residual_mean_mm},
+                          {"breakthrough_time_s", t.breakthrough_time_s}, {"detected_time_s", t.detected_time_s},
+                          {"duration_s", t.duration_s}});
+        if (!o.error.empty()) {
+          ++failed;
+          continue;
+        }
+        ++count;
+        free += t.flap_free;
+        injury += t.dural_injury;
+        overshoot.push_back(t.overshoot_mm);
+        residual.push_back(t.residual_mean_mm);
+        time.push_back(t.duration_s);
+        if (s != execution::Strategy::kOpenLoop) {
+          if (t.detected_time_s >= 0 && t.breakthrough_time_s >= 0)
+            latency.push_back(1000 * (t.detected_time_s - t.breakthrough_time_s));
+          else
+            ++missed;
+        }
+      }
+      char row[512];
+      std::snprintf(row, sizeof row, "| %s | %d%s | %d | %d | %.2f ± %.2f | %.2f ± %.2f | %s | %s | %.0f |\n", name.c_str(),
+                    count, failed ? (" (+" + std::to_string(failed) + " failed)").c_str() : "", free, injury,
+                    mean(overshoot), sd(overshoot), mean(residual), sd(residual),
+                    latency.empty() ? "–" : (std::to_string(int(std::lround(mean(latency)))) + " ± " +
+                                             std::to_string(int(std::lround(sd(latency))))).c_str(),
+                    s == execution::Strategy::kOpenLoop ? "–" : std::to_string(missed).c_str(), mean(time));
+      table << row;
+      summary.push_back({{"executor", name}, {"trials", count}, {"failed", failed}, {"flap_free", free},
+                         {"dural_injury", injury}, {"overshoot_mean_mm", mean(overshoot)},
+                         {"residual_mean_mm", mean(residual)}, {"residual_sd_mm", sd(residual)},
+                         {"latency_mean_ms", latency.empty() ? nlohmann::json() : nlohmann::json(mean(latency))},
+                         {"missed", missed}});
+    }
+    if (vm.count("json"))
+      std::cout << nlohmann::json{{"perception", spec}, {"summary", summary}, {"trials", trials}}.dump(2) << "\n";
+    else
+      std::cout << "perception: " << spec << "\n\n" << table.str();
+  } catch (const std::exception& e) {
+    std::cerr << "cranio-experiment: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
