@@ -45,18 +45,21 @@ Draw draw(uint64_t seed, double r_min, double r_max) {
   Eigen::Vector3d t(g(rng), g(rng), g(rng)), axis(g(rng), g(rng), g(rng));
   t = t.normalized() * 2.0 * u(rng);
   d.T_model_true = Eigen::Isometry3d::Identity();
-  d.T_model_true.linear() = Eigen::AngleAxisd(2.0 * M_PI / 180 * u(rng), axis.normalized()).toRotationMatrix();
+  d.T_model_true.linear() =
+      Eigen::AngleAxisd(2.0 * M_PI / 180 * u(rng), axis.normalized()).toRotationMatrix();
   d.T_model_true.translation() = t;
   d.shift_mm = Eigen::Vector3d::Zero();
   d.shift_at_s = -1;
   if (u(rng) < 0.3) {  // a third of the trials: the head moves 0.3–0.8 mm sideways and down
-    d.shift_mm = Eigen::Vector3d(g(rng), g(rng), -std::abs(g(rng))).normalized() * (0.3 + 0.5 * u(rng));
+    d.shift_mm =
+        Eigen::Vector3d(g(rng), g(rng), -std::abs(g(rng))).normalized() * (0.3 + 0.5 * u(rng));
     d.shift_at_s = 20 + 60 * u(rng);
   }
   return d;
 }
 
-simulation::PerceptionFn make_perception(const std::string& spec, const perception::ModelFile* model) {
+simulation::PerceptionFn make_perception(const std::string& spec,
+                                         const perception::ModelFile* model) {
   if (spec == "oracle") {
     auto history = std::make_shared<std::vector<int>>();
     return [history](const simulation::CycleSensing& s) {
@@ -79,7 +82,8 @@ simulation::PerceptionFn make_perception(const std::string& spec, const percepti
   auto st = std::make_shared<State>(*model);
   return [st](const simulation::CycleSensing& s) {
     st->wrench.clear();
-    for (int k = 0; k < s.wrench_count; ++k) st->wrench.insert(st->wrench.end(), s.wrench[k].begin(), s.wrench[k].end());
+    for (int k = 0; k < s.wrench_count; ++k)
+      st->wrench.insert(st->wrench.end(), s.wrench[k].begin(), s.wrench[k].end());
     perception::CycleSamples cs;
     cs.wrench = st->wrench.data();
     cs.wrench_count = static_cast<size_t>(s.wrench_count);
@@ -141,10 +145,12 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (vm["trials"].as<int>() < 1) throw po::error("--trials must be at least 1");
-    if (!(vm["radius-min"].as<double>() >= 2 && vm["radius-max"].as<double>() >= vm["radius-min"].as<double>()))
+    if (!(vm["radius-min"].as<double>() >= 2 &&
+          vm["radius-max"].as<double>() >= vm["radius-min"].as<double>()))
       throw po::error("need 2 <= --radius-min <= --radius-max");
     std::stringstream list(vm["executors"].as<std::string>());
-    for (std::string name; std::getline(list, name, ',');) executors.push_back(execution::strategy_from_string(name));
+    for (std::string name; std::getline(list, name, ',');)
+      executors.push_back(execution::strategy_from_string(name));
   } catch (const std::exception& e) {
     std::cerr << "cranio-experiment: " << e.what() << "\n" << opts;
     return 2;
@@ -154,15 +160,16 @@ int main(int argc, char** argv) {
     std::unique_ptr<perception::ModelFile> model;
     if (spec != "oracle") {
       model = std::make_unique<perception::ModelFile>(perception::read_model(spec));
-      if (perception::model_kind(*model) != "cma") throw std::invalid_argument(spec + " is not a CMA model");
+      if (perception::model_kind(*model) != "cma")
+        throw std::invalid_argument(spec + " is not a CMA model");
     }
     const int n = vm["trials"].as<int>();
     std::vector<Outcome> outcomes;
     for (auto s : executors)
       for (int i = 0; i < n; ++i)
         outcomes.push_back({execution::to_string(s),
-                            draw(vm["seed"].as<uint64_t>() + uint64_t(i), vm["radius-min"].as<double>(),
-                                 vm["radius-max"].as<double>()),
+                            draw(vm["seed"].as<uint64_t>() + uint64_t(i),
+                                 vm["radius-min"].as<double>(), vm["radius-max"].as<double>()),
                             {},
                             {}});
     std::mutex m;
@@ -204,8 +211,10 @@ int main(int argc, char** argv) {
 
     nlohmann::json summary = nlohmann::json::array(), trials = nlohmann::json::array();
     std::ostringstream table;
-    table << "| executor | trials | flap free | dural injury | overshoot mm (mean ± sd) | residual mm (mean ± sd) "
-             "| breakthrough latency ms (mean ± sd) | missed | time s |\n|---|---|---|---|---|---|---|---|---|\n";
+    table << "| executor | trials | flap free | dural injury | overshoot mm (mean ± sd) | residual "
+             "mm (mean ± sd) "
+             "| breakthrough latency ms (mean ± sd) | missed | time s "
+             "|\n|---|---|---|---|---|---|---|---|---|\n";
     for (auto s : executors) {
       const std::string name = execution::to_string(s);
       int count = 0, free = 0, injury = 0, missed = 0, failed = 0;
@@ -213,13 +222,20 @@ int main(int argc, char** argv) {
       for (const auto& o : outcomes) {
         if (o.executor != name) continue;
         const auto& t = o.truth;
-        trials.push_back({{"executor", name}, {"seed", o.d.seed}, {"radius_mm", o.d.radius_mm},
-                          {"v_set_mm_s", o.d.v_set_mm_s}, {"thickness_bias_mm", o.d.bias_mm},
+        trials.push_back({{"executor", name},
+                          {"seed", o.d.seed},
+                          {"radius_mm", o.d.radius_mm},
+                          {"v_set_mm_s", o.d.v_set_mm_s},
+                          {"thickness_bias_mm", o.d.bias_mm},
                           {"registration_mm", o.d.T_model_true.translation().norm()},
-                          {"skull_shift_mm", o.d.shift_mm.norm()}, {"error", o.error},
-                          {"flap_free", t.flap_free}, {"dural_injury", t.dural_injury},
-                          {"overshoot_mm", t.overshoot_mm}, {"residual_mean_mm", t.residual_mean_mm},
-                          {"breakthrough_time_s", t.breakthrough_time_s}, {"detected_time_s", t.detected_time_s},
+                          {"skull_shift_mm", o.d.shift_mm.norm()},
+                          {"error", o.error},
+                          {"flap_free", t.flap_free},
+                          {"dural_injury", t.dural_injury},
+                          {"overshoot_mm", t.overshoot_mm},
+                          {"residual_mean_mm", t.residual_mean_mm},
+                          {"breakthrough_time_s", t.breakthrough_time_s},
+                          {"detected_time_s", t.detected_time_s},
                           {"duration_s", t.duration_s}});
         if (!o.error.empty()) {
           ++failed;
@@ -239,21 +255,32 @@ int main(int argc, char** argv) {
         }
       }
       char row[512];
-      std::snprintf(row, sizeof row, "| %s | %d%s | %d | %d | %.2f ± %.2f | %.2f ± %.2f | %s | %s | %.0f |\n", name.c_str(),
-                    count, failed ? (" (+" + std::to_string(failed) + " failed)").c_str() : "", free, injury,
-                    mean(overshoot), sd(overshoot), mean(residual), sd(residual),
-                    latency.empty() ? "–" : (std::to_string(int(std::lround(mean(latency)))) + " ± " +
-                                             std::to_string(int(std::lround(sd(latency))))).c_str(),
-                    s == execution::Strategy::kOpenLoop ? "–" : std::to_string(missed).c_str(), mean(time));
+      std::snprintf(
+          row, sizeof row, "| %s | %d%s | %d | %d | %.2f ± %.2f | %.2f ± %.2f | %s | %s | %.0f |\n",
+          name.c_str(), count, failed ? (" (+" + std::to_string(failed) + " failed)").c_str() : "",
+          free, injury, mean(overshoot), sd(overshoot), mean(residual), sd(residual),
+          latency.empty() ? "–"
+                          : (std::to_string(int(std::lround(mean(latency)))) + " ± " +
+                             std::to_string(int(std::lround(sd(latency)))))
+                                .c_str(),
+          s == execution::Strategy::kOpenLoop ? "–" : std::to_string(missed).c_str(), mean(time));
       table << row;
-      summary.push_back({{"executor", name}, {"trials", count}, {"failed", failed}, {"flap_free", free},
-                         {"dural_injury", injury}, {"overshoot_mean_mm", mean(overshoot)},
-                         {"residual_mean_mm", mean(residual)}, {"residual_sd_mm", sd(residual)},
-                         {"latency_mean_ms", latency.empty() ? nlohmann::json() : nlohmann::json(mean(latency))},
-                         {"missed", missed}});
+      summary.push_back(
+          {{"executor", name},
+           {"trials", count},
+           {"failed", failed},
+           {"flap_free", free},
+           {"dural_injury", injury},
+           {"overshoot_mean_mm", mean(overshoot)},
+           {"residual_mean_mm", mean(residual)},
+           {"residual_sd_mm", sd(residual)},
+           {"latency_mean_ms", latency.empty() ? nlohmann::json() : nlohmann::json(mean(latency))},
+           {"missed", missed}});
     }
     if (vm.count("json"))
-      std::cout << nlohmann::json{{"perception", spec}, {"summary", summary}, {"trials", trials}}.dump(2) << "\n";
+      std::cout
+          << nlohmann::json{{"perception", spec}, {"summary", summary}, {"trials", trials}}.dump(2)
+          << "\n";
     else
       std::cout << "perception: " << spec << "\n\n" << table.str();
   } catch (const std::exception& e) {

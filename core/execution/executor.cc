@@ -36,13 +36,15 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
   if (!j.is_object()) throw std::invalid_argument("executor parameters must be a JSON object");
   ExecutorParams p;
   for (const auto& [key, value] : j.items()) {
-    double* field = key == "v_set_mm_s"     ? &p.v_set_mm_s
-                    : key == "v_safe_mm_s"  ? &p.v_safe_mm_s
-                    : key == "xi_safe"      ? &p.xi_safe
-                    : key == "accel_mm_s2"  ? &p.accel_mm_s2
-                    : key == "retract_mm"   ? &p.retract_mm
-                    : key == "retract_mm_s" ? &p.retract_mm_s
-                                            : nullptr;
+    double* field = key == "v_set_mm_s"       ? &p.v_set_mm_s
+                    : key == "v_safe_mm_s"    ? &p.v_safe_mm_s
+                    : key == "xi_safe"        ? &p.xi_safe
+                    : key == "accel_mm_s2"    ? &p.accel_mm_s2
+                    : key == "retract_mm"     ? &p.retract_mm
+                    : key == "retract_mm_s"   ? &p.retract_mm_s
+                    : key == "extra_depth_mm" ? &p.extra_depth_mm
+                    : key == "extra_step_mm"  ? &p.extra_step_mm
+                                              : nullptr;
     if (!field) throw std::invalid_argument("executor." + key + " is not an executor parameter");
     if (!value.is_number()) throw std::invalid_argument("executor." + key + " must be a number");
     *field = value.get<double>();
@@ -57,6 +59,9 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
   positive(p.accel_mm_s2, 1000, "accel_mm_s2");
   positive(p.retract_mm, 100, "retract_mm");
   positive(p.retract_mm_s, 50, "retract_mm_s");
+  if (!(p.extra_depth_mm >= 0 && p.extra_depth_mm <= 5))
+    throw std::invalid_argument("executor.extra_depth_mm must be in [0, 5]");
+  positive(p.extra_step_mm, 5, "extra_step_mm");
   if (!(p.xi_safe >= 0 && p.xi_safe <= 1))
     throw std::invalid_argument("executor.xi_safe must be in [0, 1]");
   if (p.v_safe_mm_s > p.v_set_mm_s)
@@ -80,6 +85,15 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   breakthrough_ = false;
   projection_.reset();
   residual_path_ = nullptr;
+  searching_ = false;
+  search_pass_ = 0;
+  search_.clear();
+  if (strategy_ != Strategy::kOpenLoop) {
+    search_.push_back(aux_);
+    const int passes = static_cast<int>(std::floor(p_.extra_depth_mm / p_.extra_step_mm + 1e-9));
+    for (int i = 1; i <= passes; ++i)
+      search_.push_back(aux_.translated(-p_.extra_step_mm * i * n_));
+  }
   target_ = main_.pose_at(0);
 }
 
@@ -98,9 +112,12 @@ void ClosedLoopExecutor::start_retract(const Eigen::Isometry3d& from) {
 void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   const double dt = in.dt_s;
   const bool watches = strategy_ != Strategy::kOpenLoop;
+  const bool reported = watches && in.perception_state && *in.perception_state == 4;
+  if (phase_ == Phase::kResidual && searching_ && reported) phase_ = Phase::kMain;  // handled below
   if (phase_ == Phase::kMain) {
     const double xi = main_.xi_at(s_, &hint_);
-    if (watches && in.perception_state && *in.perception_state == 4) {
+    if (reported) {
+      searching_ = false;
       // Latch the actual pose: where the tool broke through, not where it was told to be.
       breakthrough_ = true;
       p_breakthrough_ = in.T_base_tcp.translation();
@@ -126,7 +143,14 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
           residual_hint_ = 0;
           phase_ = Phase::kResidual;
         } else {
-          start_retract(target_);  // T_main ended without a breakthrough: do not guess
+          // T_main ended without a breakthrough: the bone is thicker than planned. Keep
+          // watching along T_aux and then slightly deeper copies of it.
+          searching_ = true;
+          search_pass_ = 0;
+          residual_path_ = &search_[0];
+          residual_start_ = residual_s_ = 0;
+          residual_hint_ = 0;
+          phase_ = Phase::kResidual;
         }
       }
     }
@@ -140,7 +164,15 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
     if (r.closed()) s = std::fmod(s, length);
     target_ = r.pose_at(s, r.closed() ? nullptr : &residual_hint_);
     const double run = r.closed() ? length : length - residual_start_;
-    if (residual_s_ >= run) start_retract(target_);
+    if (residual_s_ >= run) {
+      if (searching_ && search_pass_ + 1 < search_.size()) {
+        residual_path_ = &search_[++search_pass_];
+        residual_s_ = 0;
+        residual_hint_ = 0;
+      } else {
+        start_retract(target_);  // done, or the extra depth is used up: never guess deeper
+      }
+    }
   }
   if (phase_ == Phase::kRetract) {
     retracted_ = std::min(p_.retract_mm, retracted_ + p_.retract_mm_s * dt);

@@ -4,6 +4,11 @@
 //                follow T_mod = T_aux + δ at v_safe from the projected point round the loop,
 //                then retract;
 //   stop       — the prior art: stop at breakthrough and retract;
+// Both keep watching past T_main: if it ends without a breakthrough (the bone is thicker
+// than planned), they follow T_aux, then T_aux moved deeper by extra_step_mm at a time down to
+// extra_depth_mm, at v_safe, until perception reports the breakthrough (then as above) or the
+// extra depth is used up (then retract, no guess). The paper's Algorithm 2 stops at the end
+// of T_main; this is the extension a thick-skull case needs.
 //   open_loop  — T_main then T_aux with no perception (the paper's failing case).
 // Trajectories come in the model frame and are mapped with T_base_model (= T_reg) at load.
 // step() allocates nothing.
@@ -13,6 +18,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "execution/path.h"
 #include "execution/projection.h"
@@ -29,6 +35,8 @@ struct ExecutorParams {
   double accel_mm_s2 = 2.0;  // the feed changes at most this fast: the "smooth" reduction
   double retract_mm = 10;    // along +n̂, out of the skull
   double retract_mm_s = 5;
+  double extra_depth_mm = 1.0;  // how far below T_aux the search for the breakthrough may go
+  double extra_step_mm = 0.25;
   nlohmann::json to_json() const;
   // Throws std::invalid_argument naming the key.
   static ExecutorParams from_json(const nlohmann::json& j);
@@ -80,6 +88,9 @@ class ClosedLoopExecutor {
   Eigen::Isometry3d retract_from_ = Eigen::Isometry3d::Identity(),
                     target_ = Eigen::Isometry3d::Identity();
   const Path* residual_path_ = nullptr;
+  std::vector<Path> search_;  // T_aux, then deeper copies: built at load, so step() never allocates
+  size_t search_pass_ = 0;
+  bool searching_ = false;
 };
 
 // "projection", "stop", "open_loop"; throws std::invalid_argument otherwise.

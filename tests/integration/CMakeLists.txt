@@ -33,3 +33,7 @@ add_test(NAME perception_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/perception_cli.sh $<TARGET_FILE:cranio-sim>
           $<TARGET_FILE:cranio-train> $<TARGET_FILE:cranio-eval>)
 set_tests_properties(perception_cli PROPERTIES TIMEOUT 180)
+
+add_test(NAME experiment_cli
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment_cli.sh $<TARGET_FILE:cranio-experiment>)
+set_tests_properties(experiment_cli PROPERTIES TIMEOUT 180)

@@ -45,7 +45,7 @@ Trace run(Strategy s, double z_bt, const ExecutorParams& params = {}) {
   e.load(helix(), circle(-6), Eigen::Vector3d::UnitZ(), params);
   Trace r;
   Eigen::Isometry3d measured = helix().pose_at(0);
-  for (int k = 0; k < 20000; ++k) {
+  for (int k = 0; k < 60000; ++k) {
     ExecutorInput in;
     in.T_base_tcp = measured;
     if (s != Strategy::kOpenLoop) in.perception_state = measured.translation().z() <= z_bt ? 4 : 3;
@@ -75,12 +75,22 @@ TEST(Algorithm2, FeedSwitchesToVSafeAtXiSafeWithinTheAccelerationLimit) {
     }
   }
   EXPECT_TRUE(slowed);
-  // No breakthrough on T_main: no residual pass on a guess, straight to the retract.
+  // No breakthrough on T_main: keep watching round T_aux and 4 copies 0.25 mm deeper each,
+  // at v_safe, never below T_aux − 1 mm, then retract without a guess.
+  double deepest = 0;
+  int residual_cycles = 0;
   for (const auto& o : r.out) {
-    EXPECT_NE(o.phase, Phase::kResidual);
+    deepest = std::min(deepest, o.T_base_target.translation().z());
+    if (o.phase == Phase::kResidual) {
+      ++residual_cycles;
+      EXPECT_LE(o.feed_mm_s, 1.0 + 1e-12);
+      EXPECT_FALSE(o.breakthrough);
+    }
   }
+  EXPECT_NEAR(deepest, -7.0, 1e-9);
+  EXPECT_NEAR(residual_cycles * 0.01 * 1.0, 5 * 2 * M_PI * 5, 1.0);  // five loops at 1 mm/s
   EXPECT_EQ(r.out.back().phase, Phase::kDone);
-  EXPECT_NEAR(r.out.back().T_base_target.translation().z(), -6 + 10, 1e-6);
+  EXPECT_NEAR(r.out.back().T_base_target.translation().z(), -7 + 10, 1e-6);
 }
 
 TEST(Algorithm2, ProjectionShiftsTAuxByDeltaAndRemovesTheResidualAtVSafe) {
@@ -115,7 +125,7 @@ TEST(Algorithm2, ProjectionGoesDeeperWhenTheBoneIsThickerThanPlanned) {
   const Trace r = [&] {
     Trace out;
     Eigen::Isometry3d measured = helix().pose_at(0);
-    for (int k = 0; k < 20000; ++k) {
+    for (int k = 0; k < 60000; ++k) {
       ExecutorInput in;
       in.T_base_tcp = measured;
       in.perception_state = measured.translation().z() <= -4.0 ? 4 : 3;
@@ -130,6 +140,18 @@ TEST(Algorithm2, ProjectionGoesDeeperWhenTheBoneIsThickerThanPlanned) {
   ASSERT_TRUE(e.projection().has_value());
   EXPECT_NEAR(e.projection()->delta_mm.z(), -1.0, 0.03);  // δ points into the skull
   EXPECT_NEAR(e.t_mod().points().front().p_mm.z(), -4.0, 0.03);
+}
+
+TEST(Algorithm2, ABreakthroughBelowTAuxIsFoundOnTheDeeperSearchPasses) {
+  const Trace r = run(Strategy::kProjection, -6.4);  // the bone is 0.4 mm thicker than planned
+  ASSERT_GE(r.breakthrough_cycle, 0);
+  const auto& at = r.out[static_cast<size_t>(r.breakthrough_cycle)];
+  // Found on the pass 0.5 mm below T_aux; δ takes T_mod down to where it happened.
+  EXPECT_NEAR(at.delta_mm.z(), -0.5, 0.03);
+  double deepest = 0;
+  for (const auto& o : r.out) deepest = std::min(deepest, o.T_base_target.translation().z());
+  EXPECT_NEAR(deepest, -6.5, 0.03);
+  EXPECT_EQ(r.out.back().phase, Phase::kDone);
 }
 
 TEST(Algorithm2, StopRetractsAtTheBreakthroughAndLeavesTheResidual) {
@@ -183,6 +205,7 @@ TEST(Algorithm2, ParametersAreCheckedWithTheKeyNamed) {
   EXPECT_NE(message(R"({"v_set_mm_s": 1, "v_safe_mm_s": 2})").find("v_safe_mm_s"),
             std::string::npos);
   EXPECT_NE(message(R"({"speed": 1})").find("executor.speed"), std::string::npos);
+  EXPECT_NE(message(R"({"extra_depth_mm": 9})").find("extra_depth_mm"), std::string::npos);
   EXPECT_EQ(message(R"({"v_set_mm_s": 1.5})"), "accepted");
 }
 

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# cranio-experiment as a script would call it: one small oracle-perception trial per executor
+# (with its random registration error, CT bias and feed) gives the comparison — Algorithm 2
+# leaves less bone than stopping (≤ 0.3 mm), neither touches the dura — JSON output, and bad
+# arguments a message and exit 2.
+set -euo pipefail
+experiment=$1
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+"$experiment" --trials 1 --seed 3 --perception oracle --radius-min 3 --radius-max 3 --pitch 1.0 \
+  --executors projection,stop --json >"$work/r.json" 2>/dev/null || fail "cranio-experiment failed"
+python3 - "$work/r.json" <<'PY' || fail "unexpected outcome: $(cat "$work/r.json")"
+import json, sys
+r = json.load(open(sys.argv[1]))
+s = {x["executor"]: x for x in r["summary"]}
+assert s["projection"]["trials"] == 1 and s["projection"]["dural_injury"] == 0, s
+assert s["projection"]["residual_mean_mm"] <= 0.3, s
+assert s["stop"]["dural_injury"] == 0 and s["stop"]["residual_mean_mm"] > s["projection"]["residual_mean_mm"], s
+assert len(r["trials"]) == 2
+PY
+"$experiment" --trials 1 --seed 3 --perception oracle --radius-min 3 --radius-max 3 --pitch 1.0 \
+  --executors open_loop 2>/dev/null | grep -q "^| open_loop | 1 |" || fail "no table row"
+
+set +e
+"$experiment" --executors sideways 2>"$work/err"; rc=$?
+[ $rc -eq 2 ] && grep -q "strategy must be" "$work/err" || fail "bad executor: rc $rc $(cat "$work/err")"
+"$experiment" --trials 0 2>/dev/null; rc=$?
+[ $rc -eq 2 ] || fail "--trials 0: rc $rc"
+"$experiment" --trials 1 --perception /nonexistent.cpm 2>"$work/err"; rc=$?
+[ $rc -eq 1 ] && grep -q "cannot open" "$work/err" || fail "missing model: rc $rc $(cat "$work/err")"
+echo "experiment cli: all passed"
