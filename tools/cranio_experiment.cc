@@ -217,7 +217,7 @@ int main(int argc, char** argv) {
              "|\n|---|---|---|---|---|---|---|---|---|\n";
     for (auto s : executors) {
       const std::string name = execution::to_string(s);
-      int count = 0, free = 0, injury = 0, missed = 0, failed = 0;
+      int count = 0, free = 0, injury = 0, missed = 0, premature = 0, failed = 0;
       std::vector<double> overshoot, residual, latency, time;
       for (const auto& o : outcomes) {
         if (o.executor != name) continue;
@@ -248,21 +248,24 @@ int main(int argc, char** argv) {
         residual.push_back(t.residual_mean_mm);
         time.push_back(t.duration_s);
         if (s != execution::Strategy::kOpenLoop) {
-          if (t.detected_time_s >= 0 && t.breakthrough_time_s >= 0)
-            latency.push_back(1000 * (t.detected_time_s - t.breakthrough_time_s));
-          else
+          if (t.detected_time_s < 0)
             ++missed;
+          else if (t.breakthrough_time_s < 0 || t.detected_time_s < t.breakthrough_time_s)
+            ++premature;  // declared before the dura was exposed: left T_main early
+          else
+            latency.push_back(1000 * (t.detected_time_s - t.breakthrough_time_s));
         }
       }
       char row[512];
       std::snprintf(
-          row, sizeof row, "| %s | %d%s | %d | %d | %.2f ± %.2f | %.2f ± %.2f | %s | %s | %.0f |\n",
+          row, sizeof row, "| %s | %d%s | %d | %d | %.2f ± %.2f | %.2f ± %.2f | %s | %s | %s | %.0f |\n",
           name.c_str(), count, failed ? (" (+" + std::to_string(failed) + " failed)").c_str() : "",
           free, injury, mean(overshoot), sd(overshoot), mean(residual), sd(residual),
           latency.empty() ? "–"
                           : (std::to_string(int(std::lround(mean(latency)))) + " ± " +
                              std::to_string(int(std::lround(sd(latency)))))
                                 .c_str(),
+          s == execution::Strategy::kOpenLoop ? "–" : std::to_string(premature).c_str(),
           s == execution::Strategy::kOpenLoop ? "–" : std::to_string(missed).c_str(), mean(time));
       table << row;
       summary.push_back(
@@ -275,6 +278,7 @@ int main(int argc, char** argv) {
            {"residual_mean_mm", mean(residual)},
            {"residual_sd_mm", sd(residual)},
            {"latency_mean_ms", latency.empty() ? nlohmann::json() : nlohmann::json(mean(latency))},
+           {"premature", premature},
            {"missed", missed}});
     }
     if (vm.count("json"))

@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
       ("threads", po::value<int>()->default_value(1), "libtorch threads (1: OpenMP spin-waits badly when cores are shared)")
       ("check-seeds", po::value<std::string>(), "FIRST:COUNT plate trials simulated after training; their scores are recorded in the model (meta.check) for the shipped-model test")
       ("checkpoints", po::value<std::string>(), "folder for one model file per epoch")
+      ("retune-abf", po::value<std::string>(), "re-tune the ABF of this trained model on the same validation split (no training) and write it to --out")
       ("quiet,q", "no progress bar");
   // clang-format on
   po::variables_map vm;
@@ -82,7 +83,16 @@ int main(int argc, char** argv) {
     std::cerr << "cranio-train: " << trials.size() << " training and " << val.size()
               << " validation trials\n";
     ModelFile model;
-    if (vm["detector"].as<std::string>() == "threshold") {
+    if (vm.count("retune-abf")) {
+      model = read_model(vm["retune-abf"].as<std::string>());
+      if (model_kind(model) != "cma") throw std::invalid_argument("--retune-abf needs a CMA model");
+      const auto runs = run_detector(model, val, AbfParams{});
+      const AbfTuning tuning = tune_abf(val, runs);
+      model.meta["abf"] = tuning.params.to_json();
+      model.meta["abf_tuning"] = {{"candidates", tuning.candidates}, {"validation", tuning.scores.to_json()}};
+      std::cerr << "ABF re-tuned: validation breakthrough delay median " << tuning.scores.delay[kBreak].median_s * 1000
+                << " ms, premature " << tuning.scores.premature_trials << "\n";
+    } else if (vm["detector"].as<std::string>() == "threshold") {
       model.meta = {{"kind", "threshold"},
                     {"features", features.to_json()},
                     {"threshold", tune_threshold(trials).to_json()},

@@ -79,6 +79,27 @@ double cost(const Scores& s) {
 
 }  // namespace
 
+namespace {
+
+// How close the filter came to a premature lock: the largest breakthrough belief before the
+// true breakthrough, over all trials. Settings that stay far from it generalise better.
+double premature_margin(const std::vector<Trial>& val, const std::vector<TrialRun>& runs, const AbfParams& p) {
+  AdaptiveBayesianFilter filter(p);
+  double worst = 0;
+  for (size_t i = 0; i < runs.size(); ++i) {
+    filter.reset();
+    for (size_t k = 0; k < runs[i].raw.size(); ++k) {
+      filter.step(runs[i].raw[k]);
+      const double onset = val[i].onset_s[kBreak];
+      if (onset >= 0 && val[i].decision_time_s(k) >= onset) break;
+      worst = std::max(worst, filter.belief()[kBreak]);
+    }
+  }
+  return worst;
+}
+
+}  // namespace
+
 AbfTuning tune_abf(const std::vector<Trial>& val, const std::vector<TrialRun>& runs) {
   AbfTuning best;
   double best_cost = std::numeric_limits<double>::infinity();
@@ -98,7 +119,8 @@ AbfTuning tune_abf(const std::vector<Trial>& val, const std::vector<TrialRun>& r
               p.A[kCort2][kBreak] = p_break;
               const Scores s = score(val, refilter(runs, p));
               ++best.candidates;
-              const double c = cost(s);
+              // A close call costs like 50 ms of delay per unit of belief.
+              const double c = cost(s) + 0.05 * premature_margin(val, runs, p);
               if (c < best_cost) {
                 best_cost = c;
                 best.params = p;
