@@ -137,6 +137,15 @@ TEST_F(PerceptionPlugin, CmaFindsTheBreakthroughAfterItHappensWithoutAllocating)
   EXPECT_EQ(run(cma, &allocations), first);
 }
 
+TEST_F(PerceptionPlugin, TheAllocationCounterCounts) {
+  g_allocations = 0;
+  g_counting = true;
+  auto* v = new std::vector<int>(100);
+  g_counting = false;
+  delete v;
+  EXPECT_GE(g_allocations.exchange(0), 2);  // the vector and its buffer
+}
+
 TEST_F(PerceptionPlugin, ThresholdBaselineRunsWithoutAllocating) {
   PluginInstance baseline(plugin("force-threshold"), "");
   long allocations = -1;
