@@ -13,7 +13,7 @@ void register_plugin_routes(Router& router, Services& s) {
                        {{"parameter", "kind"}, {"value", *kind}});
       json filtered = json::array();
       for (const auto& p : out["loaded"])
-        if (p["kind"] == *kind) filtered.push_back(p);
+        if (p["kind"].get<std::string>() == std::string(*kind)) filtered.push_back(p);
       out["loaded"] = filtered;
     }
     return ctx.reply(http::status::ok, out);

@@ -29,7 +29,8 @@ target_compile_options(contract_tests PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(contract_tests PRIVATE
   CRANIO_FIXTURE_DIR="${FIXTURE_DIR}"
   CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
-add_dependencies(contract_tests hardware_sim planner_spiral perception_cma perception_threshold ${CRANIO_FIXTURES})
+add_dependencies(contract_tests hardware_sim planner_spiral perception_cma perception_threshold
+  executor_projection executor_stop executor_open_loop ${CRANIO_FIXTURES})
 gtest_discover_tests(contract_tests DISCOVERY_TIMEOUT 30)
 
 # Its own executable: it replaces malloc to count allocations in the control-cycle step.

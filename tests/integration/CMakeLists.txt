@@ -16,7 +16,8 @@ target_compile_definitions(integration_tests PRIVATE
   CRANIO_FIXTURE_DIR="${CMAKE_BINARY_DIR}/tests/contract/fixtures"
   CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}"
   CRANIO_SHARED_DATA="${CRANIO_SHARED_DATA}")
-add_dependencies(integration_tests craniod planner_spiral hardware_sim perception_cma perception_threshold ${CRANIO_FIXTURES})
+add_dependencies(integration_tests craniod planner_spiral hardware_sim perception_cma perception_threshold
+  executor_projection executor_stop executor_open_loop ${CRANIO_FIXTURES})
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 add_test(NAME rest_examples

@@ -35,7 +35,8 @@ TEST_F(ApiTest, PluginsListsLoadedAndRefusedWithReasons) {
   auto j = r.body_json();
   std::set<std::string> loaded;
   for (const auto& p : j["loaded"]) loaded.insert(p["name"]);
-  EXPECT_EQ(loaded, (std::set<std::string>{"fixture-good", "spiral", "sim", "cma", "force-threshold"}));
+  EXPECT_EQ(loaded, (std::set<std::string>{"fixture-good", "spiral", "sim", "cma", "force-threshold",
+                                           "projection", "stop", "open_loop"}));
   std::map<std::string, std::string> codes;
   for (const auto& p : j["refused"])
     codes[std::filesystem::path(p["path"].get<std::string>()).filename().string()] = p["code"];
@@ -52,9 +53,12 @@ TEST_F(ApiTest, PluginsListsLoadedAndRefusedWithReasons) {
 }
 
 TEST_F(ApiTest, PluginsCanBeFilteredByKindAndABadKindIsAnError) {
-  auto r = request(port(), http::verb::get, "/api/v1/plugins?kind=executor", admin());
+  auto r = request(port(), http::verb::get, "/api/v1/plugins?kind=perception", admin());
   ASSERT_EQ(r.status, 200);
-  EXPECT_TRUE(r.body_json()["loaded"].empty());
+  const auto body = r.body_json();
+  std::set<std::string> names;
+  for (const auto& p : body["loaded"]) names.insert(p["name"].get<std::string>());
+  EXPECT_EQ(names, (std::set<std::string>{"cma", "force-threshold"}));
   EXPECT_TRUE(is_error(request(port(), http::verb::get, "/api/v1/plugins?kind=robot", admin()), 400,
                        "bad_parameter"));
 }
