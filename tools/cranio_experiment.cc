@@ -258,7 +258,8 @@ int main(int argc, char** argv) {
       }
       char row[512];
       std::snprintf(
-          row, sizeof row, "| %s | %d%s | %d | %d | %.2f ± %.2f | %.2f ± %.2f | %s | %s | %s | %.0f |\n",
+          row, sizeof row,
+          "| %s | %d%s | %d | %d | %.2f ± %.2f | %.2f ± %.2f | %s | %s | %s | %.0f |\n",
           name.c_str(), count, failed ? (" (+" + std::to_string(failed) + " failed)").c_str() : "",
           free, injury, mean(overshoot), sd(overshoot), mean(residual), sd(residual),
           latency.empty() ? "–"

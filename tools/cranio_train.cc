@@ -89,9 +89,11 @@ int main(int argc, char** argv) {
       const auto runs = run_detector(model, val, AbfParams{});
       const AbfTuning tuning = tune_abf(val, runs);
       model.meta["abf"] = tuning.params.to_json();
-      model.meta["abf_tuning"] = {{"candidates", tuning.candidates}, {"validation", tuning.scores.to_json()}};
-      std::cerr << "ABF re-tuned: validation breakthrough delay median " << tuning.scores.delay[kBreak].median_s * 1000
-                << " ms, premature " << tuning.scores.premature_trials << "\n";
+      model.meta["abf_tuning"] = {{"candidates", tuning.candidates},
+                                  {"validation", tuning.scores.to_json()}};
+      std::cerr << "ABF re-tuned: validation breakthrough delay median "
+                << tuning.scores.delay[kBreak].median_s * 1000 << " ms, premature "
+                << tuning.scores.premature_trials << "\n";
     } else if (vm["detector"].as<std::string>() == "threshold") {
       model.meta = {{"kind", "threshold"},
                     {"features", features.to_json()},
@@ -131,7 +133,8 @@ int main(int argc, char** argv) {
     if (vm.count("check-seeds")) {
       const std::string spec = vm["check-seeds"].as<std::string>();
       const auto colon = spec.find(':');
-      if (colon == std::string::npos) throw std::invalid_argument("--check-seeds must be FIRST:COUNT");
+      if (colon == std::string::npos)
+        throw std::invalid_argument("--check-seeds must be FIRST:COUNT");
       const uint64_t first = std::stoull(spec.substr(0, colon));
       const int count = std::stoi(spec.substr(colon + 1));
       std::vector<Trial> check;
@@ -141,7 +144,8 @@ int main(int argc, char** argv) {
         check.push_back(make_trial(cranio::simulation::simulate_plate_trial(p), features,
                                    "plate-" + std::to_string(p.seed)));
       }
-      const auto runs = run_detector(model, check, model_kind(model) == "cma" ? abf_params(model) : AbfParams{});
+      const auto runs =
+          run_detector(model, check, model_kind(model) == "cma" ? abf_params(model) : AbfParams{});
       std::vector<std::vector<int>> states;
       nlohmann::json first_bt = nlohmann::json::array();
       for (const auto& r : runs) {
@@ -150,7 +154,9 @@ int main(int argc, char** argv) {
         first_bt.push_back(it == states.back().end() ? -1 : it - states.back().begin());
       }
       const Scores s = score(check, states, model_kind(model) == "cma");
-      model.meta["check"] = {{"first_seed", first}, {"count", count}, {"accuracy", s.accuracy},
+      model.meta["check"] = {{"first_seed", first},
+                             {"count", count},
+                             {"accuracy", s.accuracy},
                              {"breakthrough_accuracy", s.breakthrough_accuracy},
                              {"first_breakthrough_cycle", first_bt}};
     }

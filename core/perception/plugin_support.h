@@ -3,7 +3,7 @@
 // it into samples for the feature extractor (no allocation, no lock, no exception).
 #pragma once
 
-#include <cranio/plugin.h>
+#include <cranio/plugin.hpp>
 
 #include <cmath>
 #include <string_view>
@@ -87,5 +87,23 @@ inline ModelFile load_model_for(const std::string& path, const std::string& kind
   }
   return model;
 }
+
+// The perception table for a plugin class T with reset() and step(frame, out, error).
+template <typename T>
+struct PerceptionTrampolines {
+  static CranioStatus reset(void* self, CranioError* error) {
+    return cranio::plugin::guard(error, [&] { cranio::plugin::self<T>(self).reset(); });
+  }
+  // [control path] no exception machinery: a null instance is answered directly.
+  static CranioStatus step(void* self, const CranioSensorFrame* frame, CranioPerceptionOutput* out,
+                           CranioError* error) {
+    if (self == nullptr) {
+      cranio::plugin::set_error(error, "instance is null");
+      return CRANIO_ERROR_INVALID_ARGUMENT;
+    }
+    return static_cast<T*>(self)->step(frame, out, error);
+  }
+  static constexpr CranioPerceptionApi api = {sizeof(CranioPerceptionApi), reset, step};
+};
 
 }  // namespace cranio::perception

@@ -72,20 +72,7 @@ class CmaPerception {
   std::vector<float> frame_;
 };
 
-CranioStatus reset(void* self, CranioError* error) {
-  return cranio::plugin::guard(error, [&] { cranio::plugin::self<CmaPerception>(self).reset(); });
-}
-
-CranioStatus step(void* self, const CranioSensorFrame* frame, CranioPerceptionOutput* out,
-                  CranioError* error) {
-  if (self == nullptr) {
-    cranio::plugin::set_error(error, "instance is null");
-    return CRANIO_ERROR_INVALID_ARGUMENT;
-  }
-  return static_cast<CmaPerception*>(self)->step(frame, out, error);
-}
-
-const CranioPerceptionApi kApi = {sizeof(CranioPerceptionApi), reset, step};
+const CranioPerceptionApi kApi = PerceptionTrampolines<CmaPerception>::api;
 
 const CranioPluginDescriptor kDescriptor = {
     sizeof(CranioPluginDescriptor),

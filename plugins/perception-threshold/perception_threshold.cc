@@ -62,21 +62,7 @@ class ThresholdPerception {
   std::vector<float> frame_;
 };
 
-CranioStatus reset(void* self, CranioError* error) {
-  return cranio::plugin::guard(error,
-                               [&] { cranio::plugin::self<ThresholdPerception>(self).reset(); });
-}
-
-CranioStatus step(void* self, const CranioSensorFrame* frame, CranioPerceptionOutput* out,
-                  CranioError* error) {
-  if (self == nullptr) {
-    cranio::plugin::set_error(error, "instance is null");
-    return CRANIO_ERROR_INVALID_ARGUMENT;
-  }
-  return static_cast<ThresholdPerception*>(self)->step(frame, out, error);
-}
-
-const CranioPerceptionApi kApi = {sizeof(CranioPerceptionApi), reset, step};
+const CranioPerceptionApi kApi = PerceptionTrampolines<ThresholdPerception>::api;
 
 const CranioPluginDescriptor kDescriptor = {
     sizeof(CranioPluginDescriptor),
