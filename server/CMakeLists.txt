@@ -14,6 +14,7 @@ add_library(cranio_server STATIC
   http/url.cc
   http/websocket_session.cc
   plugin_host/plugin_host.cc
+  session/control_loop.cc
   routes/audit_routes.cc
   routes/blob_routes.cc
   routes/event_stream.cc

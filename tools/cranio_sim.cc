@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <random>
 #include <thread>
 
 #include "plot/trial_plot.h"
@@ -51,7 +52,8 @@ int main(int argc, char** argv) {
       ("radius", po::value<double>()->default_value(10.0), "spirals: window radius R, mm")
       ("pitch", po::value<double>()->default_value(0.5), "spirals: depth per turn P, mm")
       ("v-set", po::value<double>()->default_value(2.0), "spirals: feed before xi_safe, mm/s")
-      ("urdf", po::value<std::string>()->default_value(CRANIO_DEFAULT_URDF), "spirals: robot description");
+      ("urdf", po::value<std::string>()->default_value(CRANIO_DEFAULT_URDF), "spirals: robot description")
+      ("vary", "spirals: vary radius, feed, CT thickness bias and registration per seed");
   // clang-format on
   po::positional_options_description pos;
   pos.add("kind", 1).add("input", 1);
@@ -121,6 +123,17 @@ int main(int argc, char** argv) {
         p.v_set_mm_s = vm["v-set"].as<double>();
         p.v_safe_mm_s = std::min(p.v_set_mm_s, 1.0);
         p.urdf = vm["urdf"].as<std::string>();
+        if (vm.count("vary")) {
+          // Per-seed variety for training data: radius up to +50 %, feed ±25 %, the CT off by
+          // up to ±1 mm, a registration error up to 1 mm.
+          std::mt19937_64 rng(seed * 104729 + 3);
+          std::uniform_real_distribution<double> u(0, 1);
+          p.radius_mm *= 1 + 0.5 * u(rng);
+          p.v_set_mm_s *= 0.75 + 0.5 * u(rng);
+          p.v_safe_mm_s = std::min(p.v_set_mm_s, 1.0);
+          p.truth_thickness_bias_mm = -1 + 2 * u(rng);
+          p.T_model_true.translation() = Eigen::Vector3d(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5);
+        }
         simulation::SpiralTruth truth;
         rec = simulation::simulate_spiral_trial(p, &truth);
         duration_s = truth.duration_s;

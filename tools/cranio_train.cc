@@ -34,6 +34,8 @@ int main(int argc, char** argv) {
       ("lr", po::value<double>()->default_value(2e-3), "AdamW learning rate")
       ("stride", po::value<int>()->default_value(1), "use every n-th cycle as a sample")
       ("inner-cortical-weight", po::value<double>()->default_value(2.0), "extra loss weight of inner-cortical cycles (premature breakthrough is the costly error)")
+      ("dense-near-onset", po::value<double>()->default_value(0.0), "seconds around each state onset where every cycle is a sample (despite --stride)")
+      ("keep-after-breakthrough", po::value<double>()->default_value(-1.0), "drop samples later than this many seconds after the breakthrough (< 0: keep all)")
       ("max-batches", po::value<int>()->default_value(0), "cap on batches per epoch (0: all)")
       ("val-fraction", po::value<double>()->default_value(0.2), "share of trials held out for validation")
       ("seed", po::value<uint64_t>()->default_value(1), "seed of initialisation and shuffling")
@@ -65,21 +67,21 @@ int main(int argc, char** argv) {
   }
   try {
     const FeatureConfig features;
-    std::vector<Trial> trials;
+    // Each folder is split on its own (the last --val-fraction of its trials by name), so a
+    // mix of plate and spiral folders validates on both kinds.
+    std::vector<Trial> trials, val;
     for (const auto& dir : vm["data"].as<std::vector<std::string>>()) {
-      auto more = load_trials(dir, features);
+      auto more = load_trials(dir, features);  // sorted by file name
+      const size_t n_val = std::max<size_t>(
+          1, static_cast<size_t>(std::ceil(vm["val-fraction"].as<double>() * double(more.size()))));
+      if (more.size() < n_val + 1)
+        throw std::invalid_argument(dir + ": need at least two trials (training and validation)");
+      val.insert(val.end(), std::make_move_iterator(more.end() - static_cast<long>(n_val)),
+                 std::make_move_iterator(more.end()));
+      more.resize(more.size() - n_val);
       trials.insert(trials.end(), std::make_move_iterator(more.begin()),
                     std::make_move_iterator(more.end()));
     }
-    std::sort(trials.begin(), trials.end(),
-              [](const Trial& a, const Trial& b) { return a.name < b.name; });
-    const size_t n_val = std::max<size_t>(
-        1, static_cast<size_t>(std::ceil(vm["val-fraction"].as<double>() * double(trials.size()))));
-    if (trials.size() < n_val + 1)
-      throw std::invalid_argument("need at least two trials (training and validation)");
-    std::vector<Trial> val(std::make_move_iterator(trials.end() - static_cast<long>(n_val)),
-                           std::make_move_iterator(trials.end()));
-    trials.resize(trials.size() - n_val);
     std::cerr << "cranio-train: " << trials.size() << " training and " << val.size()
               << " validation trials\n";
     ModelFile model;
@@ -111,6 +113,8 @@ int main(int argc, char** argv) {
       o.learning_rate = vm["lr"].as<double>();
       o.stride = vm["stride"].as<int>();
       o.inner_cortical_weight = vm["inner-cortical-weight"].as<double>();
+      o.dense_near_onset_s = vm["dense-near-onset"].as<double>();
+      o.keep_after_breakthrough_s = vm["keep-after-breakthrough"].as<double>();
       o.max_batches_per_epoch = vm["max-batches"].as<int>();
       o.seed = vm["seed"].as<uint64_t>();
       o.threads = vm["threads"].as<int>();

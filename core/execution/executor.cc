@@ -44,6 +44,7 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
                     : key == "retract_mm_s"   ? &p.retract_mm_s
                     : key == "extra_depth_mm" ? &p.extra_depth_mm
                     : key == "extra_step_mm"  ? &p.extra_step_mm
+                    : key == "approach_mm_s"  ? &p.approach_mm_s
                                               : nullptr;
     if (!field) throw std::invalid_argument("executor." + key + " is not an executor parameter");
     if (!value.is_number()) throw std::invalid_argument("executor." + key + " must be a number");
@@ -62,6 +63,7 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
   if (!(p.extra_depth_mm >= 0 && p.extra_depth_mm <= 5))
     throw std::invalid_argument("executor.extra_depth_mm must be in [0, 5]");
   positive(p.extra_step_mm, 5, "extra_step_mm");
+  positive(p.approach_mm_s, 50, "approach_mm_s");
   if (!(p.xi_safe >= 0 && p.xi_safe <= 1))
     throw std::invalid_argument("executor.xi_safe must be in [0, 1]");
   if (p.v_safe_mm_s > p.v_set_mm_s)
@@ -88,6 +90,8 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   searching_ = false;
   search_pass_ = 0;
   search_.clear();
+  approached_ = approach_started_ = false;
+  approach_s_ = approach_len_ = 0;
   if (strategy_ != Strategy::kOpenLoop) {
     search_.push_back(aux_);
     const int passes = static_cast<int>(std::floor(p_.extra_depth_mm / p_.extra_step_mm + 1e-9));
@@ -112,6 +116,30 @@ void ClosedLoopExecutor::start_retract(const Eigen::Isometry3d& from) {
 void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   const double dt = in.dt_s;
   const bool watches = strategy_ != Strategy::kOpenLoop;
+  if (phase_ == Phase::kMain && !approached_) {
+    // Approach: a straight line from where the tool is to T_main's start, before any cutting.
+    if (!approach_started_) {
+      approach_started_ = true;
+      approach_from_ = in.T_base_tcp;
+      approach_len_ = (main_.pose_at(0).translation() - in.T_base_tcp.translation()).norm();
+    }
+    approach_s_ = std::min(approach_len_, approach_s_ + p_.approach_mm_s * dt);
+    const double w = approach_len_ > 1e-9 ? approach_s_ / approach_len_ : 1.0;
+    const Eigen::Isometry3d goal = main_.pose_at(0);
+    target_ = Eigen::Isometry3d::Identity();
+    target_.translation() = (1 - w) * approach_from_.translation() + w * goal.translation();
+    target_.linear() = Eigen::Quaterniond(approach_from_.linear())
+                           .slerp(w, Eigen::Quaterniond(goal.linear()))
+                           .toRotationMatrix();
+    if (approach_s_ >= approach_len_) approached_ = true;
+    out->phase = Phase::kIdle;
+    out->T_base_target = target_;
+    out->feed_mm_s = p_.approach_mm_s;
+    out->xi = 0;
+    out->breakthrough = false;
+    out->delta_mm = Eigen::Vector3d::Zero();
+    return;
+  }
   const bool reported = watches && in.perception_state && *in.perception_state == 4;
   if (phase_ == Phase::kResidual && searching_ && reported) phase_ = Phase::kMain;  // handled below
   if (phase_ == Phase::kMain) {

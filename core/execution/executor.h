@@ -35,6 +35,7 @@ struct ExecutorParams {
   double accel_mm_s2 = 2.0;  // the feed changes at most this fast: the "smooth" reduction
   double retract_mm = 10;    // along +n̂, out of the skull
   double retract_mm_s = 5;
+  double approach_mm_s = 10;    // from wherever the tool is to T_main's first point (phase idle)
   double extra_depth_mm = 1.0;  // how far below T_aux the search for the breakthrough may go
   double extra_step_mm = 0.25;
   nlohmann::json to_json() const;
@@ -91,6 +92,9 @@ class ClosedLoopExecutor {
   std::vector<Path> search_;  // T_aux, then deeper copies: built at load, so step() never allocates
   size_t search_pass_ = 0;
   bool searching_ = false;
+  bool approached_ = false, approach_started_ = false;
+  double approach_s_ = 0, approach_len_ = 0;
+  Eigen::Isometry3d approach_from_ = Eigen::Isometry3d::Identity();
 };
 
 // "projection", "stop", "open_loop"; throws std::invalid_argument otherwise.

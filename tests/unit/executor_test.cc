@@ -64,6 +64,7 @@ TEST(Algorithm2, FeedSwitchesToVSafeAtXiSafeWithinTheAccelerationLimit) {
   bool slowed = false;
   for (size_t k = 1; k < r.out.size(); ++k) {
     const auto& o = r.out[k];
+    if (r.out[k - 1].phase == Phase::kIdle) continue;  // the approach to T_main's start
     if (o.phase != Phase::kMain) break;
     EXPECT_LE(std::abs(o.feed_mm_s - r.out[k - 1].feed_mm_s), 2.0 * 0.01 + 1e-12) << "cycle " << k;
     if (o.xi < 0.85 && k > 200) {

@@ -56,11 +56,22 @@ Batch gather(const std::vector<PaddedTrial>& data, const std::vector<Sample>& sa
           x.narrow(2, f.force_dim() + f.sound_dim(), f.prior_dim()), torch::tensor(ys)};
 }
 
-std::vector<Sample> samples_of(const std::vector<Trial>& trials, int stride) {
+std::vector<Sample> samples_of(const std::vector<Trial>& trials, const TrainOptions& o) {
   std::vector<Sample> s;
-  for (size_t t = 0; t < trials.size(); ++t)
-    for (size_t k = 0; k < trials[t].cycles(); k += static_cast<size_t>(stride))
-      s.push_back({static_cast<uint32_t>(t), static_cast<uint32_t>(k)});
+  for (size_t t = 0; t < trials.size(); ++t) {
+    const Trial& trial = trials[t];
+    for (size_t k = 0; k < trial.cycles(); ++k) {
+      const double time = trial.decision_time_s(k);
+      const double bt = trial.onset_s[kBreak];
+      if (o.keep_after_breakthrough_s >= 0 && bt >= 0 && time > bt + o.keep_after_breakthrough_s)
+        break;
+      bool dense = false;
+      for (double onset : trial.onset_s)
+        dense |= onset >= 0 && std::abs(time - onset) <= o.dense_near_onset_s;
+      if (dense || k % static_cast<size_t>(std::max(1, o.stride)) == 0)
+        s.push_back({static_cast<uint32_t>(t), static_cast<uint32_t>(k)});
+    }
+  }
   return s;
 }
 
@@ -104,8 +115,8 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
   const int chunk = net_config.chunk();
   const Normalization norm = fit_normalization(train_trials);
   const auto train_data = pad(train_trials, norm, chunk), val_data = pad(val_trials, norm, chunk);
-  auto train_samples = samples_of(train_trials, o.stride);
-  const auto val_samples = samples_of(val_trials, std::max(1, o.stride));
+  auto train_samples = samples_of(train_trials, o);
+  const auto val_samples = samples_of(val_trials, o);
 
   std::array<double, kNumStates> count{};
   for (const auto& s : train_samples) count[train_data[s.trial].labels[s.cycle]] += 1;
@@ -236,6 +247,8 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
                                    {"learning_rate", o.learning_rate},
                                    {"stride", o.stride},
                                    {"inner_cortical_weight", o.inner_cortical_weight},
+                                   {"dense_near_onset_s", o.dense_near_onset_s},
+                                   {"keep_after_breakthrough_s", o.keep_after_breakthrough_s},
                                    {"train_trials", train_trials.size()},
                                    {"val_trials", val_trials.size()},
                                    {"train_samples", train_samples.size()}};

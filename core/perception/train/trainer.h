@@ -19,9 +19,15 @@ struct TrainOptions {
   double learning_rate = 2e-3;
   double weight_decay = 1e-4;
   uint64_t seed = 1;
-  int threads = 0;                       // 0: all cores
-  int stride = 1;                        // use every stride-th cycle as a training sample
-  int max_batches_per_epoch = 0;         // 0: the whole training set each epoch
+  int threads = 0;  // 0: all cores
+  int stride = 1;   // use every stride-th cycle as a training sample
+  // …except within this many seconds of a state onset, where every cycle is used: the
+  // transitions are what matters, and long spiral trials would otherwise drown them.
+  double dense_near_onset_s = 0;
+  // Samples later than this after the breakthrough are dropped (< 0: keep all). In an open-loop
+  // spiral the tool goes on cutting bone elsewhere long after the first exposure.
+  double keep_after_breakthrough_s = -1;
+  int max_batches_per_epoch = 0;  // 0: the whole training set each epoch
   // Extra weight of inner-cortical samples: calling breakthrough there is the costly error
   // (the executor would leave T_main early), so it is made costlier to learn.
   double inner_cortical_weight = 2.0;

@@ -1,0 +1,189 @@
+// The control loop with real plugins through the ABI: the sim hardware, the cma perception and
+// the projection / open_loop executors on a small planned window. A run completes with every
+// cycle's telemetry; e-stop takes effect within one cycle; the force limit, the depth guard and
+// pause behave; a fault always leaves the hardware safe-stopped with a stated reason.
+#include "session/control_loop.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+
+#include "phantom/phantom_skull.h"
+#include "planning/planner.h"
+
+namespace cranio::session {
+namespace {
+
+using plugins::PluginHost;
+using plugins::PluginInstance;
+
+std::vector<CranioWaypoint> waypoints(const std::vector<planning::Waypoint>& w) {
+  std::vector<CranioWaypoint> out;
+  for (const auto& x : w) {
+    CranioWaypoint c{};
+    c.pose = {{x.position_mm.x(), x.position_mm.y(), x.position_mm.z()},
+              {x.orientation.w(), x.orientation.x(), x.orientation.y(), x.orientation.z()}};
+    c.phi_rad = x.phi_rad;
+    c.alpha = x.alpha;
+    c.progress = x.progress;
+    c.turn = x.turn;
+    out.push_back(c);
+  }
+  return out;
+}
+
+class ControlLoopTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const phantom::PhantomSkull skull{phantom::PhantomParams{}};
+    planning::PlanRequest req;
+    req.center_mm = skull.outer_point_mm(Eigen::Vector3d::UnitZ());
+    req.radius_mm = 3;
+    req.depth_per_turn_mm = 1.5;
+    plan_ = planning::plan(skull.mesh(), req);
+  }
+  void SetUp() override {
+    host_ = std::make_unique<PluginHost>(std::filesystem::temp_directory_path());
+    for (const char* so : {"hardware_sim.so", "perception_cma.so", "executor_projection.so",
+                           "executor_open_loop.so"})
+      ASSERT_TRUE(host_->load_file(std::string(CRANIO_PLUGIN_DIR) + "/" + so)) << so;
+    sim_ = std::make_unique<PluginInstance>(
+        plugin("sim"), R"({"seed": 2, "window": {"half_width_mm": 6, "radius_mm": 3}})");
+    CranioError err{};
+    ASSERT_EQ(sim_->hardware()->start(sim_->get(), &err), CRANIO_OK) << err.message;
+    cma_ = std::make_unique<PluginInstance>(plugin("cma"), "");
+  }
+  const plugins::LoadedPlugin& plugin(const std::string& name) const {
+    for (const auto& p : host_->loaded())
+      if (p.name == name) return p;
+    throw std::runtime_error("not loaded: " + name);
+  }
+  std::unique_ptr<PluginInstance> executor(const std::string& name) {
+    auto e = std::make_unique<PluginInstance>(plugin(name), "");
+    const auto main = waypoints(plan_.main_path), aux = waypoints(plan_.aux_path);
+    const CranioTrajectory tm{main.data(), main.size()}, ta{aux.data(), aux.size()};
+    // The sim's default base_to_model: model origin at (550, 0, 150) in the base frame.
+    const double T[16] = {1, 0, 0, 550, 0, 1, 0, 0, 0, 0, 1, 150, 0, 0, 0, 1};
+    const std::string params = nlohmann::json{{"v_set_mm_s", 4},
+                                              {"v_safe_mm_s", 2},
+                                              {"n_model", {plan_.n.x(), plan_.n.y(), plan_.n.z()}}}
+                                   .dump();
+    CranioError err{};
+    EXPECT_EQ(e->executor()->load(e->get(), &tm, &ta, T, params.data(), params.size(), &err),
+              CRANIO_OK)
+        << err.message;
+    return e;
+  }
+  static inline planning::PlanResult plan_;
+  std::unique_ptr<PluginHost> host_;
+  std::unique_ptr<PluginInstance> sim_, cma_;
+};
+
+TEST_F(ControlLoopTest, AnOpenLoopRunCompletesWithTelemetryForEveryCycle) {
+  auto ex = executor("open_loop");
+  LoopOptions o;
+  o.realtime = false;
+  ControlLoop loop(*sim_, nullptr, *ex, {}, o);
+  loop.start();
+  std::vector<TelemetryFrame> frames;
+  TelemetryFrame f;
+  while (loop.state() == LoopState::kRunning || loop.state() == LoopState::kPaused)
+    while (loop.pop(&f)) frames.push_back(f);
+  loop.join();
+  while (loop.pop(&f)) frames.push_back(f);
+  ASSERT_EQ(loop.state(), LoopState::kDone) << loop.reason();
+  const auto s = loop.stats();
+  EXPECT_EQ(frames.size() + s.dropped_frames, s.cycles);
+  bool main = false, residual = false, retract = false;
+  for (const auto& x : frames) {
+    main |= x.phase == CRANIO_PHASE_MAIN;
+    residual |= x.phase == CRANIO_PHASE_RESIDUAL;
+    retract |= x.phase == CRANIO_PHASE_RETRACT;
+  }
+  EXPECT_TRUE(main && residual && retract);
+  EXPECT_EQ(frames.back().phase, CRANIO_PHASE_DONE);
+  for (size_t i = 1; i < frames.size(); ++i) EXPECT_EQ(frames[i].cycle, frames[i - 1].cycle + 1);
+}
+
+TEST_F(ControlLoopTest, EmergencyStopTakesEffectWithinOneCycle) {
+  auto ex = executor("projection");
+  ControlLoop loop(*sim_, cma_.get(), *ex, {}, {});  // real time, 100 Hz
+  loop.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  TelemetryFrame f;
+  uint64_t seen = 0;
+  while (loop.pop(&f)) seen = f.cycle;
+  const auto t0 = std::chrono::steady_clock::now();
+  loop.estop();
+  while (loop.state() != LoopState::kAborted) std::this_thread::yield();
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  loop.join();
+  EXPECT_EQ(loop.reason(), "emergency stop");
+  const auto s = loop.stats();
+  // At most the cycle in flight and the one already due ran after the request; in time that
+  // is one 10 ms period plus scheduling (generous: ctest runs suites side by side).
+  EXPECT_LE(s.cycles - (seen + 1), 2u);
+  EXPECT_LE(ms, 50.0) << "e-stop took " << ms << " ms";
+  EXPECT_GT(s.cycles, 20u);
+  EXPECT_LT(s.lateness_p99_ms, 5.0);
+}
+
+TEST_F(ControlLoopTest, TheForceLimitTripsIntoAFaultWithTheReason) {
+  auto ex = executor("open_loop");
+  LoopLimits limits;
+  limits.max_force_n = 0.5;  // any real cut exceeds this
+  LoopOptions o;
+  o.realtime = false;
+  ControlLoop loop(*sim_, nullptr, *ex, limits, o);
+  loop.start();
+  loop.join();
+  EXPECT_EQ(loop.state(), LoopState::kFault);
+  EXPECT_NE(loop.reason().find("force limit"), std::string::npos) << loop.reason();
+}
+
+TEST_F(ControlLoopTest, TheDepthGuardRefusesATargetBelowTheFloor) {
+  auto ex = executor("open_loop");
+  LoopLimits limits;
+  limits.depth_axis = plan_.n;  // base and model frames are parallel here
+  // The floor 1 mm above T_aux's deepest point: the plan itself must trip it.
+  double deepest = 1e9;
+  for (const auto& w : plan_.aux_path)
+    deepest = std::min(deepest, (w.position_mm + Eigen::Vector3d(550, 0, 150)).dot(plan_.n));
+  limits.depth_floor_mm = deepest + 1.0;
+  LoopOptions o;
+  o.realtime = false;
+  ControlLoop loop(*sim_, nullptr, *ex, limits, o);
+  loop.start();
+  loop.join();
+  EXPECT_EQ(loop.state(), LoopState::kFault);
+  EXPECT_NE(loop.reason().find("depth guard"), std::string::npos) << loop.reason();
+}
+
+TEST_F(ControlLoopTest, PauseHoldsThePoseAndResumeContinues) {
+  auto ex = executor("projection");
+  ControlLoop loop(*sim_, cma_.get(), *ex, {}, {});
+  loop.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  loop.pause();
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  TelemetryFrame f;
+  while (loop.pop(&f)) {
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  std::vector<TelemetryFrame> held;
+  while (loop.pop(&f)) held.push_back(f);
+  EXPECT_EQ(loop.state(), LoopState::kPaused);
+  ASSERT_GT(held.size(), 10u);
+  for (const auto& x : held) EXPECT_EQ(x.target, held.front().target) << "moved while paused";
+  loop.resume();
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(loop.state(), LoopState::kRunning);
+  loop.abort();
+  loop.join();
+  EXPECT_EQ(loop.state(), LoopState::kAborted);
+}
+
+}  // namespace
+}  // namespace cranio::session
