@@ -20,6 +20,10 @@ cranio_fixture(init_fails FIXTURE_NAME="fixture-init-fails" FIXTURE_INIT_FAILS)
 # Same name as `good`: loads second (name order), so it is the one refused.
 cranio_fixture(zz_duplicate_name)
 set(CRANIO_FIXTURES ${CRANIO_FIXTURES} PARENT_SCOPE)
+# Scripted hardware for the control-loop monitors, in a folder of its own (the fixture folder
+# is loaded whole by the host tests).
+set(FAKE_DIR ${CMAKE_CURRENT_BINARY_DIR}/fake)
+cranio_add_plugin(fake_hardware SOURCES fixtures/fake_hardware.cc OUTPUT_DIRECTORY ${FAKE_DIR})
 # Not a shared object at all.
 file(WRITE ${FIXTURE_DIR}/not_elf.so "this is not an ELF file\n")
 
@@ -28,8 +32,9 @@ target_link_libraries(contract_tests PRIVATE cranio_server GTest::gtest_main)
 target_compile_options(contract_tests PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(contract_tests PRIVATE
   CRANIO_FIXTURE_DIR="${FIXTURE_DIR}"
+  CRANIO_FAKE_DIR="${FAKE_DIR}"
   CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
-add_dependencies(contract_tests hardware_sim planner_spiral perception_cma perception_threshold
+add_dependencies(contract_tests fake_hardware hardware_sim planner_spiral perception_cma perception_threshold
   executor_projection executor_stop executor_open_loop ${CRANIO_FIXTURES})
 gtest_discover_tests(contract_tests DISCOVERY_TIMEOUT 30)
 

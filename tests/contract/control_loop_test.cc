@@ -187,3 +187,64 @@ TEST_F(ControlLoopTest, PauseHoldsThePoseAndResumeContinues) {
 
 }  // namespace
 }  // namespace cranio::session
+
+namespace cranio::session {
+namespace {
+
+// The monitors that need a misbehaving device, with the scripted fake hardware.
+class FakeHardwareLoop : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    host_ = std::make_unique<plugins::PluginHost>(std::filesystem::temp_directory_path());
+    ASSERT_TRUE(host_->load_file(std::string(CRANIO_FAKE_DIR) + "/fake_hardware.so"));
+    ASSERT_TRUE(host_->load_file(std::string(CRANIO_PLUGIN_DIR) + "/executor_open_loop.so"));
+  }
+  LoopState run(const std::string& hw_config, std::string* reason, long* safe_stops) {
+    plugins::PluginInstance hw(host_->loaded()[0], hw_config);
+    plugins::PluginInstance ex(host_->loaded()[1], "");
+    // A straight 20 mm line down and a short one back: enough cycles for the scripts.
+    std::vector<CranioWaypoint> line(21), back(2);
+    for (int i = 0; i <= 20; ++i)
+      line[size_t(i)].pose = {{0, 0, 100.0 - i}, {0, 1, 0, 0}}, line[size_t(i)].progress = i / 20.0;
+    back[0].pose = {{0, 0, 80}, {0, 1, 0, 0}};
+    back[1].pose = {{1, 0, 80}, {0, 1, 0, 0}};
+    const CranioTrajectory tm{line.data(), line.size()}, ta{back.data(), back.size()};
+    const double T[16] = {1, 0, 0, 550, 0, 1, 0, 0, 0, 0, 1, 150, 0, 0, 0, 1};
+    CranioError err{};
+    const std::string params = R"({"n_model": [0, 0, 1]})";
+    EXPECT_EQ(ex.executor()->load(ex.get(), &tm, &ta, T, params.data(), params.size(), &err),
+              CRANIO_OK)
+        << err.message;
+    LoopOptions o;
+    o.realtime = false;
+    ControlLoop loop(hw, nullptr, ex, {}, o);
+    loop.start();
+    loop.join();
+    *reason = loop.reason();
+    CranioBuffer b{nullptr, 0};
+    EXPECT_EQ(hw.hardware()->truth(hw.get(), &b, &err), CRANIO_OK);
+    *safe_stops = nlohmann::json::parse(hw.take(b))["safe_stops"].get<long>();
+    return loop.state();
+  }
+  std::unique_ptr<plugins::PluginHost> host_;
+};
+
+TEST_F(FakeHardwareLoop, EveryDeviceProblemEndsInASafeStopWithItsReason) {
+  std::string reason;
+  long stops = 0;
+  EXPECT_EQ(run(R"({"stall_after": 50})", &reason, &stops), LoopState::kFault);
+  EXPECT_EQ(reason, "sensor feedback is stale");
+  EXPECT_EQ(stops, 1);
+  EXPECT_EQ(run(R"({"fail_after": 40})", &reason, &stops), LoopState::kFault);
+  EXPECT_EQ(reason, "hardware cycle failed: scripted link failure");
+  EXPECT_EQ(stops, 1);
+  EXPECT_EQ(run(R"({"unhealthy_after": 30})", &reason, &stops), LoopState::kFault);
+  EXPECT_EQ(reason, "hardware reports a fault: scripted drive fault");
+  EXPECT_EQ(stops, 1);
+  // A well-behaved device: the run ends done, and the loop still leaves it stopped.
+  EXPECT_EQ(run("", &reason, &stops), LoopState::kDone);
+  EXPECT_EQ(stops, 1);
+}
+
+}  // namespace
+}  // namespace cranio::session
