@@ -1,8 +1,8 @@
 // cranio-experiment: the paper's executor comparison on seeded, randomised simulated
 // craniotomies. Each trial draws a skull, a window (radius, position), a feed, a registration
 // error (≤ 2 mm, ≤ 2°), a CT thickness bias (±1 mm) and maybe a skull shift; every executor
-// runs the same draws. Perception is the shipped CMA model with its ABF, another model file,
-// or "oracle" (the truth label 30 ms late) to judge the executors alone.
+// runs the same draws. Perception is the shipped craniotomy model (plates + spirals) with its
+// ABF, another model file, or "oracle" (the truth label 30 ms late) to judge the executors alone.
 //
 //   cranio-experiment [--trials N] [--seed S] [--executors projection,stop,open_loop]
 //                     [--perception oracle|MODEL.cpm] [--radius-min R] [--radius-max R] [--json]

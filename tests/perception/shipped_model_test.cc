@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cctype>
+#include <filesystem>
 
 #include "perception/evaluate.h"
 #include "simulation/plate_trial.h"
@@ -39,8 +41,12 @@ TEST_P(ShippedModel, MatchesItsRecordedScores) {
   EXPECT_NEAR(s.breakthrough_accuracy, check["breakthrough_accuracy"].get<double>(), 0.005);
 }
 
-INSTANTIATE_TEST_SUITE_P(Models, ShippedModel, ::testing::Values("cma-fused.cpm", "force-threshold.cpm"),
-                         [](const auto& p) { return std::string(p.param[0] == 'c' ? "cma" : "threshold"); });
+INSTANTIATE_TEST_SUITE_P(Models, ShippedModel, ::testing::Values("cma-fused.cpm", "cma-craniotomy.cpm", "force-threshold.cpm"),
+                         [](const auto& p) {
+                           std::string n = std::filesystem::path(p.param).stem().string();
+                           for (auto& c : n) c = std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+                           return n;
+                         });
 
 }  // namespace
 }  // namespace cranio::perception
