@@ -36,6 +36,20 @@ inline std::string_view check_frame(const CranioSensorFrame* f, const FeatureCon
   return {};
 }
 
+// The checks both plugins make first each cycle: OK, or the error already written to `error`.
+inline CranioStatus check_step(const CranioSensorFrame* f, const CranioPerceptionOutput* out,
+                               const FeatureConfig& c, CranioError* error) {
+  if (out == nullptr || out->struct_size < sizeof(CranioPerceptionOutput)) {
+    cranio::plugin::set_error(error, "perception output is null or too small");
+    return CRANIO_ERROR_INVALID_ARGUMENT;
+  }
+  if (const auto why = check_frame(f, c); !why.empty()) {
+    cranio::plugin::set_error(error, why);
+    return CRANIO_ERROR_INVALID_ARGUMENT;
+  }
+  return CRANIO_OK;
+}
+
 inline CycleSamples to_samples(const CranioSensorFrame& f) {
   CycleSamples s;
   s.wrench = f.wrench;

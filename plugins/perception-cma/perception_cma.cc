@@ -45,14 +45,8 @@ class CmaPerception {
   }
 
   CranioStatus step(const CranioSensorFrame* f, CranioPerceptionOutput* out, CranioError* error) {
-    if (out == nullptr || out->struct_size < sizeof(CranioPerceptionOutput)) {
-      cranio::plugin::set_error(error, "perception output is null or too small");
-      return CRANIO_ERROR_INVALID_ARGUMENT;
-    }
-    if (const auto why = check_frame(f, features_->config()); !why.empty()) {
-      cranio::plugin::set_error(error, why);
-      return CRANIO_ERROR_INVALID_ARGUMENT;
-    }
+    if (const CranioStatus st = check_step(f, out, features_->config(), error); st != CRANIO_OK)
+      return st;
     features_->push(to_samples(*f), frame_.data());
     Belief o;
     engine_->step(frame_.data(), o.data());

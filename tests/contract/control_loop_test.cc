@@ -75,6 +75,16 @@ class ControlLoopTest : public ::testing::Test {
         << err.message;
     return e;
   }
+  // An open-loop run back to back with these limits, to its end.
+  std::pair<LoopState, std::string> run_open_loop(const LoopLimits& limits) {
+    auto ex = executor("open_loop");
+    LoopOptions o;
+    o.realtime = false;
+    ControlLoop loop(*sim_, nullptr, *ex, limits, o);
+    loop.start();
+    loop.join();
+    return {loop.state(), loop.reason()};
+  }
   static inline planning::PlanResult plan_;
   std::unique_ptr<PluginHost> host_;
   std::unique_ptr<PluginInstance> sim_, cma_;
@@ -131,20 +141,14 @@ TEST_F(ControlLoopTest, EmergencyStopTakesEffectWithinOneCycle) {
 }
 
 TEST_F(ControlLoopTest, TheForceLimitTripsIntoAFaultWithTheReason) {
-  auto ex = executor("open_loop");
   LoopLimits limits;
   limits.max_force_n = 0.5;  // any real cut exceeds this
-  LoopOptions o;
-  o.realtime = false;
-  ControlLoop loop(*sim_, nullptr, *ex, limits, o);
-  loop.start();
-  loop.join();
-  EXPECT_EQ(loop.state(), LoopState::kFault);
-  EXPECT_NE(loop.reason().find("force limit"), std::string::npos) << loop.reason();
+  const auto [state, reason] = run_open_loop(limits);
+  EXPECT_EQ(state, LoopState::kFault);
+  EXPECT_NE(reason.find("force limit"), std::string::npos) << reason;
 }
 
 TEST_F(ControlLoopTest, TheDepthGuardRefusesATargetBelowTheFloor) {
-  auto ex = executor("open_loop");
   LoopLimits limits;
   limits.depth_axis = plan_.n;  // base and model frames are parallel here
   // The floor 1 mm above T_aux's deepest point: the plan itself must trip it.
@@ -152,13 +156,9 @@ TEST_F(ControlLoopTest, TheDepthGuardRefusesATargetBelowTheFloor) {
   for (const auto& w : plan_.aux_path)
     deepest = std::min(deepest, (w.position_mm + Eigen::Vector3d(550, 0, 150)).dot(plan_.n));
   limits.depth_floor_mm = deepest + 1.0;
-  LoopOptions o;
-  o.realtime = false;
-  ControlLoop loop(*sim_, nullptr, *ex, limits, o);
-  loop.start();
-  loop.join();
-  EXPECT_EQ(loop.state(), LoopState::kFault);
-  EXPECT_NE(loop.reason().find("depth guard"), std::string::npos) << loop.reason();
+  const auto [state, reason] = run_open_loop(limits);
+  EXPECT_EQ(state, LoopState::kFault);
+  EXPECT_NE(reason.find("depth guard"), std::string::npos) << reason;
 }
 
 TEST_F(ControlLoopTest, PauseHoldsThePoseAndResumeContinues) {
