@@ -212,3 +212,32 @@ TEST(Algorithm2, ParametersAreCheckedWithTheKeyNamed) {
 
 }  // namespace
 }  // namespace cranio::execution
+
+namespace cranio::execution {
+namespace {
+
+TEST(Algorithm2, ApproachesTMainsStartInAStraightLineBeforeCutting) {
+  ClosedLoopExecutor e(Strategy::kProjection);
+  e.load(helix(), circle(-6), Eigen::Vector3d::UnitZ(), {});
+  Eigen::Isometry3d measured = helix().pose_at(0);
+  measured.translation().z() += 20;  // 20 mm above the first waypoint
+  int idle = 0;
+  ExecutorOutput o;
+  for (int k = 0; k < 1000; ++k) {
+    ExecutorInput in;
+    in.T_base_tcp = measured;
+    in.perception_state = 0;
+    e.step(in, &o);
+    if (o.phase != Phase::kIdle) break;
+    ++idle;
+    // On the straight line down, x and y fixed.
+    EXPECT_NEAR(o.T_base_target.translation().x(), 5.0, 1e-9);
+    EXPECT_NEAR(o.T_base_target.translation().y(), 0.0, 1e-9);
+    measured = o.T_base_target;
+  }
+  EXPECT_EQ(idle, 200);  // 20 mm at 10 mm/s
+  EXPECT_EQ(o.phase, Phase::kMain);
+}
+
+}  // namespace
+}  // namespace cranio::execution
