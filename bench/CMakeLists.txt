@@ -20,3 +20,8 @@ target_compile_options(sim_bench PRIVATE ${CRANIO_WARNINGS})
 add_executable(perception_bench perception_bench.cc)
 target_link_libraries(perception_bench PRIVATE cranio::perception_train benchmark::benchmark)
 target_compile_options(perception_bench PRIVATE ${CRANIO_WARNINGS})
+
+add_executable(control_loop_bench control_loop_bench.cc)
+target_link_libraries(control_loop_bench PRIVATE cranio_server benchmark::benchmark)
+target_compile_options(control_loop_bench PRIVATE ${CRANIO_WARNINGS})
+target_compile_definitions(control_loop_bench PRIVATE CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
