@@ -14,6 +14,7 @@
 
 #include "perception/evaluate.h"
 #include "plot/perception_plot.h"
+#include "recording/recording.h"
 
 namespace po = boost::program_options;
 using namespace cranio;
@@ -80,6 +81,7 @@ int main(int argc, char** argv) {
       ("model", po::value<std::vector<std::string>>()->multitoken(), "model file, optionally LABEL=FILE (repeatable)")
       ("out,o", po::value<std::string>(), "folder for table.md, results.json and SVG figures")
       ("plot-trial", po::value<int>()->default_value(0), "index of the trial drawn over time")
+      ("replay", "re-run the first --model on live recordings (cycles with a perception state) and compare its states with the recorded ones")
       ("json", "print the results as JSON instead of the table");
   // clang-format on
   po::variables_map vm;
@@ -95,6 +97,57 @@ int main(int argc, char** argv) {
   } catch (const po::error& e) {
     std::cerr << "cranio-eval: " << e.what() << "\n" << opts;
     return 2;
+  }
+  if (vm.count("replay")) {
+    try {
+      const ModelFile model = read_model(vm["model"].as<std::vector<std::string>>().front());
+      if (model_kind(model) != "cma") throw std::invalid_argument("--replay needs a CMA model");
+      const FeatureConfig features = FeatureConfig::from_json(model.meta.at("features"));
+      std::vector<std::filesystem::path> files;
+      for (const auto& e : std::filesystem::directory_iterator(vm["data"].as<std::string>()))
+        if (e.path().extension() == ".crec") files.push_back(e.path());
+      std::sort(files.begin(), files.end());
+      if (files.empty()) throw std::invalid_argument("no .crec recordings in --data");
+      nlohmann::json out = nlohmann::json::array();
+      bool all_equal = true;
+      std::cout << "| recording | compared cycles | agreement % | recorded breakthrough cycle | "
+                   "replayed |\n|---|---|---|---|---|\n";
+      for (const auto& f : files) {
+        const auto rec = recording::read(f);
+        // The live perception saw cycle k and its state was recorded with cycle k + 1.
+        size_t first = 0;
+        while (first < rec.cycles.size() && rec.cycles[first].state < 0) ++first;
+        if (first == 0 || first >= rec.cycles.size())
+          throw std::invalid_argument(f.string() + ": no live perception states to replay");
+        const Trial t = make_trial(rec, features, f.filename().string(), first - 1);
+        const auto runs = run_detector(model, {t}, abf_params(model));
+        size_t compared = 0, equal = 0;
+        long recorded_bt = -1, replayed_bt = -1;
+        for (size_t k = 0; k + 1 < t.cycles() && first + k < rec.cycles.size(); ++k) {
+          const int live = rec.cycles[first + k].state;
+          if (live < 0) continue;
+          ++compared;
+          equal += live == runs[0].abf_state[k];
+          if (recorded_bt < 0 && live == 4) recorded_bt = static_cast<long>(first + k);
+          if (replayed_bt < 0 && runs[0].abf_state[k] == 4)
+            replayed_bt = static_cast<long>(first + k);
+        }
+        all_equal &= equal == compared;
+        std::cout << "| " << f.filename().string() << " | " << compared << " | "
+                  << pct(compared ? double(equal) / double(compared) : 0) << " | " << recorded_bt
+                  << " | " << replayed_bt << " |\n";
+        out.push_back({{"recording", f.filename().string()},
+                       {"compared", compared},
+                       {"equal", equal},
+                       {"recorded_breakthrough_cycle", recorded_bt},
+                       {"replayed_breakthrough_cycle", replayed_bt}});
+      }
+      if (vm.count("json")) std::cout << out.dump(2) << "\n";
+      return all_equal ? 0 : 3;
+    } catch (const std::exception& e) {
+      std::cerr << "cranio-eval: error: " << e.what() << "\n";
+      return 1;
+    }
   }
   try {
     const FeatureConfig features;

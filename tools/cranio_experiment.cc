@@ -18,6 +18,7 @@
 #include "perception/abf.h"
 #include "perception/cma_engine.h"
 #include "perception/evaluate.h"
+#include "recording/recording.h"
 #include "simulation/spiral_trial.h"
 
 namespace po = boost::program_options;
@@ -133,6 +134,7 @@ int main(int argc, char** argv) {
       ("pitch", po::value<double>()->default_value(0.5), "depth per turn, mm")
       ("threads", po::value<int>()->default_value(2), "trials run side by side")
       ("urdf", po::value<std::string>()->default_value(CRANIO_DEFAULT_URDF), "robot description")
+      ("record", po::value<std::string>(), "folder: write each trial's recording there (<executor>-<seed>.crec)")
       ("json", "print every trial and the summary as JSON");
   // clang-format on
   po::variables_map vm;
@@ -196,7 +198,12 @@ int main(int argc, char** argv) {
         p.skull_shift_at_s = o.d.shift_at_s;
         p.truth_thickness_bias_mm = o.d.bias_mm;
         try {
-          simulation::simulate_spiral_trial(p, &o.truth);
+          const auto rec = simulation::simulate_spiral_trial(p, &o.truth);
+          if (vm.count("record")) {
+            const std::filesystem::path dir = vm["record"].as<std::string>();
+            std::filesystem::create_directories(dir);
+            recording::write(dir / (o.executor + "-" + std::to_string(o.d.seed) + ".crec"), rec);
+          }
         } catch (const std::exception& e) {
           o.error = e.what();
         }

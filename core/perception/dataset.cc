@@ -7,7 +7,7 @@
 namespace cranio::perception {
 
 Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
-                 const std::string& name) {
+                 const std::string& name, size_t first_cycle) {
   const double force_hz = rec.metadata.value("force_rate_hz", 0.0);
   const double audio_hz = rec.metadata.value("audio_rate_hz", 0.0);
   if (force_hz != config.force_rate_hz || audio_hz != config.audio_rate_hz)
@@ -25,8 +25,10 @@ Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
   t.seed = rec.metadata.value("seed", uint64_t{0});
   t.dim = config.frame_dim();
   t.cycle_s = config.cycle_s;
-  t.frames.resize(cycles * static_cast<size_t>(t.dim));
-  t.labels.resize(cycles);
+  if (first_cycle >= cycles) throw std::invalid_argument(name + ": first cycle past the end");
+  t.first_cycle = first_cycle;
+  t.frames.resize((cycles - first_cycle) * static_cast<size_t>(t.dim));
+  t.labels.resize(cycles - first_cycle);
   for (size_t i = 0; i < rec.labels.size(); ++i) {
     const int l = rec.labels[i];
     if (l >= kNumStates)
@@ -36,8 +38,9 @@ Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
   }
   StreamingFeatures features(config);
   std::vector<double> wrench(6 * per_cycle);
-  size_t audio_from = 0;
-  for (size_t k = 0; k < cycles; ++k) {
+  size_t audio_from = static_cast<size_t>(
+      std::llround(static_cast<double>(first_cycle) * audio_hz * config.cycle_s));
+  for (size_t k = first_cycle; k < cycles; ++k) {
     for (size_t s = 0; s < per_cycle; ++s)
       std::copy_n(rec.wrench[k * per_cycle + s].begin(), 6, wrench.begin() + 6 * s);
     const size_t audio_to = std::min(
@@ -56,8 +59,8 @@ Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
                                                 c.tcp_measured[5], c.tcp_measured[6])
                                  .normalized()
                                  .toRotationMatrix();
-    features.push(cs, t.frames.data() + k * static_cast<size_t>(t.dim));
-    t.labels[k] = rec.labels[k * per_cycle + per_cycle - 1];
+    features.push(cs, t.frames.data() + (k - first_cycle) * static_cast<size_t>(t.dim));
+    t.labels[k - first_cycle] = rec.labels[k * per_cycle + per_cycle - 1];
     audio_from = audio_to;
   }
   return t;

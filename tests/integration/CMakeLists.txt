@@ -36,5 +36,6 @@ add_test(NAME perception_cli
 set_tests_properties(perception_cli PROPERTIES TIMEOUT 180)
 
 add_test(NAME experiment_cli
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment_cli.sh $<TARGET_FILE:cranio-experiment>)
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment_cli.sh $<TARGET_FILE:cranio-experiment>
+          $<TARGET_FILE:cranio-eval>)
 set_tests_properties(experiment_cli PROPERTIES TIMEOUT 180)

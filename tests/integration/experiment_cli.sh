@@ -4,7 +4,7 @@
 # leaves less bone than stopping (≤ 0.3 mm), neither touches the dura — JSON output, and bad
 # arguments a message and exit 2.
 set -euo pipefail
-experiment=$1
+experiment=$1 eval=$2
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
@@ -22,6 +22,15 @@ assert len(r["trials"]) == 2
 PY
 "$experiment" --trials 1 --seed 3 --perception oracle --radius-min 3 --radius-max 3 --pitch 1.0 \
   --executors open_loop 2>/dev/null | grep -q "^| open_loop | 1 |" || fail "no table row"
+
+# A closed-loop run with the shipped craniotomy network, recorded, then replayed offline:
+# cranio-eval --replay must reproduce every live decision.
+"$experiment" --trials 1 --seed 7 --radius-min 3 --radius-max 3 --pitch 1.0 --executors projection \
+  --record "$work/rec" >/dev/null 2>&1 || fail "recorded run failed"
+[ -f "$work/rec/projection-7.crec" ] || fail "no recording written"
+"$eval" --data "$work/rec" --model "$(dirname "$0")/../../models/cma-craniotomy.cpm" --replay >"$work/replay.md" \
+  || fail "replay differs from the live run: $(cat "$work/replay.md")"
+grep -q "| projection-7.crec | [0-9]* | 100.0 |" "$work/replay.md" || fail "replay table: $(cat "$work/replay.md")"
 
 set +e
 "$experiment" --executors sideways 2>"$work/err"; rc=$?
