@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Reproduces the shipped perception models and their evaluation table from seeds alone:
-#   tools/reproduce-perception.sh [OUT_DIR]        (after ./cranio setup; ≈ 45 min on 2 cores)
+#   tools/reproduce-perception.sh [OUT_DIR]        (after ./cranio setup; ≈ 35 min on 2 cores)
 # Training: 100 simulated plate trials, seeds 1000–1099 (the last 20 held out for validation,
 # early stopping and the ABF tuning). Evaluation: 20 held-out trials, seeds 9000–9019.
 # Then `cp OUT_DIR/cma-fused.cpm OUT_DIR/force-threshold.cpm models/` ships them.
