@@ -15,8 +15,7 @@
 #include <sstream>
 #include <thread>
 
-#include "perception/abf.h"
-#include "perception/cma_engine.h"
+#include "perception/cma_pipeline.h"
 #include "perception/evaluate.h"
 #include "recording/recording.h"
 #include "simulation/spiral_trial.h"
@@ -69,16 +68,11 @@ simulation::PerceptionFn make_perception(const std::string& spec,
     };
   }
   struct State {
-    perception::StreamingFeatures features;
-    perception::CmaEngine engine;
-    perception::AdaptiveBayesianFilter abf;
-    std::vector<float> frame;
+    perception::CmaPipeline pipeline;
     std::vector<double> wrench;
-    State(const perception::ModelFile& m)
-        : features(perception::FeatureConfig::from_json(m.meta.at("features"))),
-          engine(m),
-          abf(perception::abf_params(m)),
-          frame(static_cast<size_t>(features.config().frame_dim())) {}
+    explicit State(const perception::ModelFile& m)
+        : pipeline(m, perception::FeatureConfig::from_json(m.meta.at("features")),
+                   perception::abf_params(m)) {}
   };
   auto st = std::make_shared<State>(*model);
   return [st](const simulation::CycleSensing& s) {
@@ -92,10 +86,7 @@ simulation::PerceptionFn make_perception(const std::string& spec,
     cs.audio_count = s.audio->size();
     cs.progress = s.progress;
     cs.T_base_tcp = s.T_base_tcp;
-    st->features.push(cs, st->frame.data());
-    perception::Belief o;
-    st->engine.step(st->frame.data(), o.data());
-    return st->abf.step(o);
+    return st->pipeline.step(cs);
   };
 }
 

@@ -10,8 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
-#include "perception/abf.h"
-#include "perception/cma_engine.h"
+#include "perception/cma_pipeline.h"
 #include "perception/evaluate.h"
 #include "perception/plugin_support.h"
 
@@ -27,43 +26,30 @@ class CmaPerception {
     const std::string path = c.value("model", std::string(CRANIO_DEFAULT_MODEL));
     const FeatureConfig sensors = FeatureConfig::from_json(c.value("features", json::object()));
     const ModelFile model = load_model_for(path, "cma", sensors);
+    const AbfParams abf = AbfParams::from_json(c.value("abf", json::object()), abf_params(model));
     try {
-      engine_ = std::make_unique<CmaEngine>(model);
+      pipeline_ = std::make_unique<CmaPipeline>(model, sensors, abf);
     } catch (const ModelFileError& e) {
       throw std::invalid_argument(path + ": " + e.what());
     }
-    abf_ = std::make_unique<AdaptiveBayesianFilter>(
-        AbfParams::from_json(c.value("abf", json::object()), abf_params(model)));
-    features_ = std::make_unique<StreamingFeatures>(sensors);
-    frame_.resize(static_cast<size_t>(sensors.frame_dim()));
   }
 
-  void reset() {
-    engine_->reset();
-    abf_->reset();
-    features_->reset();
-  }
+  void reset() { pipeline_->reset(); }
 
   CranioStatus step(const CranioSensorFrame* f, CranioPerceptionOutput* out, CranioError* error) {
-    if (const CranioStatus st = check_step(f, out, features_->config(), error); st != CRANIO_OK)
+    if (const CranioStatus st = check_step(f, out, pipeline_->features(), error); st != CRANIO_OK)
       return st;
-    features_->push(to_samples(*f), frame_.data());
-    Belief o;
-    engine_->step(frame_.data(), o.data());
-    out->state = static_cast<CranioBoneState>(abf_->step(o));
+    out->state = static_cast<CranioBoneState>(pipeline_->step(to_samples(*f)));
     for (size_t i = 0; i < kNumStates; ++i) {
-      out->raw_posterior[i] = o[i];
-      out->belief[i] = abf_->belief()[i];
+      out->raw_posterior[i] = pipeline_->raw()[i];
+      out->belief[i] = pipeline_->filter().belief()[i];
     }
-    out->locked = abf_->locked();
+    out->locked = pipeline_->filter().locked();
     return CRANIO_OK;
   }
 
  private:
-  std::unique_ptr<CmaEngine> engine_;
-  std::unique_ptr<AdaptiveBayesianFilter> abf_;
-  std::unique_ptr<StreamingFeatures> features_;
-  std::vector<float> frame_;
+  std::unique_ptr<CmaPipeline> pipeline_;
 };
 
 const CranioPerceptionApi kApi = PerceptionTrampolines<CmaPerception>::api;
