@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "phantom/phantom_skull.h"
+#include "planning/plan_abi.h"
 #include "planning/planner.h"
 #include "session/control_loop.h"
 
@@ -43,18 +44,7 @@ void BM_ControlLoopRealtime(benchmark::State& state) {
   req.radius_mm = 3;
   req.depth_per_turn_mm = 1.5;
   const auto plan = planning::plan(skull.mesh(), req);
-  auto convert = [](const std::vector<planning::Waypoint>& w) {
-    std::vector<CranioWaypoint> out;
-    for (const auto& x : w) {
-      CranioWaypoint c{};
-      c.pose = {{x.position_mm.x(), x.position_mm.y(), x.position_mm.z()},
-                {x.orientation.w(), x.orientation.x(), x.orientation.y(), x.orientation.z()}};
-      c.progress = x.progress;
-      out.push_back(c);
-    }
-    return out;
-  };
-  const auto main = convert(plan.main_path), aux = convert(plan.aux_path);
+  const auto main = planning::to_abi(plan.main_path), aux = planning::to_abi(plan.aux_path);
   for (auto _ : state) {
     plugins::PluginInstance sim(*host.find("sim"),
                                 R"({"seed": 2, "window": {"half_width_mm": 6, "radius_mm": 3}})");

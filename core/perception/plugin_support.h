@@ -15,6 +15,7 @@
 #include "perception/evaluate.h"
 #include "perception/features.h"
 #include "perception/model_file.h"
+#include "robot/abi_pose.h"
 
 namespace cranio::perception {
 
@@ -57,13 +58,7 @@ inline CycleSamples to_samples(const CranioSensorFrame& f) {
   s.audio = f.audio;
   s.audio_count = f.audio_count;
   s.progress = f.progress;
-  const auto& p = f.T_base_tcp;
-  s.T_base_tcp.translation() =
-      Eigen::Vector3d(p.position_mm[0], p.position_mm[1], p.position_mm[2]);
-  s.T_base_tcp.linear() = Eigen::Quaterniond(p.quaternion_wxyz[0], p.quaternion_wxyz[1],
-                                             p.quaternion_wxyz[2], p.quaternion_wxyz[3])
-                              .normalized()
-                              .toRotationMatrix();
+  s.T_base_tcp = robot::from_abi(f.T_base_tcp);
   return s;
 }
 

@@ -10,27 +10,15 @@
 #include <nlohmann/json.hpp>
 
 #include "execution/executor.h"
+#include "robot/abi_pose.h"
 
 namespace {
 
 using namespace cranio::execution;
 using nlohmann::json;
 
-Eigen::Isometry3d pose(const CranioPose& p) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation() = Eigen::Vector3d(p.position_mm[0], p.position_mm[1], p.position_mm[2]);
-  T.linear() = Eigen::Quaterniond(p.quaternion_wxyz[0], p.quaternion_wxyz[1], p.quaternion_wxyz[2],
-                                  p.quaternion_wxyz[3])
-                   .normalized()
-                   .toRotationMatrix();
-  return T;
-}
-
-CranioPose to_pose(const Eigen::Isometry3d& T) {
-  const Eigen::Quaterniond q(T.linear());
-  return {{T.translation().x(), T.translation().y(), T.translation().z()},
-          {q.w(), q.x(), q.y(), q.z()}};
-}
+using cranio::robot::from_abi;
+using cranio::robot::to_abi;
 
 Path to_base(const CranioTrajectory* t, const Eigen::Isometry3d& T_base_model, const char* name) {
   if (t == nullptr || t->count < 2 || t->waypoints == nullptr)
@@ -38,7 +26,7 @@ Path to_base(const CranioTrajectory* t, const Eigen::Isometry3d& T_base_model, c
   std::vector<PathPoint> points;
   points.reserve(t->count);
   for (uint64_t i = 0; i < t->count; ++i) {
-    const Eigen::Isometry3d T = T_base_model * pose(t->waypoints[i].pose);
+    const Eigen::Isometry3d T = T_base_model * from_abi(t->waypoints[i].pose);
     points.push_back(
         {T.translation(), Eigen::Quaterniond(T.linear()), 0, t->waypoints[i].progress});
   }
@@ -123,12 +111,12 @@ class Executor {
     }
     ExecutorInput x;
     x.dt_s = in->dt_s;
-    x.T_base_tcp = pose(in->T_base_tcp);
+    x.T_base_tcp = from_abi(in->T_base_tcp);
     if (in->perception) x.perception_state = static_cast<int>(in->perception->state);
     ExecutorOutput y;
     impl_.step(x, &y);
     out->phase = static_cast<CranioExecutorPhase>(y.phase);
-    out->T_base_tcp_target = to_pose(y.T_base_target);
+    out->T_base_tcp_target = to_abi(y.T_base_target);
     out->feed_mm_s = y.feed_mm_s;
     out->progress = y.xi;
     out->breakthrough = y.breakthrough;

@@ -14,6 +14,7 @@
 #include <set>
 #include <sstream>
 
+#include "robot/abi_pose.h"
 #include "robot/cell_layout.h"
 #include "robot/inverse_kinematics.h"
 #include "simulation/sim_cell.h"
@@ -165,14 +166,7 @@ class SimHardware {
     std::optional<Eigen::Isometry3d> target;
     bool spindle = false;
     if (cmd && cmd->active && !stopped_) {
-      const auto& pq = cmd->T_base_tcp;
-      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-      T.linear() = Eigen::Quaterniond(pq.quaternion_wxyz[0], pq.quaternion_wxyz[1],
-                                      pq.quaternion_wxyz[2], pq.quaternion_wxyz[3])
-                       .normalized()
-                       .toRotationMatrix();
-      T.translation() = Eigen::Vector3d(pq.position_mm[0], pq.position_mm[1], pq.position_mm[2]);
-      target = T;
+      target = cranio::robot::from_abi(cmd->T_base_tcp);
     }
     spindle = cmd && cmd->spindle_rpm > 0 && !stopped_;
     cell_->cycle(target, spindle, &feedback_);
@@ -180,9 +174,7 @@ class SimHardware {
     fb->time_s = feedback_.time_s;
     fb->sequence = ++sequence_;
     for (int i = 0; i < 7; ++i) fb->joint_position_rad[i] = feedback_.q[i];
-    const Eigen::Quaterniond q(feedback_.T_base_tcp.linear());
-    const Eigen::Vector3d t = feedback_.T_base_tcp.translation();
-    fb->T_base_tcp = {{t.x(), t.y(), t.z()}, {q.w(), q.x(), q.y(), q.z()}};
+    fb->T_base_tcp = cranio::robot::to_abi(feedback_.T_base_tcp);
     for (int s = 0; s < feedback_.wrench_count; ++s)
       for (int k = 0; k < 6; ++k)
         fb->wrench[6 * s + k] = feedback_.wrench[static_cast<size_t>(s)][static_cast<size_t>(k)];

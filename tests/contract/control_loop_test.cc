@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "phantom/phantom_skull.h"
+#include "planning/plan_abi.h"
 #include "planning/planner.h"
 
 namespace cranio::session {
@@ -17,21 +18,6 @@ namespace {
 
 using plugins::PluginHost;
 using plugins::PluginInstance;
-
-std::vector<CranioWaypoint> waypoints(const std::vector<planning::Waypoint>& w) {
-  std::vector<CranioWaypoint> out;
-  for (const auto& x : w) {
-    CranioWaypoint c{};
-    c.pose = {{x.position_mm.x(), x.position_mm.y(), x.position_mm.z()},
-              {x.orientation.w(), x.orientation.x(), x.orientation.y(), x.orientation.z()}};
-    c.phi_rad = x.phi_rad;
-    c.alpha = x.alpha;
-    c.progress = x.progress;
-    c.turn = x.turn;
-    out.push_back(c);
-  }
-  return out;
-}
 
 class ControlLoopTest : public ::testing::Test {
  protected:
@@ -61,7 +47,7 @@ class ControlLoopTest : public ::testing::Test {
   }
   std::unique_ptr<PluginInstance> executor(const std::string& name) {
     auto e = std::make_unique<PluginInstance>(plugin(name), "");
-    const auto main = waypoints(plan_.main_path), aux = waypoints(plan_.aux_path);
+    const auto main = planning::to_abi(plan_.main_path), aux = planning::to_abi(plan_.aux_path);
     const CranioTrajectory tm{main.data(), main.size()}, ta{aux.data(), aux.size()};
     // The sim's default base_to_model: model origin at (550, 0, 150) in the base frame.
     const double T[16] = {1, 0, 0, 550, 0, 1, 0, 0, 0, 0, 1, 150, 0, 0, 0, 1};
