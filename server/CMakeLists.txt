@@ -15,17 +15,22 @@ add_library(cranio_server STATIC
   http/websocket_session.cc
   plugin_host/plugin_host.cc
   session/control_loop.cc
+  session/live_session.cc
+  session/session_manager.cc
+  session/session_store.cc
   routes/audit_routes.cc
   routes/blob_routes.cc
   routes/event_stream.cc
   routes/model_routes.cc
   routes/plan_routes.cc
+  routes/session_routes.cc
   routes/plugin_routes.cc
   routes/system_routes.cc
   routes/token_routes.cc)
 target_include_directories(cranio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${CMAKE_BINARY_DIR}/generated)
-target_compile_definitions(cranio_server PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW)
+target_compile_definitions(cranio_server PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW
+  PRIVATE CRANIO_DEFAULT_URDF="${CRANIO_SHARED_DATA}/robot/iiwa14.urdf")
 target_link_libraries(cranio_server PUBLIC cranio::core Boost::headers Boost::program_options
   nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS} Threads::Threads)
 target_compile_options(cranio_server PRIVATE ${CRANIO_WARNINGS})

@@ -32,8 +32,9 @@ App::App(Config config)
       audit_(db_),
       plugins_(config_.data_dir),
       models_(blobs_, 4),
+      sessions_(db_, blobs_, plugins_, config_.data_dir, CRANIO_DEFAULT_URDF),
       static_files_(config_.web_root),
-      services_{config_, db_, blobs_, tokens_, audit_, plugins_, hub_, started_, models_} {
+      services_{config_, db_, blobs_, tokens_, audit_, plugins_, hub_, started_, models_, sessions_} {
   for (const auto& dir : config_.plugin_dirs) plugins_.load_folder(dir);
   audit_.set_observer([this](const storage::AuditEntry& e) {
     hub_.publish("events", {{"type", "audit"}, {"entry", audit_entry_json(e)}});
@@ -46,6 +47,7 @@ App::App(Config config)
   register_event_stream(router_, services_);
   register_model_routes(router_, services_);
   register_plan_routes(router_, services_);
+  register_session_routes(router_, services_);
   if (!config_.web_root.empty() && !static_files_.enabled())
     log::warn("static.disabled",
               {{"web_root", config_.web_root.string()}, {"reason", "folder does not exist"}});

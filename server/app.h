@@ -14,6 +14,7 @@
 #include "model_cache.h"
 #include "plugin_host/plugin_host.h"
 #include "services.h"
+#include "session/session_manager.h"
 #include "storage/audit_log.h"
 #include "storage/blob_store.h"
 #include "storage/database.h"
@@ -52,6 +53,7 @@ class App : public Dispatcher {
   storage::AuditLog audit_;
   plugins::PluginHost plugins_;
   ModelCache models_;
+  SessionManager sessions_;  // after plugins_: its sessions end before the plugins unload
   StaticFiles static_files_;
   EventHub hub_;
   Router router_;

@@ -24,6 +24,7 @@ struct Services {
   EventHub& hub;
   std::chrono::steady_clock::time_point started;
   class ModelCache& models;
+  class SessionManager& sessions;
 
   // Stores bytes as a blob (file first, then its row) and returns the hash; `created` tells
   // whether it was new. The one way every route stores a blob.
@@ -59,5 +60,6 @@ void register_blob_routes(Router& router, Services& s);
 void register_event_stream(Router& router, Services& s);
 void register_model_routes(Router& router, Services& s);
 void register_plan_routes(Router& router, Services& s);
+void register_session_routes(Router& router, Services& s);
 
 }  // namespace cranio::server

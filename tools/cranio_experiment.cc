@@ -9,6 +9,7 @@
 #include <boost/program_options.hpp>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <mutex>
 #include <random>
@@ -126,7 +127,8 @@ int main(int argc, char** argv) {
       ("threads", po::value<int>()->default_value(2), "trials run side by side")
       ("urdf", po::value<std::string>()->default_value(CRANIO_DEFAULT_URDF), "robot description")
       ("record", po::value<std::string>(), "folder: write each trial's recording there (<executor>-<seed>.crec)")
-      ("json", "print every trial and the summary as JSON");
+      ("json", "print every trial and the summary as JSON")
+      ("out", po::value<std::string>(), "also write that JSON to this file (the table still prints)");
   // clang-format on
   po::variables_map vm;
   std::vector<execution::Strategy> executors;
@@ -211,8 +213,8 @@ int main(int argc, char** argv) {
     std::ostringstream table;
     table << "| executor | trials | flap free | dural injury | overshoot mm (mean ± sd) | residual "
              "mm (mean ± sd) "
-             "| breakthrough latency ms (mean ± sd) | missed | time s "
-             "|\n|---|---|---|---|---|---|---|---|---|\n";
+             "| breakthrough latency ms (mean ± sd) | premature | missed | time s "
+             "|\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (auto s : executors) {
       const std::string name = execution::to_string(s);
       int count = 0, free = 0, injury = 0, missed = 0, premature = 0, failed = 0;
@@ -280,10 +282,14 @@ int main(int argc, char** argv) {
            {"premature", premature},
            {"missed", missed}});
     }
+    const nlohmann::json all{{"perception", spec}, {"summary", summary}, {"trials", trials}};
+    if (vm.count("out")) {
+      std::ofstream out(vm["out"].as<std::string>());
+      out << all.dump(2) << "\n";
+      if (!out) throw std::runtime_error("cannot write " + vm["out"].as<std::string>());
+    }
     if (vm.count("json"))
-      std::cout
-          << nlohmann::json{{"perception", spec}, {"summary", summary}, {"trials", trials}}.dump(2)
-          << "\n";
+      std::cout << all.dump(2) << "\n";
     else
       std::cout << "perception: " << spec << "\n\n" << table.str();
   } catch (const std::exception& e) {

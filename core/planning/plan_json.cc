@@ -175,4 +175,27 @@ json result_to_json(const PlanResult& r, const PlanRequest& request) {
           {"aux", path_json(r.aux_path)}};
 }
 
+std::vector<Waypoint> waypoints_from_json(const json& table) {
+  if (!table.is_object() || table.value("columns", json()) != json(waypoint_columns()) ||
+      !table.contains("rows") || !table["rows"].is_array())
+    throw PlanError("invalid_plan", "not a trajectory table with the waypoint columns");
+  std::vector<Waypoint> out;
+  out.reserve(table["rows"].size());
+  for (const auto& r : table["rows"]) {
+    if (!r.is_array() || r.size() != waypoint_columns().size())
+      throw PlanError("invalid_plan", "a trajectory row has the wrong number of columns");
+    Waypoint w;
+    w.position_mm = {r[0].get<double>(), r[1].get<double>(), r[2].get<double>()};
+    w.orientation = Eigen::Quaterniond(r[3].get<double>(), r[4].get<double>(),
+                                       r[5].get<double>(), r[6].get<double>())
+                        .normalized();
+    w.phi_rad = r[7].get<double>();
+    w.alpha = r[8].get<double>();
+    w.turn = r[9].get<int>();
+    w.progress = r[10].get<double>();
+    out.push_back(w);
+  }
+  return out;
+}
+
 }  // namespace cranio::planning

@@ -18,5 +18,8 @@ nlohmann::json result_to_json(const PlanResult& r, const PlanRequest& request);
 // Columns of a trajectory table, shared by JSON and CSV.
 const std::vector<std::string>& waypoint_columns();
 std::vector<double> waypoint_row(const Waypoint& w);
+// The inverse of a trajectory table in result_to_json (a stored plan back into waypoints).
+// Throws PlanError("invalid_plan", …) for a table of another shape.
+std::vector<Waypoint> waypoints_from_json(const nlohmann::json& table);
 
 }  // namespace cranio::planning

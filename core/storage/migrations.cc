@@ -63,6 +63,43 @@ CREATE TABLE plans (
 );
 CREATE INDEX plans_by_model ON plans(model_id);
 )sql"},
+      {3, "registrations, sessions and their events",
+       R"sql(
+CREATE TABLE registrations (
+  id          INTEGER PRIMARY KEY,
+  model_id    INTEGER NOT NULL REFERENCES models(id),
+  cloud_hash  TEXT NOT NULL REFERENCES blobs(hash),
+  request     TEXT NOT NULL,
+  result      TEXT NOT NULL,
+  created_at  TEXT NOT NULL,
+  created_by  INTEGER REFERENCES tokens(id)
+);
+CREATE TABLE sessions (
+  id              INTEGER PRIMARY KEY,
+  plan_id         INTEGER NOT NULL REFERENCES plans(id),
+  registration_id INTEGER REFERENCES registrations(id),
+  config          TEXT NOT NULL,
+  state           TEXT NOT NULL,
+  reason          TEXT,
+  truth           TEXT,
+  stats           TEXT,
+  recording_file  TEXT,
+  created_at      TEXT NOT NULL,
+  created_by      INTEGER REFERENCES tokens(id),
+  started_at      TEXT,
+  ended_at        TEXT
+);
+CREATE TABLE session_events (
+  id         INTEGER PRIMARY KEY,
+  session_id INTEGER NOT NULL REFERENCES sessions(id),
+  time_s     REAL NOT NULL,
+  cycle      INTEGER NOT NULL,
+  type       TEXT NOT NULL,
+  details    TEXT NOT NULL,
+  at         TEXT NOT NULL
+);
+CREATE INDEX session_events_by_session ON session_events(session_id, id);
+)sql"},
   };
   return kAll;
 }

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <algorithm>
 
 namespace cranio::session {
 
@@ -93,6 +94,7 @@ LoopStats ControlLoop::stats() const {
 void ControlLoop::trip(LoopState final_state, const char* what, const char* detail) {
   CranioError err{};
   hardware_.hardware()->safe_stop(hardware_.get(), &err);  // first: stop the tool
+  stopped_at_.store(cycle_now_.load(std::memory_order_relaxed), std::memory_order_release);
   std::snprintf(reason_.data(), reason_.size(), "%s%s%s", what, detail && *detail ? ": " : "",
                 detail ? detail : "");
   state_.store(final_state, std::memory_order_release);
@@ -100,7 +102,8 @@ void ControlLoop::trip(LoopState final_state, const char* what, const char* deta
 
 void ControlLoop::run() {
   using clock = std::chrono::steady_clock;
-  const auto period = std::chrono::microseconds(10'000);
+  const auto period = std::chrono::microseconds(
+      static_cast<int64_t>(10'000 / std::clamp(options_.speed, 0.1, 100.0)));
   const CranioHardwareApi* hw = hardware_.hardware();
   const CranioPerceptionApi* pc = perception_ ? perception_->perception() : nullptr;
   const CranioExecutorApi* ex = executor_.executor();
@@ -123,6 +126,7 @@ void ControlLoop::run() {
   Eigen::Vector3d last_target = Eigen::Vector3d::Zero();
   auto next = clock::now();
   for (int k = 0; k < options_.max_cycles; ++k) {
+    cycle_now_.store(static_cast<uint64_t>(k), std::memory_order_release);
     double lateness_ms = 0;
     if (options_.realtime) {
       next += period;
@@ -152,6 +156,14 @@ void ControlLoop::run() {
       stale = 0;
     }
     last_sequence = fb.sequence;
+    for (size_t j = 0; j < limits_.joint_limit_rad.size() && j < CRANIO_NUM_JOINTS; ++j)
+      if (std::abs(fb.joint_position_rad[j]) > limits_.joint_limit_rad[j]) {
+        char d[80];
+        std::snprintf(d, sizeof d, "joint %zu at %.1f deg beyond ±%.1f deg", j + 1,
+                      fb.joint_position_rad[j] * 180 / M_PI,
+                      limits_.joint_limit_rad[j] * 180 / M_PI);
+        return trip(LoopState::kFault, "joint limit", d);
+      }
     double force_max = 0, sound_sq = 0;
     for (uint64_t i = 0; i < fb.wrench_count; ++i) {
       const double* w = fb.wrench + 6 * i;
@@ -164,13 +176,17 @@ void ControlLoop::run() {
       return trip(LoopState::kFault, "force limit", d);
     }
 
+    const double sent_progress = cmd.active ? last_progress_ : 0;
     CranioPerceptionOutput po{};
     po.struct_size = sizeof po;
     po.state = CRANIO_STATE_AIR;
     CranioExecutorOutput eo{};
     eo.struct_size = sizeof eo;
+    // The perception starts with T_main (at the bone surface), as in training: the approach
+    // through air from wherever the tool was would shift its depth prior.
+    const bool sensing = pc && last_phase_ != CRANIO_PHASE_IDLE;
     if (!paused) {
-      if (pc) {
+      if (sensing) {
         CranioSensorFrame f{};
         f.struct_size = sizeof f;
         f.time_s = fb.time_s;
@@ -180,7 +196,7 @@ void ControlLoop::run() {
         f.audio = fb.audio;
         f.audio_count = fb.audio_count;
         f.audio_rate_hz = fb.audio_rate_hz;
-        f.progress = cmd.active ? last_progress_ : 0;
+        f.progress = sent_progress;
         f.T_base_tcp = fb.T_base_tcp;
         if (pc->step(perception_->get(), &f, &po, &err) != CRANIO_OK)
           return trip(LoopState::kFault, "perception failed", err.message);
@@ -190,10 +206,11 @@ void ControlLoop::run() {
       in.time_s = fb.time_s;
       in.dt_s = 0.01;
       in.T_base_tcp = fb.T_base_tcp;
-      in.perception = pc ? &po : nullptr;
+      in.perception = pc ? &po : nullptr;  // AIR until sensing starts
       if (ex->step(executor_.get(), &in, &eo, &err) != CRANIO_OK)
         return trip(LoopState::kFault, "executor failed", err.message);
       last_progress_ = eo.progress;
+      last_phase_ = eo.phase;
       const Eigen::Vector3d target(eo.T_base_tcp_target.position_mm[0],
                                    eo.T_base_tcp_target.position_mm[1],
                                    eo.T_base_tcp_target.position_mm[2]);
@@ -205,10 +222,21 @@ void ControlLoop::run() {
                       limits_.max_target_speed_mm_s);
         return trip(LoopState::kFault, "target speed limit", d);
       }
-      if (target.dot(limits_.depth_axis) < limits_.depth_floor_mm) {
+      double floor_mm = limits_.depth_floor_mm;
+      if (eo.breakthrough) {
+        const Eigen::Vector3d delta(eo.delta_mm[0], eo.delta_mm[1], eo.delta_mm[2]);
+        if (!(delta.norm() <= limits_.max_delta_mm)) {
+          char d[64];
+          std::snprintf(d, sizeof d, "|delta| %.2f mm > %.2f mm", delta.norm(),
+                        limits_.max_delta_mm);
+          return trip(LoopState::kFault, "compensation out of range", d);
+        }
+        floor_mm += std::min(0.0, delta.dot(limits_.depth_axis));
+      }
+      if (target.dot(limits_.depth_axis) < floor_mm) {
         char d[96];
         std::snprintf(d, sizeof d, "target %.2f mm below the floor along n",
-                      limits_.depth_floor_mm - target.dot(limits_.depth_axis));
+                      floor_mm - target.dot(limits_.depth_axis));
         return trip(LoopState::kFault, "depth guard", d);
       }
       have_target = true;
@@ -220,9 +248,21 @@ void ControlLoop::run() {
                             ? 0
                             : options_.spindle_rpm;
     }
-    TelemetryFrame t;
+    // Filled in place: a frame is several kilobytes and this thread must not copy it twice.
+    TelemetryFrame& t = frame_;
     t.cycle = static_cast<uint64_t>(k);
     t.time_s = fb.time_s;
+    t.paused = paused;
+    for (int i = 0; i < 7; ++i) t.joints_rad[size_t(i)] = fb.joint_position_rad[i];
+    t.perception_progress = sent_progress;
+    t.wrench_count = static_cast<uint32_t>(std::min<uint64_t>(fb.wrench_count, t.kMaxWrench));
+    t.audio_count = static_cast<uint32_t>(std::min<uint64_t>(fb.audio_count, t.kMaxAudio));
+    t.samples_truncated = fb.wrench_count > t.kMaxWrench || fb.audio_count > t.kMaxAudio;
+    t.wrench_rate_hz = fb.wrench_rate_hz;
+    t.audio_rate_hz = fb.audio_rate_hz;
+    for (uint32_t i = 0; i < t.wrench_count; ++i)
+      std::copy_n(fb.wrench + 6 * i, 6, t.wrench[i].begin());
+    std::copy_n(fb.audio, t.audio_count, t.audio.begin());
     t.tcp = seven(fb.T_base_tcp);
     t.target = seven(cmd.T_base_tcp);
     t.feed_mm_s = cmd.feed_mm_s;
@@ -230,7 +270,7 @@ void ControlLoop::run() {
     t.force_n = force_max;
     t.sound_rms = fb.audio_count ? std::sqrt(sound_sq / double(fb.audio_count)) : 0;
     t.phase = eo.phase;
-    t.state = pc ? po.state : -1;
+    t.state = sensing && !paused ? po.state : -1;
     t.locked = po.locked;
     t.breakthrough = eo.breakthrough;
     for (int i = 0; i < 5; ++i) {
@@ -243,6 +283,7 @@ void ControlLoop::run() {
     ++cycles_;
     if (!paused && eo.phase == CRANIO_PHASE_DONE) {
       hw->safe_stop(hardware_.get(), &err);
+      stopped_at_.store(static_cast<uint64_t>(k), std::memory_order_release);
       state_.store(LoopState::kDone, std::memory_order_release);
       return;
     }
