@@ -102,7 +102,6 @@ int main(int argc, char** argv) {
     try {
       const ModelFile model = read_model(vm["model"].as<std::vector<std::string>>().front());
       if (model_kind(model) != "cma") throw std::invalid_argument("--replay needs a CMA model");
-      const FeatureConfig features = FeatureConfig::from_json(model.meta.at("features"));
       std::vector<std::filesystem::path> files;
       for (const auto& e : std::filesystem::directory_iterator(vm["data"].as<std::string>()))
         if (e.path().extension() == ".crec") files.push_back(e.path());
@@ -113,25 +112,10 @@ int main(int argc, char** argv) {
       std::cout << "| recording | compared cycles | agreement % | recorded breakthrough cycle | "
                    "replayed |\n|---|---|---|---|---|\n";
       for (const auto& f : files) {
-        const auto rec = recording::read(f);
-        // The live perception saw cycle k and its state was recorded with cycle k + 1.
-        size_t first = 0;
-        while (first < rec.cycles.size() && rec.cycles[first].state < 0) ++first;
-        if (first == 0 || first >= rec.cycles.size())
-          throw std::invalid_argument(f.string() + ": no live perception states to replay");
-        const Trial t = make_trial(rec, features, f.filename().string(), first - 1);
-        const auto runs = run_detector(model, {t}, abf_params(model));
-        size_t compared = 0, equal = 0;
-        long recorded_bt = -1, replayed_bt = -1;
-        for (size_t k = 0; k + 1 < t.cycles() && first + k < rec.cycles.size(); ++k) {
-          const int live = rec.cycles[first + k].state;
-          if (live < 0) continue;
-          ++compared;
-          equal += live == runs[0].abf_state[k];
-          if (recorded_bt < 0 && live == 4) recorded_bt = static_cast<long>(first + k);
-          if (replayed_bt < 0 && runs[0].abf_state[k] == 4)
-            replayed_bt = static_cast<long>(first + k);
-        }
+        const auto r = replay_recording(model, recording::read(f), f.filename().string());
+        const size_t compared = r.compared, equal = r.equal;
+        const long recorded_bt = r.recorded_breakthrough_cycle,
+                   replayed_bt = r.replayed_breakthrough_cycle;
         all_equal &= equal == compared;
         std::cout << "| " << f.filename().string() << " | " << compared << " | "
                   << pct(compared ? double(equal) / double(compared) : 0) << " | " << recorded_bt

@@ -7,7 +7,7 @@
 namespace cranio::perception {
 
 Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
-                 const std::string& name, size_t first_cycle) {
+                 const std::string& name, size_t first_cycle, bool require_labels) {
   const double force_hz = rec.metadata.value("force_rate_hz", 0.0);
   const double audio_hz = rec.metadata.value("audio_rate_hz", 0.0);
   if (force_hz != config.force_rate_hz || audio_hz != config.audio_rate_hz)
@@ -15,7 +15,7 @@ Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
         name + ": recorded at " + std::to_string(force_hz) + " Hz force / " +
         std::to_string(audio_hz) + " Hz audio, the features expect " +
         std::to_string(config.force_rate_hz) + " / " + std::to_string(config.audio_rate_hz));
-  if (rec.metadata.value("labels", "") != "truth")
+  if (require_labels && rec.metadata.value("labels", "") != "truth")
     throw std::invalid_argument(name + ": has no truth labels (metadata.labels is not \"truth\")");
   if (rec.cycles.empty()) throw std::invalid_argument(name + ": has no control cycles");
   const size_t per_cycle = static_cast<size_t>(std::lround(force_hz * config.cycle_s));
@@ -60,7 +60,8 @@ Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
                                  .normalized()
                                  .toRotationMatrix();
     features.push(cs, t.frames.data() + (k - first_cycle) * static_cast<size_t>(t.dim));
-    t.labels[k - first_cycle] = rec.labels[k * per_cycle + per_cycle - 1];
+    const size_t last = k * per_cycle + per_cycle - 1;
+    t.labels[k - first_cycle] = last < rec.labels.size() ? rec.labels[last] : 0;
     audio_from = audio_to;
   }
   return t;

@@ -35,8 +35,9 @@ struct Trial {
 // differ from the feature configuration, no truth labels, no cycles.
 // first_cycle: start the feature stream there (a replay of a live run whose perception began
 // after an approach); frame 0 of the trial is then that cycle.
+// require_labels false: a live recording without truth (every label 0), for replay only.
 Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
-                 const std::string& name, size_t first_cycle = 0);
+                 const std::string& name, size_t first_cycle = 0, bool require_labels = true);
 // Every *.crec in a folder, sorted by name.
 std::vector<Trial> load_trials(const std::filesystem::path& folder, const FeatureConfig& config);
 

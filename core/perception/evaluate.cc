@@ -158,4 +158,29 @@ ThresholdParams tune_threshold(const std::vector<Trial>& trials) {
   return best;
 }
 
+ReplayResult replay_recording(const ModelFile& model, const recording::Recording& rec,
+                              const std::string& name) {
+  if (model_kind(model) != "cma") throw std::invalid_argument("replay needs a CMA model");
+  const FeatureConfig features = FeatureConfig::from_json(model.meta.at("features"));
+  const size_t lag = rec.metadata.value("state_lag_cycles", size_t{1});
+  size_t first = 0;
+  while (first < rec.cycles.size() && rec.cycles[first].state < 0) ++first;
+  if (first < lag || first >= rec.cycles.size())
+    throw std::invalid_argument(name + ": no live perception states to replay");
+  const Trial t = make_trial(rec, features, name, first - lag, false);
+  const auto runs = run_detector(model, {t}, abf_params(model));
+  ReplayResult r;
+  for (size_t k = 0; k < runs[0].abf_state.size() && first + k < rec.cycles.size(); ++k) {
+    const int live = rec.cycles[first + k].state;
+    if (live < 0) continue;
+    ++r.compared;
+    r.equal += live == runs[0].abf_state[k];
+    if (r.recorded_breakthrough_cycle < 0 && live == 4)
+      r.recorded_breakthrough_cycle = static_cast<long>(first + k);
+    if (r.replayed_breakthrough_cycle < 0 && runs[0].abf_state[k] == 4)
+      r.replayed_breakthrough_cycle = static_cast<long>(first + k);
+  }
+  return r;
+}
+
 }  // namespace cranio::perception

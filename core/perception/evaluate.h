@@ -34,6 +34,16 @@ std::vector<TrialRun> run_detector(const ModelFile& model, const std::vector<Tri
 // Re-filters the raw posteriors of `runs` with another ABF setting.
 std::vector<std::vector<int>> refilter(const std::vector<TrialRun>& runs, const AbfParams& abf);
 
+// Re-runs a CMA model and its ABF on a live recording (a session's or cranio-experiment's)
+// and compares every cycle's state with the one recorded live. metadata.state_lag_cycles says
+// whether a state was stored with its own cycle (0, sessions) or the next (1, the default).
+struct ReplayResult {
+  size_t compared = 0, equal = 0;
+  long recorded_breakthrough_cycle = -1, replayed_breakthrough_cycle = -1;
+};
+ReplayResult replay_recording(const ModelFile& model, const recording::Recording& rec,
+                              const std::string& name);
+
 struct AbfTuning {
   AbfParams params;
   Scores scores;

@@ -27,7 +27,8 @@ void WebSocketSession::accept(Request req) {
     }
     self->accepted_ = true;
     self->do_read();
-    if (!self->queue_.empty() && !self->writing_) self->do_write();
+    // do_write closes once the queue is empty if a close was asked for meanwhile.
+    if (!self->writing_ && (!self->queue_.empty() || self->close_requested_)) self->do_write();
   });
 }
 
@@ -53,10 +54,7 @@ void WebSocketSession::close(websocket::close_code code) {
   net::post(ws_.get_executor(), [self = shared_from_this(), code] {
     if (!self->open_.load() || self->close_requested_) return;
     self->close_requested_ = true;
-    if (!self->accepted_) {
-      self->finish();
-      return;
-    }
+    if (!self->accepted_) return;  // the accept handler sends what is queued, then closes
     if (!self->writing_) {
       self->ws_.async_close(code, [self](beast::error_code) { self->finish(); });
     }

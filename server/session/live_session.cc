@@ -239,7 +239,8 @@ void LiveSession::handle(const TelemetryFrame& f) {
                        {"to", bone_state_name(f.state)},
                        {"belief", std::vector<double>(f.belief.begin(), f.belief.end())}});
   last_perception_state_ = f.state;
-  if (f.breakthrough && !last_breakthrough_)
+  const bool latched_now = f.breakthrough && !last_breakthrough_;
+  if (latched_now)
     emit(&f, "breakthrough_detected",
          {{"xi", f.progress},
           {"p_breakthrough_mm", {f.tcp[0], f.tcp[1], f.tcp[2]}},
@@ -248,15 +249,20 @@ void LiveSession::handle(const TelemetryFrame& f) {
            std::sqrt(f.delta_mm[0] * f.delta_mm[0] + f.delta_mm[1] * f.delta_mm[1] +
                      f.delta_mm[2] * f.delta_mm[2])}});
   last_breakthrough_ = f.breakthrough;
+  // T_mod starts where the residual pass begins after a breakthrough, or at the breakthrough
+  // itself when it came during T_aux.
+  const json target = {f.target[0], f.target[1], f.target[2]};
   if (f.phase != last_phase_) {
     if (f.phase == CRANIO_PHASE_RESIDUAL)
-      emit(&f, f.breakthrough ? "t_mod_started" : "t_aux_started",
-           {{"target_mm", {f.target[0], f.target[1], f.target[2]}}});
+      emit(&f, f.breakthrough ? "t_mod_started" : "t_aux_started", {{"target_mm", target}});
     else
       emit(&f, "phase", {{"phase", phase_name(f.phase)}});
+  } else if (latched_now && f.phase == CRANIO_PHASE_RESIDUAL) {
+    emit(&f, "t_mod_started", {{"target_mm", target}});
   }
   last_phase_ = f.phase;
-  set_state(running_state(f));
+  // The breakthrough state shows for at least the cycle it was latched in.
+  set_state(latched_now && !f.paused ? "breakthrough" : running_state(f));
 
   std::vector<std::pair<std::shared_ptr<server::WebSocketSession>, uint64_t>> due;
   {

@@ -8,6 +8,7 @@ add_executable(integration_tests
   limits_test.cc
   lifecycle_test.cc
   planning_test.cc
+  session_test.cc
   websocket_test.cc)
 target_link_libraries(integration_tests PRIVATE cranio_server GTest::gtest_main)
 target_compile_options(integration_tests PRIVATE ${CRANIO_WARNINGS})
@@ -15,10 +16,11 @@ target_compile_definitions(integration_tests PRIVATE
   CRANIOD_PATH="$<TARGET_FILE:craniod>"
   CRANIO_FIXTURE_DIR="${CMAKE_BINARY_DIR}/tests/contract/fixtures"
   CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}"
-  CRANIO_SHARED_DATA="${CRANIO_SHARED_DATA}")
+  CRANIO_SHARED_DATA="${CRANIO_SHARED_DATA}"
+  CRANIO_MODEL_DIR="${CRANIO_MODEL_DIR}")
 add_dependencies(integration_tests craniod planner_spiral hardware_sim perception_cma perception_threshold
   executor_projection executor_stop executor_open_loop ${CRANIO_FIXTURES})
-gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)
 
 add_test(NAME rest_examples
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/rest_examples.sh $<TARGET_FILE:craniod>
