@@ -43,6 +43,14 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
 pkg_check_modules(FFTW REQUIRED IMPORTED_TARGET fftw3)
 find_package(VTK 9 REQUIRED COMPONENTS IOImage FiltersCore CommonDataModel)
+# Registration: PCL (features, RANSAC, ICP) and OpenCV's hand-eye solvers, in their own
+# library so only registration code sees their headers.
+find_package(PCL 1.13 REQUIRED COMPONENTS common io features filters kdtree search registration)
+# Debian's per-module OpenCV packages ship no CMake config (only libopencv-dev, which pulls
+# every module, does): find the two libraries directly.
+find_path(OPENCV_INCLUDE_DIR opencv2/calib3d.hpp PATH_SUFFIXES opencv4 REQUIRED)
+find_library(OPENCV_CORE_LIBRARY opencv_core REQUIRED)
+find_library(OPENCV_CALIB3D_LIBRARY opencv_calib3d REQUIRED)
 find_package(Torch REQUIRED)  # libtorch-dev: training only (cranio-train, its tests)
 
 # Where built plugins land, so craniod and the contract tests find them in one folder.

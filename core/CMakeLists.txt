@@ -60,3 +60,19 @@ add_library(cranio_perception_train STATIC
 add_library(cranio::perception_train ALIAS cranio_perception_train)
 target_link_libraries(cranio_perception_train PUBLIC cranio::core ${TORCH_LIBRARIES})
 target_compile_options(cranio_perception_train PRIVATE ${CRANIO_WARNINGS})
+
+# Registration (PCL + OpenCV) for craniod's /registrations and /hand-eye routes and the tools.
+add_library(cranio_registration STATIC
+  registration/hand_eye.cc
+  registration/point_cloud.cc
+  registration/simulated_view.cc
+  registration/surface_registration.cc)
+add_library(cranio::registration ALIAS cranio_registration)
+target_include_directories(cranio_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OPENCV_INCLUDE_DIR})
+target_compile_definitions(cranio_registration PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(cranio_registration PUBLIC cranio::core PRIVATE ${PCL_LIBRARIES}
+  ${OPENCV_CALIB3D_LIBRARY} ${OPENCV_CORE_LIBRARY})
+# GCC 12 reports -Warray-bounds / -Wuse-after-free inside Eigen's SSE code as PCL's
+# templates instantiate it (known false positives); everything else stays on.
+target_compile_options(cranio_registration PRIVATE ${CRANIO_WARNINGS} -Wno-array-bounds
+  -Wno-use-after-free)

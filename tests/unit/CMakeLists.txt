@@ -9,6 +9,7 @@ add_executable(unit_tests
   planner_test.cc
   plate_trial_test.cc
   recording_test.cc
+  registration_test.cc
   sim_cell_test.cc
   spiral_trial_test.cc
   router_test.cc
@@ -16,7 +17,7 @@ add_executable(unit_tests
   storage_test.cc
   url_test.cc
   volume_formats_test.cc)
-target_link_libraries(unit_tests PRIVATE cranio_server GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES})
+target_link_libraries(unit_tests PRIVATE cranio_server cranio::registration GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES})
 target_compile_options(unit_tests PRIVATE ${CRANIO_WARNINGS})
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 30)
 target_compile_definitions(unit_tests PRIVATE CRANIO_OPENAPI_PATH="${PROJECT_SOURCE_DIR}/api/openapi.yaml")

@@ -1,0 +1,67 @@
+// Rigid registration of a depth-camera cloud (source, camera frame) to a model surface
+// (target, model frame): coarse by FPFH features + RANSAC with pre-rejection, or from
+// operator-picked landmark pairs (Umeyama), then fine by PCL point-to-plane ICP or GICP.
+// Quality: fitness (share of source points within inlier_mm of the model after alignment),
+// RMSE of those, and an estimated target registration error at a point of interest.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "registration/point_cloud.h"
+
+namespace cranio::registration {
+
+struct LandmarkPair {
+  Eigen::Vector3d source_mm, target_mm;  // the same anatomical point in both frames
+};
+
+struct RegistrationOptions {
+  double coarse_voxel_mm = 3.0;  // features and RANSAC on this grid
+  double fine_voxel_mm = 1.0;    // ICP on this grid
+  double normal_radius_mm = 6.0;
+  double feature_radius_mm = 15.0;
+  int ransac_iterations = 20000;
+  double inlier_mm = 2.0;  // counts a point as explained by the model
+  int icp_iterations = 60;
+  std::string fine_method = "point_to_plane";  // or "gicp"
+  std::optional<Eigen::Isometry3d> initial;    // T_target_source guess: skips the coarse stage
+  std::vector<LandmarkPair> landmarks;         // ≥ 3: the coarse stage from them
+  std::optional<Eigen::Vector3d> tre_point_mm;  // target frame; default: the overlap's centroid
+  int tre_restarts = 4;                         // perturbed fine restarts for the TRE estimate
+  uint64_t seed = 1;
+};
+
+struct RegistrationResult {
+  Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();
+  double fitness = 0;       // 0..1
+  double rmse_mm = 0;       // over inliers
+  double tre_mm = 0;        // estimated TRE at tre_point
+  double tre_covariance_mm = 0, tre_spread_mm = 0;  // its two parts
+  Eigen::Vector3d tre_point_mm = Eigen::Vector3d::Zero();
+  std::string coarse_method;  // "fpfh_ransac", "landmarks", "initial"
+  double coarse_fitness = 0;
+  double landmark_rmse_mm = -1;
+  std::string fine_method;
+  bool converged = false;
+  size_t source_points = 0, target_points = 0, fine_source_points = 0, fine_target_points = 0;
+  double coarse_ms = 0, fine_ms = 0, total_ms = 0;
+};
+
+// Throws RegistrationError("registration_failed", …) when no alignment explains the cloud,
+// ("invalid_parameter", …, {field}) for bad options.
+RegistrationResult register_surface(const Cloud& source_mm, const Cloud& target_mm,
+                                    const RegistrationOptions& options);
+
+// The fine stage alone on already-downsampled clouds (the benchmark's unit of work).
+struct FineResult {
+  Eigen::Isometry3d T_target_source;
+  bool converged;
+};
+FineResult refine_icp(const Cloud& source_mm, const Cloud& target_mm,
+                      const Eigen::Isometry3d& initial, const RegistrationOptions& options);
+Cloud voxel_downsample(const Cloud& cloud_mm, double voxel_mm);
+
+}  // namespace cranio::registration
