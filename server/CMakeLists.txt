@@ -4,6 +4,7 @@ configure_file(version.h.in ${CMAKE_BINARY_DIR}/generated/cranio/version.h @ONLY
 add_library(cranio_server STATIC
   app.cc
   config.cc
+  json_transform.cc
   log.cc
   model_cache.cc
   http/event_hub.cc
@@ -23,6 +24,7 @@ add_library(cranio_server STATIC
   routes/event_stream.cc
   routes/model_routes.cc
   routes/plan_routes.cc
+  routes/registration_routes.cc
   routes/session_routes.cc
   routes/plugin_routes.cc
   routes/system_routes.cc
@@ -31,7 +33,7 @@ target_include_directories(cranio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${CMAKE_BINARY_DIR}/generated)
 target_compile_definitions(cranio_server PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW
   PRIVATE CRANIO_DEFAULT_URDF="${CRANIO_SHARED_DATA}/robot/iiwa14.urdf")
-target_link_libraries(cranio_server PUBLIC cranio::core Boost::headers Boost::program_options
+target_link_libraries(cranio_server PUBLIC cranio::core cranio::registration Boost::headers Boost::program_options
   nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS} Threads::Threads)
 target_compile_options(cranio_server PRIVATE ${CRANIO_WARNINGS})
 

@@ -48,6 +48,7 @@ App::App(Config config)
   register_model_routes(router_, services_);
   register_plan_routes(router_, services_);
   register_session_routes(router_, services_);
+  register_registration_routes(router_, services_);
   if (!config_.web_root.empty() && !static_files_.enabled())
     log::warn("static.disabled",
               {{"web_root", config_.web_root.string()}, {"reason", "folder does not exist"}});

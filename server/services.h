@@ -61,5 +61,6 @@ void register_event_stream(Router& router, Services& s);
 void register_model_routes(Router& router, Services& s);
 void register_plan_routes(Router& router, Services& s);
 void register_session_routes(Router& router, Services& s);
+void register_registration_routes(Router& router, Services& s);
 
 }  // namespace cranio::server

@@ -36,3 +36,8 @@ target_compile_definitions(cranio-experiment PRIVATE
   CRANIO_DEFAULT_URDF="${CRANIO_SHARED_DATA}/robot/iiwa14.urdf"
   CRANIO_DEFAULT_MODEL="${CRANIO_MODEL_DIR}/cma-craniotomy.cpm")
 install(TARGETS cranio-experiment RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(cranio-camera cranio_camera.cc)
+target_link_libraries(cranio-camera PRIVATE cranio::registration Boost::program_options)
+target_compile_options(cranio-camera PRIVATE ${CRANIO_WARNINGS})
+install(TARGETS cranio-camera RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

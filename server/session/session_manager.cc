@@ -4,6 +4,7 @@
 #include <set>
 #include <sstream>
 
+#include "json_transform.h"
 #include "planning/plan_json.h"
 #include "robot/kinematic_chain.h"
 
@@ -30,26 +31,6 @@ const json& object_field(const json& body, const std::string& field) {
   if (!body.contains(field)) return kEmpty;
   if (!body[field].is_object()) invalid(field, "must be a JSON object");
   return body[field];
-}
-
-Eigen::Isometry3d matrix_from_json(const json& j, const std::string& field) {
-  if (!j.is_array() || j.size() != 4) invalid(field, "must be a 4x4 array of rows (mm)");
-  Eigen::Matrix4d M;
-  for (int r = 0; r < 4; ++r) {
-    if (!j[r].is_array() || j[r].size() != 4) invalid(field, "must be a 4x4 array of rows (mm)");
-    for (int c = 0; c < 4; ++c) {
-      if (!j[r][c].is_number()) invalid(field, "entries must be numbers");
-      M(r, c) = j[r][c].get<double>();
-    }
-  }
-  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
-  if (!M.allFinite() || (R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-4 ||
-      R.determinant() < 0 || (M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
-    invalid(field, "is not a rigid transform");
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = R;
-  T.translation() = M.topRightCorner<3, 1>();
-  return T;
 }
 
 const plugins::LoadedPlugin& plugin_named(plugins::PluginHost& host, const std::string& name,
@@ -132,7 +113,8 @@ json SessionManager::create(const json& body, std::optional<int64_t> token_id) {
   static const std::set<std::string> kKnown = {
       "plan_id",     "registration_id",   "T_base_model", "hardware",   "hardware_config",
       "perception",  "perception_config", "executor",     "v_set_mm_s", "v_safe_mm_s",
-      "xi_safe",     "executor_params",   "limits",       "speed",      "realtime"};
+      "xi_safe",     "executor_params",   "limits",       "speed",      "realtime",
+      "accept_poor_registration"};
   for (const auto& [key, value] : body.items())
     if (!kKnown.count(key)) invalid(key, "unknown field");
   if (!body.contains("plan_id") || !body["plan_id"].is_number_integer())
@@ -196,10 +178,15 @@ json SessionManager::create(const json& body, std::optional<int64_t> token_id) {
     if (result->empty())
       invalid("registration_id", "registers another model than the plan's model " +
                                      std::to_string(row->model_id));
-    setup.T_base_model =
-        matrix_from_json(json::parse(*result)["T_base_model"], "registration.T_base_model");
+    const json reg = json::parse(*result);
+    if (!reg.value("acceptable", false) && !body.value("accept_poor_registration", false))
+      invalid("registration_id",
+              "registration " + std::to_string(*registration_id) +
+                  " is not good enough for surgery (" + reg.value("warnings", json::array()).dump() +
+                  "); register again, or set accept_poor_registration (simulation)");
+    setup.T_base_model = rigid_from_json(reg["T_base_model"], "registration.T_base_model");
   } else if (body.contains("T_base_model")) {
-    setup.T_base_model = matrix_from_json(body["T_base_model"], "T_base_model");
+    setup.T_base_model = rigid_from_json(body["T_base_model"], "T_base_model");
   } else if (is_sim && !object_field(body, "hardware_config").contains("base_to_model")) {
     setup.T_base_model.translation() = Eigen::Vector3d(550, 0, 150);  // the sim's default cell
     warnings.push_back(

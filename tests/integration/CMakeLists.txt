@@ -8,6 +8,7 @@ add_executable(integration_tests
   limits_test.cc
   lifecycle_test.cc
   planning_test.cc
+  registration_api_test.cc
   session_test.cc
   websocket_test.cc)
 target_link_libraries(integration_tests PRIVATE cranio_server GTest::gtest_main)
@@ -24,8 +25,8 @@ gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 1
 
 add_test(NAME rest_examples
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/rest_examples.sh $<TARGET_FILE:craniod>
-          ${PROJECT_SOURCE_DIR}/examples/rest)
-set_tests_properties(rest_examples PROPERTIES TIMEOUT 60)
+          ${PROJECT_SOURCE_DIR}/examples/rest ${CRANIO_PLUGIN_OUTPUT_DIR} $<TARGET_FILE:cranio-camera>)
+set_tests_properties(rest_examples PROPERTIES TIMEOUT 180)
 
 add_test(NAME cli_tools
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_tools.sh $<TARGET_FILE:cranio-phantom>

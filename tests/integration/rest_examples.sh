@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Runs the examples/rest scripts against a real craniod, as a hospital IT team would.
 set -euo pipefail
-craniod=$1 examples=$2
+craniod=$1 examples=$2 plugins=$3 camera=$4
 work=$(mktemp -d)
 cleanup() { [ -n "${pid:-}" ] && kill "$pid" 2>/dev/null; wait 2>/dev/null; rm -rf "$work"; }
 trap cleanup EXIT
 "$craniod" --port 0 --data-dir "$work/data" --ready-file "$work/ready" \
-  --initial-token-file "$work/token" >"$work/out" 2>"$work/log" &
+  --initial-token-file "$work/token" --plugin-dir "$plugins" --seed-phantom \
+  >"$work/out" 2>"$work/log" &
 pid=$!
 for _ in $(seq 1 200); do [ -f "$work/ready" ] && break; sleep 0.05; done
 [ -f "$work/ready" ] || { cat "$work/log"; exit 1; }
@@ -23,4 +24,10 @@ if out=$("$examples/create-token.sh" someone superuser 2>&1); then
   echo "create-token.sh accepted a bad role: $out"; exit 1
 fi
 grep -q '"code":"validation_failed"' <<<"$out"
+# The whole craniotomy: plan, register the simulated camera's cloud, run, watch, truth.
+"$camera" --out "$work/view.pcd" >"$work/view.json"
+"$examples/craniotomy.py" --cloud "$work/view.pcd" --camera "$work/view.json" --speed 50 \
+  >"$work/craniotomy.out" || { cat "$work/craniotomy.out"; exit 1; }
+grep -q "flap free True, dural injury False" "$work/craniotomy.out"
+grep -q "breakthrough_detected" "$work/craniotomy.out"
 echo "rest examples: all passed"

@@ -1,0 +1,270 @@
+// Registration of a depth-camera cloud (a stored blob) to a stored model, and hand-eye
+// calibration. T_base_model = T_base_camera · T_camera_model is what a session uses.
+#include <set>
+
+#include "json_transform.h"
+#include "model_cache.h"
+#include "registration/hand_eye.h"
+#include "registration/surface_registration.h"
+#include "services.h"
+#include "util/clock.h"
+
+namespace cranio::server {
+namespace {
+
+[[noreturn]] void invalid(const std::string& field, const std::string& message) {
+  throw ApiError(http::status::unprocessable_entity, "validation_failed", field + ": " + message,
+                 {{"field", field}});
+}
+
+Eigen::Vector3d vec3(const json& j, const std::string& field) {
+  if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() ||
+      !j[2].is_number())
+    invalid(field, "must be [x, y, z] in mm");
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+// A registration a session may rely on: most of the cloud explained, a small estimated TRE.
+constexpr double kMinFitness = 0.9, kMaxTreMm = 2.0;
+
+json registration_json(int64_t id, int64_t model_id, const std::string& cloud_hash,
+                       const json& result, const std::string& created_at) {
+  json out = result;
+  out["id"] = id;
+  out["model_id"] = model_id;
+  out["cloud_hash"] = cloud_hash;
+  out["created_at"] = created_at;
+  out["href"] = "/api/v1/registrations/" + std::to_string(id);
+  return out;
+}
+
+}  // namespace
+
+void register_registration_routes(Router& router, Services& s) {
+  router.add(
+      http::verb::post, "/api/v1/registrations", auth::Role::kOperator,
+      [&s](RequestContext& ctx) {
+        const json& body = ctx.json_body();
+        static const std::set<std::string> kKnown = {
+            "model_id", "cloud_hash", "unit",    "T_base_camera", "initial_T_camera_model",
+            "landmarks", "plan_id",   "options"};
+        for (const auto& [key, value] : body.items())
+          if (!kKnown.count(key)) invalid(key, "unknown field");
+        if (!body.contains("model_id") || !body["model_id"].is_number_integer())
+          invalid("model_id", "is required (integer)");
+        if (!body.contains("cloud_hash") || !body["cloud_hash"].is_string())
+          invalid("cloud_hash", "is required: upload the cloud with POST /api/v1/blobs first");
+        if (!body.contains("unit") || !body["unit"].is_string())
+          invalid("unit", "is required: \"m\" or \"mm\" (what the cloud's coordinates are in)");
+        const int64_t model_id = body["model_id"];
+        const std::string cloud_hash = body["cloud_hash"];
+        const std::string mesh_hash = s.db.with([&](storage::Database& db) {
+          auto st = db.prepare("SELECT mesh_hash FROM models WHERE id = ?");
+          st.bind(1, model_id);
+          return st.step() ? st.column_text(0) : std::string();
+        });
+        if (mesh_hash.empty()) invalid("model_id", "refers to no model");
+        if (!storage::BlobStore::is_valid_hash(cloud_hash) || !s.blobs.contains(cloud_hash))
+          invalid("cloud_hash", "refers to no stored blob");
+        registration::RegistrationOptions o;
+        Eigen::Isometry3d T_base_camera = Eigen::Isometry3d::Identity();
+        if (body.contains("T_base_camera"))
+          T_base_camera = rigid_from_json(body["T_base_camera"], "T_base_camera");
+        if (body.contains("initial_T_camera_model"))
+          o.initial = rigid_from_json(body["initial_T_camera_model"], "initial_T_camera_model").inverse();
+        if (body.contains("landmarks")) {
+          if (!body["landmarks"].is_array()) invalid("landmarks", "must be an array of pairs");
+          for (size_t i = 0; i < body["landmarks"].size(); ++i) {
+            const json& l = body["landmarks"][i];
+            const std::string f = "landmarks[" + std::to_string(i) + "]";
+            if (!l.is_object() || !l.contains("camera_mm") || !l.contains("model_mm"))
+              invalid(f, "must be {\"camera_mm\": [x,y,z], \"model_mm\": [x,y,z]}");
+            o.landmarks.push_back(
+                {vec3(l["camera_mm"], f + ".camera_mm"), vec3(l["model_mm"], f + ".model_mm")});
+          }
+        }
+        if (body.contains("plan_id")) {
+          if (!body["plan_id"].is_number_integer()) invalid("plan_id", "must be an integer");
+          const std::string hash = s.db.with([&](storage::Database& db) {
+            auto st = db.prepare("SELECT result_hash FROM plans WHERE id = ? AND model_id = ?");
+            st.bind(1, body["plan_id"].get<int64_t>()).bind(2, model_id);
+            return st.step() ? st.column_text(0) : std::string();
+          });
+          if (hash.empty()) invalid("plan_id", "refers to no plan of this model");
+          o.tre_point_mm = vec3(json::parse(s.blobs.read(hash))["frame"]["origin_mm"], "plan");
+        }
+        const json options = body.value("options", json::object());
+        if (!options.is_object()) invalid("options", "must be an object");
+        for (const auto& [key, value] : options.items()) {
+          if (key == "fine_method") {
+            if (!value.is_string()) invalid("options.fine_method", "must be a string");
+            o.fine_method = value.get<std::string>();
+            continue;
+          }
+          double* field = key == "coarse_voxel_mm"     ? &o.coarse_voxel_mm
+                          : key == "fine_voxel_mm"     ? &o.fine_voxel_mm
+                          : key == "inlier_mm"         ? &o.inlier_mm
+                          : key == "normal_radius_mm"  ? &o.normal_radius_mm
+                          : key == "feature_radius_mm" ? &o.feature_radius_mm
+                                                       : nullptr;
+          if (key == "icp_iterations") {
+            if (!value.is_number_integer()) invalid("options.icp_iterations", "must be an integer");
+            o.icp_iterations = value.get<int>();
+            continue;
+          }
+          if (!field) invalid("options." + key, "unknown option");
+          if (!value.is_number()) invalid("options." + key, "must be a number");
+          *field = value.get<double>();
+        }
+        registration::RegistrationResult r;
+        try {
+          const auto unit = registration::parse_unit(body["unit"].get<std::string>());
+          const auto cloud =
+              registration::read_cloud(s.blobs.read(cloud_hash), unit, s.config.data_dir / "tmp");
+          const auto flat = s.models.get(mesh_hash);
+          geometry::TriangleMesh mesh;
+          for (size_t i = 0; i + 2 < flat->vertices_mm.size(); i += 3)
+            mesh.vertices_mm.emplace_back(flat->vertices_mm[i], flat->vertices_mm[i + 1],
+                                          flat->vertices_mm[i + 2]);
+          for (size_t i = 0; i + 2 < flat->triangles.size(); i += 3)
+            mesh.triangles.push_back(
+                {flat->triangles[i], flat->triangles[i + 1], flat->triangles[i + 2]});
+          const auto model = registration::sample_surface(mesh, 1.0, 1);
+          r = registration::register_surface(cloud, model, o);
+        } catch (const registration::RegistrationError& e) {
+          json details = e.details();
+          if (details.contains("field") && options.contains(details["field"].get<std::string>()))
+            details["field"] = "options." + details["field"].get<std::string>();
+          if (e.code() == "invalid_parameter" && details.contains("field") &&
+              details["field"] == "unit")
+            throw ApiError(http::status::unprocessable_entity, "validation_failed", e.what(),
+                           details);
+          throw ApiError(http::status::unprocessable_entity, e.code(), e.what(), details);
+        }
+        const Eigen::Isometry3d T_camera_model = r.T_target_source.inverse();
+        json warnings = json::array();
+        if (r.fitness < kMinFitness)
+          warnings.push_back("fitness " + std::to_string(r.fitness) + " < " +
+                             std::to_string(kMinFitness) + ": the cloud is not well explained");
+        if (r.tre_mm > kMaxTreMm)
+          warnings.push_back("estimated TRE " + std::to_string(r.tre_mm) + " mm > " +
+                             std::to_string(kMaxTreMm) + " mm");
+        const json result = {
+            {"T_camera_model", rigid_to_json(T_camera_model)},
+            {"T_base_camera", rigid_to_json(T_base_camera)},
+            {"T_base_model", rigid_to_json(T_base_camera * T_camera_model)},
+            {"fitness", r.fitness},
+            {"rmse_mm", r.rmse_mm},
+            {"inlier_mm", o.inlier_mm},
+            {"tre_mm", r.tre_mm},
+            {"tre_point_mm", {r.tre_point_mm.x(), r.tre_point_mm.y(), r.tre_point_mm.z()}},
+            {"tre_parts_mm", {{"covariance", r.tre_covariance_mm}, {"restarts", r.tre_spread_mm}}},
+            {"coarse_method", r.coarse_method},
+            {"coarse_fitness", r.coarse_fitness},
+            {"landmark_rmse_mm", r.landmark_rmse_mm < 0 ? json(nullptr) : json(r.landmark_rmse_mm)},
+            {"fine_method", r.fine_method},
+            {"converged", r.converged},
+            {"acceptable", warnings.empty()},
+            {"warnings", warnings},
+            {"points",
+             {{"cloud", r.source_points},
+              {"model", r.target_points},
+              {"fine_cloud", r.fine_source_points},
+              {"fine_model", r.fine_target_points}}},
+            {"time_ms", {{"coarse", r.coarse_ms}, {"fine", r.fine_ms}, {"total", r.total_ms}}}};
+        const std::string at = utc_now_iso8601();
+        const int64_t id = s.db.with([&](storage::Database& db) {
+          auto st = db.prepare(
+              "INSERT INTO registrations (model_id, cloud_hash, request, result, created_at, "
+              "created_by) VALUES (?, ?, ?, ?, ?, ?)");
+          st.bind(1, model_id).bind(2, cloud_hash).bind(3, body.dump()).bind(4, result.dump());
+          st.bind(5, at);
+          if (ctx.token_id())
+            st.bind(6, *ctx.token_id());
+          else
+            st.bind_null(6);
+          st.run();
+          return db.last_insert_rowid();
+        });
+        s.record(ctx, "registration.create", "registration/" + std::to_string(id),
+                 {{"model_id", model_id}, {"fitness", r.fitness}, {"tre_mm", r.tre_mm}});
+        return ctx.reply(http::status::created,
+                         registration_json(id, model_id, cloud_hash, result, at));
+      });
+
+  auto load = [&s](int64_t id) {
+    auto row = s.db.with([&](storage::Database& db) -> std::optional<json> {
+      auto st = db.prepare(
+          "SELECT id, model_id, cloud_hash, result, created_at FROM registrations WHERE id = ?");
+      st.bind(1, id);
+      if (!st.step()) return std::nullopt;
+      return registration_json(st.column_int64(0), st.column_int64(1), st.column_text(2),
+                               json::parse(st.column_text(3)), st.column_text(4));
+    });
+    if (!row)
+      throw ApiError(http::status::not_found, "not_found", "no registration " + std::to_string(id),
+                     {{"id", id}});
+    return *row;
+  };
+  router.add(http::verb::get, "/api/v1/registrations/{id}", auth::Role::kViewer,
+             [load](RequestContext& ctx) {
+               return ctx.reply(http::status::ok, load(ctx.param_id("id")));
+             });
+  router.add(http::verb::get, "/api/v1/registrations", auth::Role::kViewer,
+             [&s, load](RequestContext& ctx) {
+               std::vector<int64_t> ids = s.db.with([](storage::Database& db) {
+                 auto st = db.prepare("SELECT id FROM registrations ORDER BY id DESC LIMIT 100");
+                 std::vector<int64_t> out;
+                 while (st.step()) out.push_back(st.column_int64(0));
+                 return out;
+               });
+               json items = json::array();
+               for (int64_t id : ids) items.push_back(load(id));
+               return ctx.reply(http::status::ok, {{"items", items}});
+             });
+
+  router.add(
+      http::verb::post, "/api/v1/hand-eye", auth::Role::kOperator, [&s](RequestContext& ctx) {
+        const json& body = ctx.json_body();
+        for (const auto& [key, value] : body.items())
+          if (key != "mode" && key != "pairs" && key != "method" && key != "check_method")
+            invalid(key, "unknown field");
+        const std::string mode = body.value("mode", std::string("eye_to_hand"));
+        if (mode != "eye_in_hand" && mode != "eye_to_hand")
+          invalid("mode", "must be \"eye_in_hand\" or \"eye_to_hand\"");
+        if (!body.contains("pairs") || !body["pairs"].is_array())
+          invalid("pairs", "is required: [{\"T_base_flange\": 4x4, \"T_camera_target\": 4x4}, …]");
+        std::vector<registration::HandEyePair> pairs;
+        for (size_t i = 0; i < body["pairs"].size(); ++i) {
+          const json& p = body["pairs"][i];
+          const std::string f = "pairs[" + std::to_string(i) + "]";
+          if (!p.is_object()) invalid(f, "must be an object");
+          pairs.push_back({rigid_from_json(p.value("T_base_flange", json()), f + ".T_base_flange"),
+                           rigid_from_json(p.value("T_camera_target", json()), f + ".T_camera_target")});
+        }
+        registration::HandEyeResult r;
+        try {
+          r = registration::calibrate_hand_eye(pairs, mode == "eye_in_hand",
+                                               body.value("method", std::string("park")),
+                                               body.value("check_method", std::string("tsai")));
+        } catch (const registration::RegistrationError& e) {
+          throw ApiError(http::status::unprocessable_entity, "validation_failed", e.what(),
+                         e.details());
+        }
+        const json out = {
+            {"mode", mode},
+            {mode == "eye_in_hand" ? "T_flange_camera" : "T_base_camera", rigid_to_json(r.T)},
+            {"method", r.method},
+            {"check", {{"method", r.check_method},
+                       {"rotation_deg", r.disagreement_deg},
+                       {"translation_mm", r.disagreement_mm}}},
+            {"agree", r.agree},
+            {"residual", {{"rotation_deg", r.residual_rotation_deg},
+                          {"translation_mm", r.residual_translation_mm}}},
+            {"pairs", pairs.size()}};
+        s.record(ctx, "hand_eye.calibrate", "cell", {{"mode", mode}, {"agree", r.agree}});
+        return ctx.reply(http::status::ok, out);
+      });
+}
+
+}  // namespace cranio::server

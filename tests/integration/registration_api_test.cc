@@ -1,0 +1,130 @@
+// POST /api/v1/registrations and /api/v1/hand-eye through the real craniod: a simulated
+// camera view of the phantom registers to the seeded model and feeds a session; a cloud that
+// does not fit is stored but refused by a session; bad input names its field.
+#include <fstream>
+#include <sstream>
+
+#include "../unit/test_dir.h"
+#include "craniod_process.h"
+#include "http_client.h"
+#include "phantom/phantom_skull.h"
+#include "registration/simulated_view.h"
+
+namespace cranio::testing {
+namespace {
+
+json rows(const Eigen::Isometry3d& T) {
+  json r = json::array();
+  for (int i = 0; i < 4; ++i) r.push_back({T(i, 0), T(i, 1), T(i, 2), T(i, 3)});
+  return r;
+}
+
+std::string file_bytes(const std::filesystem::path& f) {
+  std::ifstream in(f, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(RegistrationApi, ACameraViewRegistersAndFeedsASessionAndBadInputIsNamed) {
+  TempDir dir;
+  auto args = standard_args(dir.path() / "web");
+  args.push_back("--seed-phantom");
+  Craniod server(dir.path() / "data", args);
+  const std::string token = server.admin_token();
+  auto post = [&](const std::string& path, const json& body) {
+    return request(server.port(), http::verb::post, path, token, body.dump());
+  };
+  auto upload = [&](const std::string& bytes) {
+    auto r = request(server.port(), http::verb::post, "/api/v1/blobs", token, bytes,
+                     "application/octet-stream");
+    EXPECT_EQ(r.status, 201) << r.body;
+    return r.body_json()["hash"].get<std::string>();
+  };
+  auto plan = post("/api/v1/plans", json::parse(R"({"model_id":1,"center_mm":[0,0,71.3],
+      "use_outer_normal":true,"radius_mm":4,"depth_per_turn_mm":1.0})"));
+  ASSERT_EQ(plan.status, 201) << plan.body;
+
+  // The simulated camera of the demo cell: 600 mm from the vertex, a cloud in metres.
+  const phantom::PhantomSkull skull{phantom::PhantomParams{}};
+  const Eigen::Vector3d top = skull.outer_point_mm(Eigen::Vector3d::UnitZ());
+  const Eigen::Isometry3d T_camera_model =
+      registration::look_at(top, Eigen::Vector3d(0.5, -0.2, 1), 600);
+  const auto cloud = registration::simulate_depth_view(skull.mesh(), T_camera_model, {}, 5);
+  registration::write_pcd(dir.path() / "view.pcd", cloud, registration::CloudUnit::kMetre);
+  const std::string hash = upload(file_bytes(dir.path() / "view.pcd"));
+  Eigen::Isometry3d T_base_model = Eigen::Isometry3d::Identity();
+  T_base_model.translation() = Eigen::Vector3d(550, 0, 150);
+  const Eigen::Isometry3d T_base_camera = T_base_model * T_camera_model.inverse();
+  Eigen::Isometry3d guess = T_camera_model;
+  guess.translation() += Eigen::Vector3d(5, -4, 6);
+  auto reg = post("/api/v1/registrations", {{"model_id", 1},
+                                            {"cloud_hash", hash},
+                                            {"unit", "m"},
+                                            {"T_base_camera", rows(T_base_camera)},
+                                            {"initial_T_camera_model", rows(guess)},
+                                            {"plan_id", plan.body_json()["id"]}});
+  ASSERT_EQ(reg.status, 201) << reg.body;
+  const json r = reg.body_json();
+  EXPECT_GT(r["fitness"].get<double>(), 0.9);
+  EXPECT_TRUE(r["acceptable"].get<bool>()) << r["warnings"];
+  EXPECT_NEAR(r["T_base_model"][0][3].get<double>(), 550, 2.0);
+  EXPECT_NEAR(r["T_base_model"][2][3].get<double>(), 150, 2.0);
+  EXPECT_EQ(request(server.port(), http::verb::get,
+                    "/api/v1/registrations/" + std::to_string(r["id"].get<int>()), token)
+                .body_json()["fitness"],
+            r["fitness"]);
+  auto session = post("/api/v1/sessions", {{"plan_id", plan.body_json()["id"]},
+                                           {"registration_id", r["id"]}});
+  ASSERT_EQ(session.status, 201) << session.body;
+  EXPECT_EQ(post("/api/v1/sessions/" + std::to_string(session.body_json()["id"].get<int>()) +
+                     "/abort",
+                 json::object())
+                .status,
+            200);
+
+  // A face from the Kinect data is no skull: stored, flagged, and a session refuses it.
+  const std::string face =
+      upload(file_bytes(std::string(CRANIO_SHARED_DATA) + "/pointclouds/face_template_0.pcd"));
+  auto bad = post("/api/v1/registrations", {{"model_id", 1},
+                                            {"cloud_hash", face},
+                                            {"unit", "m"},
+                                            {"initial_T_camera_model", rows(guess)}});
+  if (bad.status == 201) {
+    EXPECT_FALSE(bad.body_json()["acceptable"].get<bool>()) << bad.body;
+    auto refused = post("/api/v1/sessions", {{"plan_id", plan.body_json()["id"]},
+                                             {"registration_id", bad.body_json()["id"]}});
+    EXPECT_TRUE(is_error(refused, 422, "validation_failed")) << refused.body;
+  } else {
+    EXPECT_TRUE(is_error(bad, 422, "registration_failed")) << bad.body;
+  }
+
+  auto field = [](const HttpResult& h) { return h.body_json()["error"]["details"].value("field", ""); };
+  EXPECT_EQ(field(post("/api/v1/registrations", {{"model_id", 1}, {"cloud_hash", hash}})), "unit");
+  EXPECT_EQ(field(post("/api/v1/registrations", {{"model_id", 1}, {"cloud_hash", hash}, {"unit", "cm"}})),
+            "unit");
+  EXPECT_EQ(field(post("/api/v1/registrations",
+                       {{"model_id", 1}, {"cloud_hash", std::string(64, 'a')}, {"unit", "m"}})),
+            "cloud_hash");
+  EXPECT_EQ(field(post("/api/v1/registrations", {{"model_id", 1},
+                                                 {"cloud_hash", hash},
+                                                 {"unit", "m"},
+                                                 {"options", {{"inlier_mm", -1}}}})),
+            "options.inlier_mm");
+  EXPECT_EQ(field(post("/api/v1/registrations",
+                       {{"model_id", 1}, {"cloud_hash", hash}, {"unit", "m"}, {"T_base_camera", 3}})),
+            "T_base_camera");
+  const std::string junk = upload("not a point cloud at all");
+  auto junk_r = post("/api/v1/registrations", {{"model_id", 1}, {"cloud_hash", junk}, {"unit", "m"}});
+  EXPECT_TRUE(is_error(junk_r, 422, "bad_cloud")) << junk_r.body;
+
+  // Hand-eye through the API (the solver itself is tested in the unit tests).
+  auto he = post("/api/v1/hand-eye", {{"mode", "eye_in_hand"}, {"pairs", json::array()}});
+  EXPECT_EQ(field(he), "pairs");
+  auto he2 = post("/api/v1/hand-eye", {{"mode", "sideways"}, {"pairs", json::array()}});
+  EXPECT_EQ(field(he2), "mode");
+  EXPECT_EQ(request(server.port(), http::verb::get, "/api/v1/health").status, 200);
+}
+
+}  // namespace
+}  // namespace cranio::testing
