@@ -250,6 +250,224 @@ paths:
             text/csv: { schema: { type: string } }
         "400": { $ref: "#/components/responses/BadRequest" }
         "404": { $ref: "#/components/responses/NotFound" }
+  /api/v1/registrations:
+    get:
+      summary: The newest 100 registrations (role viewer)
+      responses:
+        "200": { description: OK, content: { application/json: { schema: { type: object, properties: { items: { type: array, items: { $ref: "#/components/schemas/Registration" } } } } } } }
+    post:
+      summary: Register a depth-camera cloud (a stored blob, PCD or PLY) to a model (role operator)
+      description: >
+        Coarse stage from initial_T_camera_model, else from ≥ 3 landmark pairs (Umeyama), else
+        FPFH features + RANSAC with pre-rejection; fine stage PCL point-to-plane ICP (or GICP) on
+        the model near the cloud. T_base_model = T_base_camera · T_camera_model. A result with
+        fitness < 0.9 or an estimated TRE > 2 mm is stored with acceptable=false and warnings,
+        and sessions refuse it. Smooth domes (a bare skull) can fool the features: give an
+        initial pose or landmarks.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [model_id, cloud_hash, unit]
+              properties:
+                model_id: { type: integer }
+                cloud_hash: { type: string, description: "SHA-256 of the cloud uploaded with POST /api/v1/blobs" }
+                unit: { type: string, enum: [m, mm], description: "what the cloud's coordinates are in" }
+                T_base_camera: { $ref: "#/components/schemas/Transform" }
+                initial_T_camera_model: { $ref: "#/components/schemas/Transform" }
+                landmarks: { type: array, minItems: 3, items: { type: object, required: [camera_mm, model_mm], properties: { camera_mm: { $ref: "#/components/schemas/Vec3" }, model_mm: { $ref: "#/components/schemas/Vec3" } } } }
+                plan_id: { type: integer, description: "the TRE is estimated at this plan's window centre" }
+                options:
+                  type: object
+                  properties:
+                    coarse_voxel_mm: { type: number, default: 3 }
+                    fine_voxel_mm: { type: number, default: 1 }
+                    inlier_mm: { type: number, default: 2 }
+                    normal_radius_mm: { type: number, default: 6 }
+                    feature_radius_mm: { type: number, default: 15 }
+                    icp_iterations: { type: integer, default: 60 }
+                    fine_method: { type: string, enum: [point_to_plane, gicp], default: point_to_plane }
+      responses:
+        "201": { description: Stored, content: { application/json: { schema: { $ref: "#/components/schemas/Registration" } } } }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "403": { $ref: "#/components/responses/Forbidden" }
+        "422": { description: "validation_failed (details.field), bad_cloud, registration_failed", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+  /api/v1/registrations/{id}:
+    get:
+      summary: One registration (role viewer)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: OK, content: { application/json: { schema: { $ref: "#/components/schemas/Registration" } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /api/v1/hand-eye:
+    post:
+      summary: Hand-eye calibration from robot/camera pose pairs (OpenCV calibrateHandEye; role operator)
+      description: >
+        Park by default, cross-checked by a second method (Tsai by default); agree is false when
+        they differ by more than 0.5° or 2 mm. eye_in_hand returns T_flange_camera, eye_to_hand
+        (a fixed camera) returns T_base_camera. Not stored; the result goes into registrations.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [pairs]
+              properties:
+                mode: { type: string, enum: [eye_in_hand, eye_to_hand], default: eye_to_hand }
+                method: { type: string, enum: [tsai, park, horaud, andreff, daniilidis], default: park }
+                check_method: { type: string, enum: [tsai, park, horaud, andreff, daniilidis], default: tsai }
+                pairs: { type: array, minItems: 3, items: { type: object, required: [T_base_flange, T_camera_target], properties: { T_base_flange: { $ref: "#/components/schemas/Transform" }, T_camera_target: { $ref: "#/components/schemas/Transform" } } } }
+      responses:
+        "200": { description: "T_flange_camera or T_base_camera, check {method, rotation_deg, translation_mm}, agree, residual", content: { application/json: { schema: { type: object } } } }
+        "422": { $ref: "#/components/responses/Invalid" }
+  /api/v1/sessions:
+    get:
+      summary: Sessions, newest first (role viewer)
+      parameters:
+        - { name: limit, in: query, required: false, schema: { type: integer, minimum: 1, maximum: 500, default: 50 } }
+        - { name: before, in: query, required: false, schema: { type: integer } }
+      responses:
+        "200": { description: OK, content: { application/json: { schema: { type: object, properties: { items: { type: array, items: { $ref: "#/components/schemas/Session" } } } } } } }
+    post:
+      summary: Create a session and arm the cell (role operator)
+      description: >
+        Validates everything, stores the session, instantiates the hardware, perception and
+        executor plugins, starts the hardware and loads the plan (state armed). One live session
+        per server (one robot): 409 session_live. A session that ended in a fault blocks new ones
+        until acknowledged: 409 unacknowledged_fault. Without registration_id or T_base_model, the
+        sim hardware uses its own true model pose (a perfect registration; a warning says so).
+        The sim's window follows the plan (centre, axis, radius).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [plan_id]
+              properties:
+                plan_id: { type: integer }
+                registration_id: { type: integer }
+                accept_poor_registration: { type: boolean, default: false }
+                T_base_model: { $ref: "#/components/schemas/Transform" }
+                hardware: { type: string, default: sim }
+                hardware_config: { type: object, description: "merged over what the plan implies (see docs/simulator.md for sim keys)" }
+                perception: { type: string, nullable: true, default: cma, description: "null or none: no perception (open_loop only)" }
+                perception_config: { type: object }
+                executor: { type: string, enum: [projection, stop, open_loop], default: projection }
+                v_set_mm_s: { type: number }
+                v_safe_mm_s: { type: number }
+                xi_safe: { type: number }
+                executor_params: { type: object, description: "accel_mm_s2, retract_mm, retract_mm_s, extra_depth_mm, extra_step_mm, approach_mm_s" }
+                limits:
+                  type: object
+                  properties:
+                    max_force_n: { type: number, default: 60 }
+                    max_target_speed_mm_s: { type: number, default: 20 }
+                    stale_cycles: { type: integer, default: 3 }
+                    depth_margin_mm: { type: number, default: 0.5, description: "depth floor = deepest planned point − extra_depth_mm − this, along n; it follows δ after breakthrough" }
+                    max_delta_mm: { type: number, default: 3 }
+                realtime: { type: boolean, default: true, description: "false: cycles back to back (simulation only)" }
+                speed: { type: number, default: 1, minimum: 0.1, maximum: 50, description: "cycles per 10 ms (simulation only)" }
+      responses:
+        "201": { description: "Armed; warnings lists what the server assumed", content: { application/json: { schema: { $ref: "#/components/schemas/Session" } } } }
+        "403": { $ref: "#/components/responses/Forbidden" }
+        "409": { description: "session_live, unacknowledged_fault", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+        "422": { description: "validation_failed (details.field), arming_failed (details.session_id)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+  /api/v1/sessions/{id}:
+    get:
+      summary: One session with its state, reason, truth (simulation) and loop statistics (role viewer)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: OK, content: { application/json: { schema: { $ref: "#/components/schemas/Session" } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /api/v1/sessions/{id}/start:
+    post:
+      summary: Start an armed session's control loop (role operator)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: The session, content: { application/json: { schema: { $ref: "#/components/schemas/Session" } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { description: "invalid_state: not possible in the session's state", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+  /api/v1/sessions/{id}/pause:
+    post:
+      summary: Pause: the tool holds, the executor does not advance (role operator)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: The session, content: { application/json: { schema: { $ref: "#/components/schemas/Session" } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { description: "invalid_state: not possible in the session's state", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+  /api/v1/sessions/{id}/resume:
+    post:
+      summary: Resume a paused session (role operator)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: The session, content: { application/json: { schema: { $ref: "#/components/schemas/Session" } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { description: "invalid_state: not possible in the session's state", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+  /api/v1/sessions/{id}/abort:
+    post:
+      summary: Abort: safe stop, then the session ends aborted (role operator)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: The session, content: { application/json: { schema: { $ref: "#/components/schemas/Session" } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { description: "invalid_state: not possible in the session's state", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+  /api/v1/sessions/{id}/acknowledge:
+    post:
+      summary: Acknowledge a fault (fault → aborted); frees the cell (role operator)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: The session, content: { application/json: { schema: { $ref: "#/components/schemas/Session" } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { description: "invalid_state: not possible in the session's state", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+  /api/v1/sessions/{id}/events:
+    get:
+      summary: The session's events in order (role viewer)
+      description: "started, phase, layer, breakthrough_detected (xi, p_breakthrough_mm, delta_mm), t_aux_started, t_mod_started, paused, resumed, trip (reason), estop, aborted, done, fault_acknowledged, recording_failed, samples_truncated"
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+        - { name: after, in: query, required: false, schema: { type: integer, description: "only events with a larger id" } }
+      responses:
+        "200": { description: OK, content: { application/json: { schema: { type: object, properties: { items: { type: array, items: { $ref: "#/components/schemas/SessionEvent" } } } } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /api/v1/sessions/{id}/recording:
+    get:
+      summary: The session's recording (docs/recording-format.md), once it has ended (role viewer)
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: "application/vnd.cranio.recording", content: { application/vnd.cranio.recording: { schema: { type: string, format: binary } } } }
+        "404": { description: "not_found, no_recording (not ended yet, or none)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+  /api/v1/sessions/{id}/live:
+    get:
+      summary: "WebSocket: live telemetry of a session (role viewer; ?access_token= for browsers)"
+      description: >
+        Messages are JSON (schema: api/live-telemetry.schema.json): a snapshot on subscribe,
+        then frames at the chosen rate, every event, state changes, "dropped" notices when this
+        client's queue had to drop frames, and an end message with the final session. Send
+        {"type":"rate","hz":N} to change the rate, {"type":"ping"} for a pong.
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+        - { name: rate_hz, in: query, required: false, schema: { type: number, exclusiveMinimum: 0, maximum: 100, default: 20 } }
+      responses:
+        "101": { description: Switching Protocols }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+  /api/v1/estop:
+    post:
+      summary: Emergency stop of every live session, effective within one control cycle (any role)
+      responses:
+        "200": { description: "stopped: [{session_id, cycle}] — the cycle in flight at the request", content: { application/json: { schema: { type: object } } } }
+        "401": { $ref: "#/components/responses/Unauthorized" }
 components:
   securitySchemes:
     bearer: { type: http, scheme: bearer }
@@ -262,6 +480,52 @@ components:
     UnsupportedMediaType: { description: "A JSON route got another content type (unsupported_media_type)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
     Invalid: { description: "Well-formed but invalid (validation_failed, empty_body); details.field names the field", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
   schemas:
+    Vec3: { type: array, items: { type: number }, minItems: 3, maxItems: 3 }
+    Transform: { type: array, description: "4x4 rigid transform, rows, mm", items: { type: array, items: { type: number }, minItems: 4, maxItems: 4 }, minItems: 4, maxItems: 4 }
+    Registration:
+      type: object
+      properties:
+        id: { type: integer }
+        model_id: { type: integer }
+        cloud_hash: { type: string }
+        T_camera_model: { $ref: "#/components/schemas/Transform" }
+        T_base_camera: { $ref: "#/components/schemas/Transform" }
+        T_base_model: { $ref: "#/components/schemas/Transform" }
+        fitness: { type: number, description: "share of the cloud within inlier_mm of the model" }
+        rmse_mm: { type: number }
+        tre_mm: { type: number, description: "estimated target registration error at tre_point_mm" }
+        tre_point_mm: { $ref: "#/components/schemas/Vec3" }
+        coarse_method: { type: string, enum: [initial, landmarks, fpfh_ransac] }
+        fine_method: { type: string }
+        converged: { type: boolean }
+        acceptable: { type: boolean }
+        warnings: { type: array, items: { type: string } }
+        time_ms: { type: object }
+    Session:
+      type: object
+      properties:
+        id: { type: integer }
+        plan_id: { type: integer }
+        registration_id: { type: integer, nullable: true }
+        state: { type: string, enum: [created, armed, running, paused, breakthrough, residual, retracting, done, aborted, fault] }
+        reason: { type: string }
+        config: { type: object }
+        truth: { type: object, nullable: true, description: "the hardware's truth report (simulation): flap_free, dural_injury, residual_mean_mm, overshoot_mm, breakthrough_time_s, …" }
+        stats: { type: object, nullable: true, description: "cycles, dropped_frames, lateness_p99_ms, lateness_max_ms, stopped_at_cycle" }
+        has_recording: { type: boolean }
+        created_at: { type: string }
+        started_at: { type: string }
+        ended_at: { type: string }
+        warnings: { type: array, items: { type: string } }
+    SessionEvent:
+      type: object
+      properties:
+        id: { type: integer }
+        time_s: { type: number }
+        cycle: { type: integer }
+        type: { type: string }
+        details: { type: object }
+        at: { type: string }
     Error:
       type: object
       required: [error]
