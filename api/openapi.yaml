@@ -396,7 +396,7 @@ paths:
         "409": { description: "invalid_state: not possible in the session's state", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
   /api/v1/sessions/{id}/pause:
     post:
-      summary: Pause: the tool holds, the executor does not advance (role operator)
+      summary: "Pause: the tool holds, the executor does not advance (role operator)"
       parameters:
         - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
       responses:
@@ -414,7 +414,7 @@ paths:
         "409": { description: "invalid_state: not possible in the session's state", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
   /api/v1/sessions/{id}/abort:
     post:
-      summary: Abort: safe stop, then the session ends aborted (role operator)
+      summary: "Abort: safe stop, then the session ends aborted (role operator)"
       parameters:
         - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
       responses:
