@@ -283,9 +283,9 @@ paths:
                   type: object
                   properties:
                     coarse_voxel_mm: { type: number, default: 3 }
-                    fine_voxel_mm: { type: number, default: 1 }
+                    fine_voxel_mm: { type: number, default: 2 }
                     inlier_mm: { type: number, default: 2 }
-                    normal_radius_mm: { type: number, default: 6 }
+                    normal_radius_mm: { type: number, default: 4 }
                     feature_radius_mm: { type: number, default: 15 }
                     icp_iterations: { type: integer, default: 60 }
                     fine_method: { type: string, enum: [point_to_plane, gicp], default: point_to_plane }

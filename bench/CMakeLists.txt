@@ -25,3 +25,7 @@ add_executable(control_loop_bench control_loop_bench.cc)
 target_link_libraries(control_loop_bench PRIVATE cranio_server benchmark::benchmark)
 target_compile_options(control_loop_bench PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(control_loop_bench PRIVATE CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
+
+add_executable(registration_bench registration_bench.cc)
+target_link_libraries(registration_bench PRIVATE cranio::registration benchmark::benchmark)
+target_compile_options(registration_bench PRIVATE ${CRANIO_WARNINGS})

@@ -1,7 +1,7 @@
 #include "registration/surface_registration.h"
 
-#include <pcl/features/fpfh_omp.h>
-#include <pcl/features/normal_3d_omp.h>
+#include <pcl/features/fpfh.h>
+#include <pcl/features/normal_3d.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
@@ -37,7 +37,9 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const Cloud& c) {
 // target (a model surface) faces away from its own centroid — so both point out of the skull.
 CloudN::Ptr with_normals(const Cloud& c, double radius_mm, bool face_origin) {
   auto xyz = to_pcl(c);
-  pcl::NormalEstimationOMP<pcl::PointXYZ, PointN> ne(2);
+  // Single-threaded: on two cores shared with the server, OpenMP's spin-waits cost more than
+  // the second thread gains (measured with perf: a third of the time in libgomp and the kernel).
+  pcl::NormalEstimation<pcl::PointXYZ, PointN> ne;
   ne.setInputCloud(xyz);
   ne.setRadiusSearch(radius_mm);
   auto out = std::make_shared<CloudN>();
@@ -160,6 +162,18 @@ Cloud voxel_downsample(const Cloud& cloud_mm, double voxel_mm) {
   return c;
 }
 
+FineResult plain_pcl_icp(const Cloud& source_mm, const Cloud& target_mm,
+                         const Eigen::Isometry3d& initial, int iterations, double max_distance_mm) {
+  pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+  icp.setInputSource(to_pcl(source_mm));
+  icp.setInputTarget(to_pcl(target_mm));
+  icp.setMaximumIterations(iterations);
+  icp.setMaxCorrespondenceDistance(max_distance_mm);
+  pcl::PointCloud<pcl::PointXYZ> aligned;
+  icp.align(aligned, initial.matrix().cast<float>());
+  return {to_iso(icp.getFinalTransformation()), icp.hasConverged()};
+}
+
 FineResult refine_icp(const Cloud& source_mm, const Cloud& target_mm,
                       const Eigen::Isometry3d& initial, const RegistrationOptions& o) {
   return fine(with_normals(source_mm, o.normal_radius_mm, true),
@@ -208,7 +222,7 @@ RegistrationResult register_surface(const Cloud& source_mm, const Cloud& target_
                                   std::to_string(src->size()) + " / " +
                                   std::to_string(tgt->size()) + "): lower coarse_voxel_mm");
     auto features = [&](const CloudN::Ptr& c) {
-      pcl::FPFHEstimationOMP<PointN, PointN, pcl::FPFHSignature33> fe(2);
+      pcl::FPFHEstimation<PointN, PointN, pcl::FPFHSignature33> fe;
       fe.setInputCloud(c);
       fe.setInputNormals(c);
       fe.setRadiusSearch(o.feature_radius_mm);

@@ -20,8 +20,8 @@ struct LandmarkPair {
 
 struct RegistrationOptions {
   double coarse_voxel_mm = 3.0;  // features and RANSAC on this grid
-  double fine_voxel_mm = 1.0;    // ICP on this grid
-  double normal_radius_mm = 6.0;
+  double fine_voxel_mm = 2.0;    // ICP on this grid (2 mm: faster and, measured, no less accurate)
+  double normal_radius_mm = 4.0;
   double feature_radius_mm = 15.0;
   int ransac_iterations = 20000;
   double inlier_mm = 2.0;  // counts a point as explained by the model
@@ -63,5 +63,9 @@ struct FineResult {
 FineResult refine_icp(const Cloud& source_mm, const Cloud& target_mm,
                       const Eigen::Isometry3d& initial, const RegistrationOptions& options);
 Cloud voxel_downsample(const Cloud& cloud_mm, double voxel_mm);
+// The baseline a user would otherwise write: PCL's point-to-point IterativeClosestPoint on the
+// raw clouds, correspondences up to max_distance_mm.
+FineResult plain_pcl_icp(const Cloud& source_mm, const Cloud& target_mm,
+                         const Eigen::Isometry3d& initial, int iterations, double max_distance_mm);
 
 }  // namespace cranio::registration

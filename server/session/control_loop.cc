@@ -3,6 +3,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
 
 namespace cranio::session {
@@ -78,6 +81,7 @@ LoopStats ControlLoop::stats() const {
   s.cycles = cycles_;
   s.dropped_frames = dropped_;
   s.lateness_max_ms = lateness_max_ms_;
+  s.realtime_priority = realtime_priority_;
   uint64_t total = 0;
   for (uint32_t c : lateness_hist_) total += c;
   uint64_t seen = 0;
@@ -102,6 +106,13 @@ void ControlLoop::trip(LoopState final_state, const char* what, const char* deta
 
 void ControlLoop::run() {
   using clock = std::chrono::steady_clock;
+  if (options_.realtime) {
+    // Real-time scheduling when the system allows it (root or CAP_SYS_NICE; an rtprio limit):
+    // the loop then preempts the HTTP threads instead of sharing the cores with them.
+    sched_param sp{};
+    sp.sched_priority = 80;
+    realtime_priority_ = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
+  }
   const auto period = std::chrono::microseconds(
       static_cast<int64_t>(10'000 / std::clamp(options_.speed, 0.1, 100.0)));
   const CranioHardwareApi* hw = hardware_.hardware();

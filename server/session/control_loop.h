@@ -68,6 +68,7 @@ struct TelemetryFrame {
 struct LoopStats {
   uint64_t cycles = 0, dropped_frames = 0;
   double lateness_p99_ms = 0, lateness_max_ms = 0;
+  bool realtime_priority = false;  // the thread ran SCHED_FIFO
 };
 
 class ControlLoop {
@@ -121,6 +122,7 @@ class ControlLoop {
   std::vector<float> audio_;
   std::array<uint32_t, 2001> lateness_hist_{};  // 0.01 ms bins, the last one open-ended
   double lateness_max_ms_ = 0;
+  bool realtime_priority_ = false;
   uint64_t cycles_ = 0, dropped_ = 0;
   double last_progress_ = 0;
   int last_phase_ = CRANIO_PHASE_IDLE;

@@ -353,6 +353,7 @@ void LiveSession::finish() {
                       {"dropped_frames", st.dropped_frames},
                       {"lateness_p99_ms", st.lateness_p99_ms},
                       {"lateness_max_ms", st.lateness_max_ms},
+                      {"realtime_priority", st.realtime_priority},
                       {"stopped_at_cycle", loop_->stopped_at_cycle()},
                       {"truncated_frames", truncated_frames_}};
   std::string file;

@@ -1,0 +1,77 @@
+// Registration of a ~50k-point depth-camera view of the phantom (a 1280×960 camera 600 mm
+// away, Kinect-like noise) to the model sampled at 1 mm, from a rough guess 10 mm / 8° off:
+// Cranio's fine stage (crop, 1 mm voxels, normals, point-to-plane ICP), the same with the TRE
+// estimate, and the baseline plain PCL point-to-point ICP on the raw clouds. Counters report
+// the error at the window (mm), so speed is not bought with accuracy.
+#include <benchmark/benchmark.h>
+
+#include "phantom/phantom_skull.h"
+#include "registration/simulated_view.h"
+#include "registration/surface_registration.h"
+
+namespace {
+
+using namespace cranio;
+
+struct Scene {
+  registration::Cloud cloud, model;
+  Eigen::Isometry3d truth, guess;  // T_model_camera
+  Eigen::Vector3d centre;
+  Scene() {
+    const phantom::PhantomSkull skull{phantom::PhantomParams{}};
+    centre = skull.outer_point_mm(Eigen::Vector3d::UnitZ());
+    const Eigen::Isometry3d T_camera_model =
+        registration::look_at(centre, Eigen::Vector3d(0.5, -0.2, 1), 600);
+    registration::DepthCamera cam;
+    cam.width = 1280, cam.height = 960, cam.fx = cam.fy = 1050, cam.cx = 639.5, cam.cy = 479.5;
+    cloud = registration::simulate_depth_view(skull.mesh(), T_camera_model, cam, 3);
+    model = registration::sample_surface(skull.mesh(), 1.0, 1);
+    truth = T_camera_model.inverse();
+    guess = Eigen::Translation3d(Eigen::Vector3d(6, -5, 6)) *
+            Eigen::AngleAxisd(8 * M_PI / 180, Eigen::Vector3d(1, -1, 0.5).normalized()) * truth;
+  }
+  double error_mm(const Eigen::Isometry3d& T) const {
+    return (T * (truth.inverse() * centre) - centre).norm();
+  }
+};
+
+const Scene& scene() {
+  static const Scene s;
+  return s;
+}
+
+void BM_CranioFineStage(benchmark::State& state) {
+  const auto& s = scene();
+  registration::RegistrationOptions o;
+  o.initial = s.guess;
+  o.tre_restarts = static_cast<int>(state.range(0));
+  o.fine_voxel_mm = double(state.range(1)) / 10;
+  o.tre_point_mm = s.centre;
+  double err = 0;
+  for (auto _ : state) {
+    const auto r = registration::register_surface(s.cloud, s.model, o);
+    err = s.error_mm(r.T_target_source);
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["cloud_points"] = double(s.cloud.size());
+  state.counters["error_mm"] = err;
+}
+// Args: TRE restarts, fine voxel in 0.1 mm.
+BENCHMARK(BM_CranioFineStage)->Args({0, 10})->Args({0, 20})->Args({4, 20})->Unit(benchmark::kMillisecond)->Iterations(3);
+
+void BM_PlainPclIcpBaseline(benchmark::State& state) {
+  const auto& s = scene();
+  double err = 0;
+  for (auto _ : state) {
+    const auto r = registration::plain_pcl_icp(s.cloud, s.model, s.guess, 50, 10.0);
+    err = s.error_mm(r.T_target_source);
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["cloud_points"] = double(s.cloud.size());
+  state.counters["error_mm"] = err;
+}
+BENCHMARK(BM_PlainPclIcpBaseline)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+}  // namespace
+
+BENCHMARK_MAIN();
