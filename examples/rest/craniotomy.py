@@ -25,6 +25,10 @@ import urllib.request
 
 URL = os.environ.get("CRANIO_URL", "http://127.0.0.1:8080")
 TOKEN = os.environ.get("CRANIO_TOKEN", "")
+_DEMO_TOKEN = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", ".cranio-demo",
+                           "admin-token")
+if not TOKEN and os.path.exists(_DEMO_TOKEN):
+    TOKEN = open(_DEMO_TOKEN).read().strip()
 
 
 def api(method, path, body=None, raw=None, content_type="application/json"):
