@@ -19,6 +19,7 @@ add_library(cranio_server STATIC
   session/live_session.cc
   session/session_manager.cc
   session/session_store.cc
+  session/sound_bands.cc
   routes/audit_routes.cc
   routes/blob_routes.cc
   routes/event_stream.cc

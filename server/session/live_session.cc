@@ -143,7 +143,7 @@ void LiveSession::subscribe(const std::shared_ptr<server::WebSocketSession>& ws,
   snapshot["events"] = events;
   std::lock_guard lock(mutex_);
   snapshot["session"]["state"] = state_;
-  snapshot["frame"] = last_frame_ ? frame_json(*last_frame_, 0) : json(nullptr);
+  snapshot["frame"] = last_frame_ ? frame_json(*last_frame_) : json(nullptr);
   ws->send(std::make_shared<const std::string>(snapshot.dump()));
   subscribers_.push_back({ws, std::max(1, every_cycles), 0});
 }
@@ -181,7 +181,7 @@ void LiveSession::emit(const TelemetryFrame* f, const std::string& type, const j
   broadcast(json{{"type", "event"}, {"event", event_json(e)}}.dump());
 }
 
-json LiveSession::frame_json(const TelemetryFrame& f, uint64_t) const {
+json LiveSession::frame_json(const TelemetryFrame& f) const {
   return {{"cycle", f.cycle},
           {"time_s", f.time_s},
           {"tcp", array7(f.tcp)},
@@ -192,6 +192,7 @@ json LiveSession::frame_json(const TelemetryFrame& f, uint64_t) const {
           {"force_n", f.force_n},
           {"sound_rms", f.sound_rms},
           {"sound_db", f.sound_rms > 0 ? 20 * std::log10(f.sound_rms) : -120.0},
+          {"sound_bands_db", std::vector<double>(last_bands_.begin(), last_bands_.end())},
           {"phase", phase_name(f.phase)},
           {"state", bone_state_name(f.state)},
           {"raw", std::vector<double>(f.raw.begin(), f.raw.end())},
@@ -264,10 +265,13 @@ void LiveSession::handle(const TelemetryFrame& f) {
   // The breakthrough state shows for at least the cycle it was latched in.
   set_state(latched_now && !f.paused ? "breakthrough" : running_state(f));
 
+  const auto bands = bands_.compute(f.audio.data(), f.audio_count, f.audio_rate_hz);
   std::vector<std::pair<std::shared_ptr<server::WebSocketSession>, uint64_t>> due;
+  json j;
   {
     std::lock_guard lock(mutex_);
     last_frame_ = f;
+    last_bands_ = bands;
     for (auto& s : subscribers_) {
       auto w = s.ws.lock();
       if (!w || !w->open() || f.cycle < s.next_cycle) continue;
@@ -280,9 +284,9 @@ void LiveSession::handle(const TelemetryFrame& f) {
                                         return !w || !w->open();
                                       }),
                        subscribers_.end());
+    if (due.empty()) return;
+    j = frame_json(f);
   }
-  if (due.empty()) return;
-  json j = frame_json(f, 0);
   j["type"] = "frame";
   auto text = std::make_shared<const std::string>(j.dump());
   for (auto& [w, unused] : due) w->send(text);

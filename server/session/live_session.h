@@ -21,6 +21,7 @@
 #include "recording/recording.h"
 #include "session/control_loop.h"
 #include "session/session_store.h"
+#include "session/sound_bands.h"
 
 namespace cranio::session {
 
@@ -82,7 +83,7 @@ class LiveSession {
   void set_state(const std::string& state, const std::string& reason = "");
   void broadcast(const std::string& text);
   void finish();
-  json frame_json(const TelemetryFrame& f, uint64_t dropped) const;
+  json frame_json(const TelemetryFrame& f) const;  // with last_bands_ (mutex_ held)
 
   SessionSetup setup_;
   SessionStore& store_;
@@ -95,6 +96,7 @@ class LiveSession {
   mutable std::mutex mutex_;  // state_, last_frame_, subscribers_
   std::string state_ = "created";
   std::optional<TelemetryFrame> last_frame_;
+  std::array<double, SoundBands::kBands> last_bands_{};
   std::vector<Subscriber> subscribers_;
 
   // Pump-thread only.
@@ -103,6 +105,7 @@ class LiveSession {
   bool last_breakthrough_ = false, last_paused_ = false;
   uint64_t frames_seen_ = 0, truncated_frames_ = 0;
   std::vector<uint8_t> no_labels_;
+  SoundBands bands_;
 };
 
 }  // namespace cranio::session

@@ -109,12 +109,15 @@ TEST_F(SessionTest, AWholeCraniotomyFromTheApiWatchedLiveThenReplayedOffline) {
   size_t frames = 0;
   bool end = false;
   json last_frame;
+  double loudest_band_db = -200;
   while (!end) {
     const json m = ws.read(120);
     const std::string type = m["type"];
     if (type == "frame") {
       ++frames;
       last_frame = m;
+      if (m["phase"] == "main")
+        loudest_band_db = std::max(loudest_band_db, m["sound_bands_db"][4].get<double>());
     } else if (type == "event") {
       events.insert(m["event"]["type"].get<std::string>());
     } else if (type == "state") {
@@ -129,8 +132,11 @@ TEST_F(SessionTest, AWholeCraniotomyFromTheApiWatchedLiveThenReplayedOffline) {
   for (const char* st : {"running", "breakthrough", "residual", "retracting", "done"})
     EXPECT_TRUE(states.count(st)) << "never " << st;
   EXPECT_GT(frames, 1000u);
-  for (const char* k : {"tcp", "xi", "feed_mm_s", "force_n", "sound_rms", "raw", "belief", "state"})
+  for (const char* k : {"tcp", "xi", "feed_mm_s", "force_n", "sound_rms", "sound_bands_db", "raw",
+                        "belief", "state", "delta_mm"})
     EXPECT_TRUE(last_frame.contains(k)) << k;
+  EXPECT_EQ(last_frame["sound_bands_db"].size(), 8u);
+  EXPECT_GT(loudest_band_db, -80.0);  // the spindle and the cut are heard
 
   const json done = get(id);
   ASSERT_EQ(done["state"], "done") << done["reason"];
