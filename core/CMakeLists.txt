@@ -30,6 +30,7 @@ add_library(cranio_core STATIC
   planning/tool_orientation.cc
   planning/wall_intersector.cc
   recording/recording.cc
+  recording/sensor_source.cc
   robot/inverse_kinematics.cc
   robot/kinematic_chain.cc
   simulation/bone_dexels.cc

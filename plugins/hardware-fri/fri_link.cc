@@ -56,11 +56,6 @@ bool FriLink::try_set_target(const Joints& q) {
   return true;
 }
 
-void FriLink::hold(const std::string& reason) {
-  std::lock_guard lock(mutex_);
-  client_.hold(reason);
-}
-
 void FriLink::run() {
   char buf[2048];
   while (!stop_) {
@@ -75,6 +70,7 @@ void FriLink::run() {
       std::optional<std::string> reply;
       {
         std::lock_guard lock(mutex_);
+        if (hold_requested_.exchange(false)) client_.hold("safe stop requested by the host");
         reply = client_.on_datagram(std::string_view(buf, size_t(n)), now_s());
       }
       // Reply to whoever sent it (the controller), as the protocol has it.

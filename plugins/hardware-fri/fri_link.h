@@ -25,7 +25,8 @@ class FriLink {
   uint16_t port() const { return port_; }
   bool try_status(ClientStatus* out) const;
   bool try_set_target(const Joints& q);
-  void hold(const std::string& reason);  // may block briefly: not for the control path's cycle
+  // Hold still from the next reply on. Never blocks: the receive thread applies it.
+  void request_hold() { hold_requested_.store(true); }
 
  private:
   void run();
@@ -33,7 +34,7 @@ class FriLink {
   uint16_t port_ = 0;
   mutable std::mutex mutex_;
   FriClient client_;
-  std::atomic<bool> stop_{false};
+  std::atomic<bool> stop_{false}, hold_requested_{false};
   std::thread thread_;
 };
 

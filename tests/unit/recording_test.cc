@@ -1,5 +1,6 @@
 // The recording format: bit-exact round trips and clear errors for damaged files.
 #include "recording/recording.h"
+#include "recording/sensor_source.h"
 
 #include <gtest/gtest.h>
 
@@ -99,6 +100,38 @@ TEST(Recording, DamagedFilesAreClearErrors) {
   newer[8] = 9;  // version
   expect_error(newer, "version 9");
   EXPECT_THROW(Writer(dir.path() / "x.crec", {{"force_rate_hz", 1000}}), RecordingError);
+}
+
+}  // namespace
+}  // namespace cranio::recording
+
+namespace cranio::recording {
+namespace {
+
+// A recording played back as a live sensor: every sample once, in order, cycle by cycle
+// (10 F/T samples and 441 audio samples per 10 ms at 1 kHz / 44.1 kHz), then from the start.
+TEST(SensorReplay, PlaysARecordingBackCycleByCycleAndLoops) {
+  testing::TempDir dir;
+  Recording r;
+  r.metadata = {{"force_rate_hz", 1000}, {"audio_rate_hz", 44100}};
+  for (int i = 0; i < 50; ++i) r.wrench.push_back({double(i), 0, 0, 0, 0, 0}), r.labels.push_back(0);
+  for (int i = 0; i < 2205; ++i) r.audio.push_back(float(i));
+  write(dir.path() / "r.crec", r);
+  ReplaySensorSource src(dir.path() / "r.crec", true);
+  EXPECT_EQ(src.wrench_rate_hz(), 1000);
+  double w[6 * 32];
+  float a[1024];
+  size_t nw = 0, na = 0;
+  for (int cycle = 0; cycle < 5; ++cycle) {
+    src.next_cycle(w, 32, &nw, a, 1024, &na);
+    ASSERT_EQ(nw, 10u);
+    ASSERT_EQ(na, 441u);
+    EXPECT_EQ(w[0], 10.0 * cycle);
+    EXPECT_EQ(a[0], 441.0f * float(cycle));
+  }
+  src.next_cycle(w, 32, &nw, a, 1024, &na);  // looped
+  EXPECT_EQ(w[0], 0.0);
+  EXPECT_THROW(ReplaySensorSource(dir.path() / "missing.crec", false), RecordingError);
 }
 
 }  // namespace

@@ -1,0 +1,142 @@
+// The "fri" hardware plugin through the C ABI, driven by the real control loop and an
+// executor plugin along a short path, against the UDP robot emulator: a whole run to done, and
+// the emulator's faults (silence, safety stop) ending the run in a fault with the reason.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "fri_emulator.h"
+#include "robot/abi_pose.h"
+#include "robot/cell_layout.h"
+#include "robot/kinematic_chain.h"
+#include "session/control_loop.h"
+
+namespace cranio::fri {
+namespace {
+
+uint16_t free_udp_port() {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+class FriPlugin : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    host_ = std::make_unique<plugins::PluginHost>(std::filesystem::temp_directory_path());
+    ASSERT_TRUE(host_->load_file(std::string(CRANIO_PLUGIN_DIR) + "/hardware_fri.so"));
+    ASSERT_TRUE(host_->load_file(std::string(CRANIO_PLUGIN_DIR) + "/executor_open_loop.so"));
+    std::ifstream in(CRANIO_DEFAULT_URDF);
+    std::ostringstream text;
+    text << in.rdbuf();
+    chain_ = std::make_unique<robot::KinematicChain>(
+        robot::KinematicChain::from_urdf(text.str(), "link_0", "link_ee"));
+    chain_->set_tool(robot::spindle_tool(150));
+  }
+  // The emulator's start pose, as the TCP sees it.
+  Eigen::Isometry3d start_pose() const {
+    robot::JointVector q(7);
+    q << 0, 0.5, 0, -1.2, 0, 1.0, 0;
+    return chain_->forward(q);
+  }
+  // Runs the open-loop executor 10 mm down from where the robot is, and back, to the end.
+  session::LoopState run(testing::EmulatorFaults faults, std::string* reason,
+                         double* deepest_mm = nullptr) {
+    const uint16_t port = free_udp_port();
+    testing::Emulator emu(port, 10, faults);
+    emu.start_commanding();
+    plugins::PluginInstance hw(host_->loaded()[0],
+                               nlohmann::json{{"address", "127.0.0.1"},
+                                              {"port", port},
+                                              {"wait_for_commanding_s", 5}}
+                                   .dump());
+    CranioError err{};
+    EXPECT_EQ(hw.hardware()->start(hw.get(), &err), CRANIO_OK) << err.message;
+    plugins::PluginInstance ex(host_->loaded()[1], "");
+    const Eigen::Isometry3d T0 = start_pose();
+    std::vector<CranioWaypoint> main(11), aux(2);
+    for (int i = 0; i <= 10; ++i) {
+      Eigen::Isometry3d T = T0;
+      T.translation().z() -= i;
+      main[size_t(i)].pose = robot::to_abi(T);
+      main[size_t(i)].progress = i / 10.0;
+    }
+    for (int i = 0; i < 2; ++i) {
+      Eigen::Isometry3d T = T0;
+      T.translation() += Eigen::Vector3d(i, 0, -10);
+      aux[size_t(i)].pose = robot::to_abi(T);
+    }
+    const CranioTrajectory tm{main.data(), main.size()}, ta{aux.data(), aux.size()};
+    const double I[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    const std::string params = R"({"n_model": [0, 0, 1], "v_set_mm_s": 5, "v_safe_mm_s": 5})";
+    EXPECT_EQ(ex.executor()->load(ex.get(), &tm, &ta, I, params.data(), params.size(), &err),
+              CRANIO_OK)
+        << err.message;
+    session::LoopOptions o;  // real time: the robot's clock is the emulator's
+    o.max_cycles = 1500;
+    session::ControlLoop loop(hw, nullptr, ex, {}, o);
+    loop.start();
+    double low = 1e9;
+    while (loop.state() == session::LoopState::kRunning) {
+      robot::JointVector q(7);
+      const auto j = emu.joints();
+      for (int i = 0; i < 7; ++i) q[i] = j[size_t(i)];
+      low = std::min(low, chain_->forward(q).translation().z());
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    loop.join();
+    if (deepest_mm) *deepest_mm = T0.translation().z() - low;
+    *reason = loop.reason();
+    return loop.state();
+  }
+  std::unique_ptr<plugins::PluginHost> host_;
+  std::unique_ptr<robot::KinematicChain> chain_;
+};
+
+TEST_F(FriPlugin, APathRunsToTheEndOnTheEmulatedRobot) {
+  std::string reason;
+  double deepest = 0;
+  EXPECT_EQ(run({}, &reason, &deepest), session::LoopState::kDone) << reason;
+  EXPECT_GT(deepest, 9.0);  // it went down the 10 mm line
+  EXPECT_LT(deepest, 11.5);
+}
+
+TEST_F(FriPlugin, TheRobotFallingSilentOrSafetyStoppingEndsInAFaultWithTheReason) {
+  std::string reason;
+  testing::EmulatorFaults silent;
+  silent.silent_after_cycle = 150;
+  EXPECT_EQ(run(silent, &reason), session::LoopState::kFault);
+  EXPECT_NE(reason.find("no monitoring message"), std::string::npos) << reason;
+  testing::EmulatorFaults safety;
+  safety.safety_stop_at_cycle = 150;
+  EXPECT_EQ(run(safety, &reason), session::LoopState::kFault);
+  EXPECT_NE(reason.find("safety stop"), std::string::npos) << reason;
+}
+
+TEST_F(FriPlugin, StartTimesOutWithAdviceWhenNoRobotAnswers) {
+  plugins::PluginInstance hw(host_->loaded()[0],
+                             nlohmann::json{{"address", "127.0.0.1"},
+                                            {"port", free_udp_port()},
+                                            {"wait_for_commanding_s", 0.3}}
+                                 .dump());
+  CranioError err{};
+  EXPECT_EQ(hw.hardware()->start(hw.get(), &err), CRANIO_ERROR_TIMEOUT);
+  EXPECT_NE(std::string(err.message).find("FRI application"), std::string::npos) << err.message;
+  EXPECT_EQ(hw.hardware()->safe_stop(hw.get(), &err), CRANIO_OK);
+}
+
+}  // namespace
+}  // namespace cranio::fri
