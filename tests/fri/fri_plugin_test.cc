@@ -114,16 +114,36 @@ TEST_F(FriPlugin, APathRunsToTheEndOnTheEmulatedRobot) {
   EXPECT_LT(deepest, 11.5);
 }
 
-TEST_F(FriPlugin, TheRobotFallingSilentOrSafetyStoppingEndsInAFaultWithTheReason) {
-  std::string reason;
-  testing::EmulatorFaults silent;
+TEST_F(FriPlugin, EveryInjectedFaultEndsTheRunInAFaultWithItsReason) {
+  struct Case {
+    const char* name;
+    testing::EmulatorFaults faults;
+    const char* reason;
+  };
+  testing::EmulatorFaults silent, safety, fair, loss, reorder;
   silent.silent_after_cycle = 150;
-  EXPECT_EQ(run(silent, &reason), session::LoopState::kFault);
-  EXPECT_NE(reason.find("no monitoring message"), std::string::npos) << reason;
-  testing::EmulatorFaults safety;
   safety.safety_stop_at_cycle = 150;
-  EXPECT_EQ(run(safety, &reason), session::LoopState::kFault);
-  EXPECT_NE(reason.find("safety stop"), std::string::npos) << reason;
+  fair.quality_drop_at_cycle = 150;
+  loss.drop_probability = 0.05;
+  reorder.reorder = true;
+  for (const Case& c : {Case{"silence", silent, "no monitoring message"},
+                        Case{"safety stop", safety, "safety stop"},
+                        Case{"quality drop", fair, "quality below GOOD"},
+                        Case{"packet loss", loss, "sequence gap"},
+                        Case{"reordering", reorder, "sequence gap"}}) {
+    std::string reason;
+    EXPECT_EQ(run(c.faults, &reason), session::LoopState::kFault) << c.name;
+    EXPECT_NE(reason.find(c.reason), std::string::npos) << c.name << ": " << reason;
+    EXPECT_NE(reason.find("hardware reports a fault"), std::string::npos) << reason;
+  }
+}
+
+TEST_F(FriPlugin, DelayAndJitterWithinThePeriodAreTolerated) {
+  testing::EmulatorFaults f;
+  f.delay_ms = 1;
+  f.jitter_ms = 3;
+  std::string reason;
+  EXPECT_EQ(run(f, &reason), session::LoopState::kDone) << reason;
 }
 
 TEST_F(FriPlugin, StartTimesOutWithAdviceWhenNoRobotAnswers) {
