@@ -52,8 +52,9 @@ Joints FriClient::guarded_step() {
     last_velocity_.fill(0);
     return prev;  // hold
   }
-  // Follow the target within the joints' velocity and acceleration limits; a target the
-  // robot cannot follow closely is a fault, not something to chase.
+  // Follow the target within the joints' velocity and acceleration limits and the tool-tip
+  // speed limit; a target the robot cannot follow closely under them is a fault, not
+  // something to chase.
   Joints next{}, velocity{};
   for (size_t j = 0; j < 7; ++j) {
     const double lo = limits_.lower_rad[j] + limits_.margin_rad,
@@ -68,19 +69,27 @@ Joints FriClient::guarded_step() {
     v = std::clamp(v, -limits_.max_velocity_rad_s[j], limits_.max_velocity_rad_s[j]);
     velocity[j] = v;
     next[j] = prev[j] + v * dt;
-    if (std::abs((*target_)[j] - next[j]) > limits_.max_lag_rad) {
-      fault("command guard: joint " + std::to_string(j + 1) + " target " +
-            std::to_string((*target_)[j] - next[j]) +
-            " rad away from what the joint can reach now");
-      return prev;
-    }
   }
   const double tcp_speed = (fk_(next) - fk_(prev)).norm() / dt;
-  if (tcp_speed > limits_.max_tcp_speed_mm_s) {
-    fault("command guard: tool-tip speed " + std::to_string(tcp_speed) + " mm/s over " +
-          std::to_string(limits_.max_tcp_speed_mm_s));
-    return prev;
+  const bool speed_limited = tcp_speed > limits_.max_tcp_speed_mm_s;
+  if (speed_limited) {
+    const double scale = 0.999 * limits_.max_tcp_speed_mm_s / tcp_speed;
+    for (size_t j = 0; j < 7; ++j) {
+      velocity[j] *= scale;
+      next[j] = prev[j] + velocity[j] * dt;
+    }
   }
+  for (size_t j = 0; j < 7; ++j)
+    if (std::abs((*target_)[j] - next[j]) > limits_.max_lag_rad) {
+      fault(std::string("command guard: ") +
+            (speed_limited ? "tool-tip speed limit (" +
+                                 std::to_string(int(limits_.max_tcp_speed_mm_s)) +
+                                 " mm/s): the target runs away, joint "
+                           : "joint ") +
+            std::to_string(j + 1) + " " + std::to_string((*target_)[j] - next[j]) +
+            " rad behind");
+      return prev;
+    }
   last_velocity_ = velocity;
   return next;
 }

@@ -2,8 +2,8 @@
 // reply to send. Session states as the controller reports them; commands only in
 // COMMANDING_ACTIVE, starting from the interpolator's position; every reply echoes the received
 // sequence counter. A command guard follows the target within the joints' velocity and
-// acceleration limits and faults on a target outside the joint limits, too far to follow, or
-// a tool-tip speed over its limit. Faults latch: a receive timeout (watchdog), a sequence gap,
+// acceleration limits and the tool-tip speed limit, and faults on a target outside the joint
+// limits or one that runs away from what those limits allow. Faults latch: a receive timeout (watchdog), a sequence gap,
 // connection quality below GOOD while commanding, a safety stop, a guard violation. Once
 // faulted the client holds the last commanded position (it keeps answering, so the controller
 // brakes under its own supervision instead of timing out mid-motion) and reports the reason.

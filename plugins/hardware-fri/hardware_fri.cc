@@ -141,11 +141,21 @@ class FriHardware {
     fb->wrench_count = nw;
     fb->audio_count = na;
     if (cmd && cmd->active && fb->healthy && !stopped_) {
-      // The servo IK of the simulator: one 10 ms step from the last command towards the target.
-      q_cmd_ = robot::ik_step(*chain_, q_cmd_, robot::from_abi(cmd->T_base_tcp), 0.01);
-      fri::Joints target{};
-      for (int j = 0; j < 7; ++j) target[size_t(j)] = q_cmd_[j];
-      link_->try_set_target(target);
+      // Servo from what the client really commanded last (its guard may have held it back).
+      if (status_.commanding)
+        for (int j = 0; j < 7; ++j) q_cmd_[j] = status_.commanded_rad[size_t(j)];
+      // The servo IK of the simulator: one 10 ms step from the last command towards the target,
+      // the target first pulled within 80 % of the tool-tip speed limit of the commanded pose
+      // (ik_step limits joint speeds only; catching up after a lag would be fast).
+      Eigen::Isometry3d target = robot::from_abi(cmd->T_base_tcp);
+      const Eigen::Vector3d from = chain_->forward(q_cmd_).translation();
+      const Eigen::Vector3d step = target.translation() - from;
+      const double max_step_mm = 0.8 * limits_.max_tcp_speed_mm_s * 0.01;
+      if (step.norm() > max_step_mm) target.translation() = from + step * (max_step_mm / step.norm());
+      q_cmd_ = robot::ik_step(*chain_, q_cmd_, target, 0.01);
+      fri::Joints q_target{};
+      for (int j = 0; j < 7; ++j) q_target[size_t(j)] = q_cmd_[j];
+      link_->try_set_target(q_target);
     }
     return CRANIO_OK;
   }

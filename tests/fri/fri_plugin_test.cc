@@ -13,6 +13,9 @@
 #include <sstream>
 
 #include "fri_emulator.h"
+#include "phantom/phantom_skull.h"
+#include "planning/plan_abi.h"
+#include "planning/planner.h"
 #include "robot/abi_pose.h"
 #include "robot/cell_layout.h"
 #include "robot/kinematic_chain.h"
@@ -144,6 +147,49 @@ TEST_F(FriPlugin, DelayAndJitterWithinThePeriodAreTolerated) {
   f.jitter_ms = 3;
   std::string reason;
   EXPECT_EQ(run(f, &reason), session::LoopState::kDone) << reason;
+}
+
+// A planned window (T_main spiral, T_aux loop) on the phantom, placed so that T_main starts
+// 5 mm below the tool, run open loop through the fri plugin to the end.
+TEST_F(FriPlugin, APlannedCraniotomyPathRunsOnTheEmulatedRobot) {
+  const phantom::PhantomSkull skull{phantom::PhantomParams{}};
+  planning::PlanRequest req;
+  req.center_mm = skull.outer_point_mm(Eigen::Vector3d::UnitZ());
+  req.radius_mm = 3;
+  req.depth_per_turn_mm = 1.5;
+  const auto plan = planning::plan(skull.mesh(), req);
+  Eigen::Isometry3d T_model_wp0 = Eigen::Isometry3d::Identity();
+  T_model_wp0.linear() = plan.main_path.front().orientation.toRotationMatrix();
+  T_model_wp0.translation() = plan.main_path.front().position_mm;
+  Eigen::Isometry3d T_tool_start = Eigen::Isometry3d::Identity();
+  T_tool_start.translation() = Eigen::Vector3d(0, 5, 0);  // 5 mm along the tool axis (TCP y)
+  const Eigen::Isometry3d T_base_model = start_pose() * T_tool_start * T_model_wp0.inverse();
+
+  const uint16_t port = free_udp_port();
+  testing::Emulator emu(port, 10, {});
+  emu.start_commanding();
+  plugins::PluginInstance hw(host_->loaded()[0],
+                             nlohmann::json{{"address", "127.0.0.1"}, {"port", port}}.dump());
+  CranioError err{};
+  ASSERT_EQ(hw.hardware()->start(hw.get(), &err), CRANIO_OK) << err.message;
+  plugins::PluginInstance ex(host_->loaded()[1], "");
+  const auto main = planning::to_abi(plan.main_path), aux = planning::to_abi(plan.aux_path);
+  const CranioTrajectory tm{main.data(), main.size()}, ta{aux.data(), aux.size()};
+  double T[16];
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) T[4 * r + c] = T_base_model.matrix()(r, c);
+  const std::string params = nlohmann::json{{"v_set_mm_s", 8},
+                                            {"v_safe_mm_s", 8},
+                                            {"n_model", {plan.n.x(), plan.n.y(), plan.n.z()}}}
+                                 .dump();
+  ASSERT_EQ(ex.executor()->load(ex.get(), &tm, &ta, T, params.data(), params.size(), &err),
+            CRANIO_OK)
+      << err.message;
+  session::ControlLoop loop(hw, nullptr, ex, {}, {});
+  loop.start();
+  loop.join();
+  EXPECT_EQ(loop.state(), session::LoopState::kDone) << loop.reason();
+  EXPECT_GT(loop.stats().cycles, 500u);
 }
 
 TEST_F(FriPlugin, StartTimesOutWithAdviceWhenNoRobotAnswers) {

@@ -140,8 +140,7 @@ TEST(FriClientLogic, EachGuardAndProtocolFaultHoldsWithAReason) {
     active(c);
     c.set_target({0.5, 0.5, 0, -1.2, 0, 1.0, 0});
     const auto r = decode_command(*c.on_datagram(encode(monitoring(3, COMMANDING_ACTIVE, GOOD, q0)), 0.02), &why);
-    EXPECT_NE(c.status().fault.find("away from what the joint can reach"), std::string::npos)
-        << c.status().fault;
+    EXPECT_NE(c.status().fault.find("rad behind"), std::string::npos) << c.status().fault;
     EXPECT_EQ(r->commanddata().jointposition().value(0), 0.0);  // held
   }
   {  // beyond a joint limit
@@ -274,13 +273,14 @@ TEST(FriSession, TheToolTipSpeedGuardTrips) {
   rig.emu.start_commanding();
   ASSERT_TRUE(rig.wait_state(COMMANDING_ACTIVE, 2.0));
   Joints q = rig.emu.joints();
-  // 0.03 rad in 0.3 s: 0.1 rad/s, i.e. 40 mm/s with the toy kinematics.
-  for (int k = 0; k < 30; ++k) {
+  // 0.1 rad/s, i.e. 40 mm/s with the toy kinematics: held to 20 mm/s, it falls behind.
+  for (int k = 0; k < 200; ++k) {
     q[0] += 0.001;
     while (!rig.link.try_set_target(q)) std::this_thread::yield();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  EXPECT_NE(rig.status().fault.find("tool-tip speed"), std::string::npos) << rig.status().fault;
+  EXPECT_NE(rig.status().fault.find("tool-tip speed limit"), std::string::npos)
+      << rig.status().fault;
 }
 
 }  // namespace
