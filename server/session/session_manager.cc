@@ -248,6 +248,7 @@ json SessionManager::create(const json& body, std::optional<int64_t> token_id) {
   stored["hardware_config"] = hw_config;
   stored["executor_params"] = ex;
   stored["depth_floor_mm"] = setup.limits.depth_floor_mm;
+  stored["T_base_model"] = rigid_to_json(setup.T_base_model);  // the UI draws the tool with it
 
   std::lock_guard lock(mutex_);
   reap();

@@ -1,0 +1,125 @@
+// End-to-end test of the browser UI in Debian's Chromium (headless, driven by playwright-core)
+// against a real craniod with the simulated robot: sign in, see the phantom, pick on the skull,
+// plan and see the trajectory drawn, a refusal shown next to its field, a whole simulated
+// craniotomy to its truth, and E-STOP stopping a second run. Screenshots go to the artefacts
+// folder; any console error fails the test.
+//   node tests/ui/ui_test.mjs CRANIOD PLUGIN_DIR WEB_DIST ARTEFACTS_DIR UI_PACKAGE_JSON
+import { spawn } from 'node:child_process';
+import { createRequire } from 'node:module';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import assert from 'node:assert/strict';
+
+const [craniod, plugins, web, artefacts, uiPackage] = process.argv.slice(2);
+const { chromium } = createRequire(path.resolve(uiPackage))('playwright-core');
+fs.mkdirSync(artefacts, { recursive: true });
+const work = fs.mkdtempSync(path.join(os.tmpdir(), 'cranio-ui-'));
+
+async function waitFor(pred, ms, what) {
+  const until = Date.now() + ms;
+  while (Date.now() < until) {
+    if (await pred()) return;
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  throw new Error(`timed out waiting for ${what}`);
+}
+
+const server = spawn(craniod, ['--port', '0', '--data-dir', path.join(work, 'data'), '--plugin-dir', plugins,
+  '--web-root', web, '--seed-phantom', '--ready-file', path.join(work, 'ready'),
+  '--initial-token-file', path.join(work, 'token')], { stdio: ['ignore', 'ignore', 'pipe'] });
+let serverLog = '';
+server.stderr.on('data', (d) => { serverLog += d; });
+let browser;
+let failed = false;
+try {
+  await waitFor(() => fs.existsSync(path.join(work, 'ready')) && fs.readFileSync(path.join(work, 'ready'), 'utf8').trim(), 10000, 'craniod');
+  const url = `http://127.0.0.1:${fs.readFileSync(path.join(work, 'ready'), 'utf8').trim()}/`;
+  const token = fs.readFileSync(path.join(work, 'token'), 'utf8').trim();
+  browser = await chromium.launch({
+    executablePath: '/usr/bin/chromium',
+    args: ['--headless=new', '--no-sandbox', '--disable-gpu', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
+      '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+  });
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const errors = [];
+  // The one refusal the test provokes (radius −1) is logged by the browser as a failed
+  // resource; every other console error counts.
+  let expectedRefusals = 1;
+  page.on('console', (m) => {
+    if (m.type() !== 'error') return;
+    if (m.text().includes('422') && m.location().url.endsWith('/api/v1/plans') && expectedRefusals-- > 0) return;
+    errors.push(`${m.text()} (${m.location().url})`);
+  });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  const shot = (name) => page.screenshot({ path: path.join(artefacts, `${name}.png`) });
+
+  await page.goto(url);
+  await page.fill('#token', token);
+  await page.press('#token', 'Enter');  // keyboard: sign in
+  await page.waitForFunction(() => document.getElementById('whoami').textContent.includes('(admin)'));
+  await page.waitForSelector('#scene[data-mesh-triangles]', { state: 'attached' });
+  assert.ok(Number(await page.getAttribute('#scene', 'data-mesh-triangles')) > 10000);
+  await shot('1-model');
+
+  // Picking: a click on the skull fills the centre and the axis.
+  const box = await page.locator('#scene canvas').boundingBox();
+  await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+  await page.waitForFunction(() => document.getElementById('center').value.split(',').length === 3);
+  assert.equal((await page.inputValue('#axis')).split(',').length, 3);
+
+  // A refusal lands next to its field.
+  await page.fill('#radius', '-1');
+  await page.click('#plan-btn');
+  await page.waitForSelector('#radius.bad');
+  assert.notEqual(await page.textContent('#plan-error'), '');
+
+  // The window at the vertex, the axis from the surface.
+  await page.fill('#center', '0, 0, 71.3');
+  await page.fill('#axis', '');
+  await page.fill('#radius', '4');
+  await page.fill('#pitch', '0.5');
+  await page.click('#plan-btn');
+  await page.waitForSelector('#scene[data-main-points]', { state: 'attached' }).catch(async (e) => {
+    throw new Error(`no trajectory drawn: ${await page.textContent('#plan-error')} (${e.message})`);
+  });
+  assert.ok(Number(await page.getAttribute('#scene', 'data-main-points')) > 100);
+  assert.ok(Number(await page.getAttribute('#scene', 'data-aux-points')) > 10);
+  await shot('2-plan');
+
+  // A whole simulated craniotomy, watched live.
+  await page.fill('#speed', '50');
+  await page.click('#create-btn');
+  await page.waitForFunction(() => document.body.dataset.sessionState === 'armed');
+  await page.click('#start-btn');
+  await page.waitForSelector('.ev-breakthrough_detected', { timeout: 60000 });
+  await shot('3-breakthrough');
+  await page.waitForFunction(() => document.body.dataset.truth, null, { timeout: 60000 });
+  assert.equal(await page.evaluate(() => document.body.dataset.sessionState), 'done');
+  assert.equal(await page.evaluate(() => document.body.dataset.truth), 'ok', 'flap free without injury');
+  assert.ok((await page.locator('#timeline .st').count()) >= 3, 'an ABF state timeline');
+  await shot('4-done');
+
+  // A second run, stopped by E-STOP.
+  await page.fill('#speed', '1');
+  await page.click('#create-btn');
+  await page.waitForFunction(() => document.body.dataset.sessionState === 'armed');
+  await page.click('#start-btn');
+  await page.waitForFunction(() => document.body.dataset.sessionState === 'running', null, { timeout: 10000 });
+  await page.click('#estop');
+  await page.waitForFunction(() => document.body.dataset.sessionState === 'aborted', null, { timeout: 10000 });
+  await page.waitForSelector('.ev-estop');
+  await shot('5-estop');
+
+  assert.deepEqual(errors, [], 'no console errors');
+  console.log('ui e2e: all passed; screenshots in', artefacts);
+} catch (e) {
+  failed = true;
+  console.error('ui e2e failed:', e);
+  console.error(serverLog.split('\n').slice(-20).join('\n'));
+} finally {
+  if (browser) await browser.close();
+  server.kill('SIGTERM');
+  fs.rmSync(work, { recursive: true, force: true });
+}
+process.exit(failed ? 1 : 0);
