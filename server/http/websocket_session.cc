@@ -32,22 +32,24 @@ void WebSocketSession::accept(Request req) {
   });
 }
 
-void WebSocketSession::send(std::shared_ptr<const std::string> text) {
+void WebSocketSession::send(std::shared_ptr<const std::string> text, bool droppable) {
   if (!open_.load()) return;
-  net::post(ws_.get_executor(), [self = shared_from_this(), text = std::move(text)]() mutable {
-    if (!self->open_.load()) return;
-    if (self->queue_.size() >= self->max_queue_) {
-      // Keep the newest: live views care about now, not about a backlog.
-      // (The frame being written, if any, is queue_.front() and must stay.)
-      auto victim = self->writing_ ? std::next(self->queue_.begin()) : self->queue_.begin();
-      if (victim != self->queue_.end()) {
-        self->queue_.erase(victim);
-        self->dropped_.fetch_add(1);
-      }
-    }
-    self->queue_.push_back(std::move(text));
-    if (self->accepted_ && !self->writing_) self->do_write();
-  });
+  net::post(ws_.get_executor(),
+            [self = shared_from_this(), text = std::move(text), droppable]() mutable {
+              if (!self->open_.load()) return;
+              if (self->queue_.size() >= self->max_queue_) {
+                // Keep the newest: live views care about now, not about a backlog. The
+                // message being written, if any, is queue_.front() and must stay.
+                auto it = self->writing_ ? std::next(self->queue_.begin()) : self->queue_.begin();
+                while (it != self->queue_.end() && !it->droppable) ++it;
+                if (it != self->queue_.end()) {
+                  self->queue_.erase(it);
+                  self->dropped_.fetch_add(1);
+                }
+              }
+              self->queue_.push_back({std::move(text), droppable});
+              if (self->accepted_ && !self->writing_) self->do_write();
+            });
 }
 
 void WebSocketSession::close(websocket::close_code code) {
@@ -90,7 +92,7 @@ void WebSocketSession::do_write() {
   }
   writing_ = true;
   ws_.text(true);
-  ws_.async_write(net::buffer(*queue_.front()),
+  ws_.async_write(net::buffer(*queue_.front().text),
                   [self = shared_from_this()](beast::error_code ec, size_t) {
                     self->writing_ = false;
                     if (ec) {

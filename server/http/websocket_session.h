@@ -1,6 +1,6 @@
 // One WebSocket client. Outbound messages go through a bounded queue: when a client is too
-// slow, the oldest queued messages are dropped and counted, so a slow client loses frames and
-// never holds up the publisher (and never the control thread behind it).
+// slow, the oldest droppable queued messages are dropped and counted, so a slow client loses
+// frames (never events) and never holds up the publisher (nor the control thread behind it).
 #pragma once
 
 #include <atomic>
@@ -27,8 +27,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
 
   // Completes the upgrade, then starts the read loop and sends what was queued.
   void accept(Request req);
-  // Thread-safe; never blocks.
-  void send(std::shared_ptr<const std::string> text);
+  // Thread-safe; never blocks. A full queue drops its oldest droppable message (live frames);
+  // messages that must arrive (events, state, the end) are never dropped.
+  void send(std::shared_ptr<const std::string> text, bool droppable = true);
   // Thread-safe: sends a close frame after what is queued.
   void close(websocket::close_code code = websocket::close_code::going_away);
 
@@ -46,7 +47,11 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
 
   websocket::stream<beast::tcp_stream> ws_;
   beast::flat_buffer buffer_;
-  std::deque<std::shared_ptr<const std::string>> queue_;  // touched on the strand only
+  struct Queued {
+    std::shared_ptr<const std::string> text;
+    bool droppable;
+  };
+  std::deque<Queued> queue_;  // touched on the strand only
   size_t max_queue_;
   bool writing_ = false;
   bool accepted_ = false;

@@ -20,7 +20,6 @@ json session_or_404(Services& s, int64_t id) {
   return *found;
 }
 
-int rate_to_cycles(double hz) { return std::max(1, static_cast<int>(std::lround(100.0 / hz))); }
 
 }  // namespace
 
@@ -175,7 +174,7 @@ void register_session_routes(Router& router, Services& s) {
           } else if (msg.is_object() && msg.value("type", "") == "rate" && msg.contains("hz") &&
                      msg["hz"].is_number() && msg["hz"].get<double>() > 0 &&
                      msg["hz"].get<double>() <= 100) {
-            if (auto l = weak_live.lock()) l->set_rate(self.get(), rate_to_cycles(msg["hz"]));
+            if (auto l = weak_live.lock()) l->set_rate(self.get(), msg["hz"].get<double>());
             reply = {{"type", "rate"}, {"hz", msg["hz"]}};
           } else {
             reply = error_body("bad_message",
@@ -184,7 +183,7 @@ void register_session_routes(Router& router, Services& s) {
           }
           self->send(std::make_shared<const std::string>(reply.dump()));
         });
-        live->subscribe(ws, rate_to_cycles(hz));
+        live->subscribe(ws, hz);
       });
 }
 

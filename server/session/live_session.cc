@@ -136,7 +136,7 @@ void LiveSession::set_state(const std::string& state, const std::string& reason)
 }
 
 void LiveSession::subscribe(const std::shared_ptr<server::WebSocketSession>& ws,
-                            int every_cycles) {
+                            double rate_hz) {
   json snapshot = {{"type", "snapshot"}, {"session", store_.get(setup_.id).value_or(json())}};
   json events = json::array();
   for (const auto& e : store_.events(setup_.id)) events.push_back(event_json(e));
@@ -144,14 +144,14 @@ void LiveSession::subscribe(const std::shared_ptr<server::WebSocketSession>& ws,
   std::lock_guard lock(mutex_);
   snapshot["session"]["state"] = state_;
   snapshot["frame"] = last_frame_ ? frame_json(*last_frame_) : json(nullptr);
-  ws->send(std::make_shared<const std::string>(snapshot.dump()));
-  subscribers_.push_back({ws, std::max(1, every_cycles), 0});
+  ws->send(std::make_shared<const std::string>(snapshot.dump()), false);
+  subscribers_.push_back({ws, 1.0 / std::clamp(rate_hz, 0.1, 100.0), {}, 0, 0});
 }
 
-void LiveSession::set_rate(const server::WebSocketSession* ws, int every_cycles) {
+void LiveSession::set_rate(const server::WebSocketSession* ws, double rate_hz) {
   std::lock_guard lock(mutex_);
   for (auto& s : subscribers_)
-    if (s.ws.lock().get() == ws) s.every_cycles = std::max(1, every_cycles);
+    if (s.ws.lock().get() == ws) s.period_s = 1.0 / std::clamp(rate_hz, 0.1, 100.0);
 }
 
 size_t LiveSession::subscriber_count() const {
@@ -166,7 +166,7 @@ void LiveSession::broadcast(const std::string& text) {
   auto shared = std::make_shared<const std::string>(text);
   std::lock_guard lock(mutex_);
   for (auto& s : subscribers_)
-    if (auto w = s.ws.lock()) w->send(shared);
+    if (auto w = s.ws.lock()) w->send(shared, false);
 }
 
 void LiveSession::emit(const TelemetryFrame* f, const std::string& type, const json& details) {
@@ -272,10 +272,14 @@ void LiveSession::handle(const TelemetryFrame& f) {
     std::lock_guard lock(mutex_);
     last_frame_ = f;
     last_bands_ = bands;
+    const auto now = std::chrono::steady_clock::now();
     for (auto& s : subscribers_) {
       auto w = s.ws.lock();
-      if (!w || !w->open() || f.cycle < s.next_cycle) continue;
-      s.next_cycle = f.cycle + static_cast<uint64_t>(s.every_cycles);
+      if (!w || !w->open() || now < s.next_send) continue;
+      // Paced on the wall clock; a late pump does not make up for lost time with a burst.
+      s.next_send = std::max(s.next_send + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                               std::chrono::duration<double>(s.period_s)),
+                             now - std::chrono::milliseconds(20));
       due.emplace_back(std::move(w), 0);
     }
     subscribers_.erase(std::remove_if(subscribers_.begin(), subscribers_.end(),

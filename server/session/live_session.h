@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -64,24 +65,24 @@ class LiveSession {
   std::string state() const;
   bool started() const { return loop_ != nullptr; }
   bool ended() const { return ended_.load(); }
-  // A subscriber gets a snapshot now, then frames every `every_cycles` cycles, every event,
-  // and an end message. Thread-safe.
-  void subscribe(const std::shared_ptr<server::WebSocketSession>& ws, int every_cycles);
-  void set_rate(const server::WebSocketSession* ws, int every_cycles);
+  // A subscriber gets a snapshot now, then at most rate_hz frames per second of wall time
+  // (a hurried simulation is thinned, not queued), every event, and an end message.
+  void subscribe(const std::shared_ptr<server::WebSocketSession>& ws, double rate_hz);
+  void set_rate(const server::WebSocketSession* ws, double rate_hz);
   size_t subscriber_count() const;
 
  private:
   struct Subscriber {
     std::weak_ptr<server::WebSocketSession> ws;
-    int every_cycles = 1;
-    uint64_t next_cycle = 0;
+    double period_s = 0.05;
+    std::chrono::steady_clock::time_point next_send{};
     uint64_t told_dropped = 0, next_notice = 0;  // "you lost frames" at most twice a second
   };
   void pump();
   void handle(const TelemetryFrame& f);
   void emit(const TelemetryFrame* f, const std::string& type, const json& details);
   void set_state(const std::string& state, const std::string& reason = "");
-  void broadcast(const std::string& text);
+  void broadcast(const std::string& text);  // never dropped by a slow client
   void finish();
   json frame_json(const TelemetryFrame& f) const;  // with last_bands_ (mutex_ held)
 

@@ -36,6 +36,15 @@ uint16_t free_udp_port() {
   return ntohs(a.sin_port);
 }
 
+// The loop and the emulator each keep their own 10 ms clock; on a CI machine running other
+// suites beside this one, 30 ms without a fresh message happens. The plugin's own watchdog
+// (3 periods) is what these tests exercise; the loop's freshness monitor is tested elsewhere.
+session::LoopLimits tolerant() {
+  session::LoopLimits l;
+  l.stale_cycles = 10;
+  return l;
+}
+
 class FriPlugin : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -90,7 +99,7 @@ class FriPlugin : public ::testing::Test {
         << err.message;
     session::LoopOptions o;  // real time: the robot's clock is the emulator's
     o.max_cycles = 1500;
-    session::ControlLoop loop(hw, nullptr, ex, {}, o);
+    session::ControlLoop loop(hw, nullptr, ex, tolerant(), o);
     loop.start();
     double low = 1e9;
     while (loop.state() == session::LoopState::kRunning) {
@@ -185,7 +194,7 @@ TEST_F(FriPlugin, APlannedCraniotomyPathRunsOnTheEmulatedRobot) {
   ASSERT_EQ(ex.executor()->load(ex.get(), &tm, &ta, T, params.data(), params.size(), &err),
             CRANIO_OK)
       << err.message;
-  session::ControlLoop loop(hw, nullptr, ex, {}, {});
+  session::ControlLoop loop(hw, nullptr, ex, tolerant(), {});
   loop.start();
   loop.join();
   EXPECT_EQ(loop.state(), session::LoopState::kDone) << loop.reason();

@@ -35,8 +35,8 @@ TEST_F(ApiTest, PluginsListsLoadedAndRefusedWithReasons) {
   auto j = r.body_json();
   std::set<std::string> loaded;
   for (const auto& p : j["loaded"]) loaded.insert(p["name"]);
-  EXPECT_EQ(loaded, (std::set<std::string>{"fixture-good", "spiral", "sim", "cma", "force-threshold",
-                                           "projection", "stop", "open_loop"}));
+  EXPECT_EQ(loaded, (std::set<std::string>{"fixture-good", "spiral", "sim", "fri", "cma",
+                                           "force-threshold", "projection", "stop", "open_loop"}));
   std::map<std::string, std::string> codes;
   for (const auto& p : j["refused"])
     codes[std::filesystem::path(p["path"].get<std::string>()).filename().string()] = p["code"];

@@ -131,7 +131,7 @@ TEST_F(SessionTest, AWholeCraniotomyFromTheApiWatchedLiveThenReplayedOffline) {
     EXPECT_TRUE(events.count(e)) << "no event " << e;
   for (const char* st : {"running", "breakthrough", "residual", "retracting", "done"})
     EXPECT_TRUE(states.count(st)) << "never " << st;
-  EXPECT_GT(frames, 1000u);
+  EXPECT_GT(frames, 200u);  // at most 100 per second of wall time, however fast the sim runs
   for (const char* k : {"tcp", "xi", "feed_mm_s", "force_n", "sound_rms", "sound_bands_db", "raw",
                         "belief", "state", "delta_mm"})
     EXPECT_TRUE(last_frame.contains(k)) << k;

@@ -3,15 +3,15 @@
 // plan and see the trajectory drawn, a refusal shown next to its field, a whole simulated
 // craniotomy to its truth, and E-STOP stopping a second run. Screenshots go to the artefacts
 // folder; any console error fails the test.
-//   node tests/ui/ui_test.mjs CRANIOD PLUGIN_DIR WEB_DIST ARTEFACTS_DIR UI_PACKAGE_JSON
-import { spawn } from 'node:child_process';
+//   node tests/ui/ui_test.mjs CRANIOD PLUGIN_DIR WEB_DIST ARTEFACTS_DIR UI_PACKAGE_JSON CRANIO_CAMERA
+import { spawn, execFileSync } from 'node:child_process';
 import { createRequire } from 'node:module';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 import assert from 'node:assert/strict';
 
-const [craniod, plugins, web, artefacts, uiPackage] = process.argv.slice(2);
+const [craniod, plugins, web, artefacts, uiPackage, camera] = process.argv.slice(2);
 const { chromium } = createRequire(path.resolve(uiPackage))('playwright-core');
 fs.mkdirSync(artefacts, { recursive: true });
 const work = fs.mkdtempSync(path.join(os.tmpdir(), 'cranio-ui-'));
@@ -30,7 +30,7 @@ const server = spawn(craniod, ['--port', '0', '--data-dir', path.join(work, 'dat
   '--initial-token-file', path.join(work, 'token')], { stdio: ['ignore', 'ignore', 'pipe'] });
 let serverLog = '';
 server.stderr.on('data', (d) => { serverLog += d; });
-let browser;
+let browser, page;
 let failed = false;
 try {
   await waitFor(() => fs.existsSync(path.join(work, 'ready')) && fs.readFileSync(path.join(work, 'ready'), 'utf8').trim(), 10000, 'craniod');
@@ -41,7 +41,7 @@ try {
     args: ['--headless=new', '--no-sandbox', '--disable-gpu', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
       '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
   });
-  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
   const errors = [];
   // The one refusal the test provokes (radius −1) is logged by the browser as a failed
   // resource; every other console error counts.
@@ -61,6 +61,14 @@ try {
   await page.waitForSelector('#scene[data-mesh-triangles]', { state: 'attached' });
   assert.ok(Number(await page.getAttribute('#scene', 'data-mesh-triangles')) > 10000);
   await shot('1-model');
+
+  // Upload the phantom through the file input (the same bytes: the same model comes back).
+  const stl = path.join(work, 'phantom.stl');
+  fs.writeFileSync(stl, Buffer.from(await (await fetch(`${url}api/v1/models/1/mesh`,
+    { headers: { Authorization: `Bearer ${token}` } })).arrayBuffer()));
+  await page.setInputFiles('#file', stl);
+  await page.waitForFunction(() => document.querySelectorAll('#model option').length >= 1 &&
+    document.getElementById('model-stats').textContent.includes('mesh'));
 
   // Picking: a click on the skull fills the centre and the axis.
   const box = await page.locator('#scene canvas').boundingBox();
@@ -85,7 +93,20 @@ try {
   });
   assert.ok(Number(await page.getAttribute('#scene', 'data-main-points')) > 100);
   assert.ok(Number(await page.getAttribute('#scene', 'data-aux-points')) > 10);
+  assert.ok(Number(await page.getAttribute('#chart-thickness', 'data-samples')) > 10);
   await shot('2-plan');
+
+  // Registration: the simulated camera's cloud and its JSON, seen over the model.
+  const view = path.join(work, 'view.pcd'), viewJson = path.join(work, 'view.json');
+  fs.writeFileSync(viewJson, execFileSync(camera, ['--out', view]));
+  await page.setInputFiles('#cloud', view);
+  await page.setInputFiles('#camera', viewJson);
+  await page.click('#reg-btn');
+  await page.waitForFunction(() => document.getElementById('reg-result').textContent.includes('fitness'), null, { timeout: 30000 });
+  assert.ok(!(await page.textContent('#reg-result')).includes('NOT acceptable'), await page.textContent('#reg-result'));
+  assert.ok(Number(await page.getAttribute('#scene', 'data-cloud-after')) > 1000);
+  await page.check('#show-before');
+  await shot('2b-registration');
 
   // A whole simulated craniotomy, watched live.
   await page.fill('#speed', '50');
@@ -116,6 +137,13 @@ try {
 } catch (e) {
   failed = true;
   console.error('ui e2e failed:', e);
+  if (page) {
+    console.error('page state:', await page.evaluate(() => ({
+      state: document.body.dataset.sessionState, events: document.getElementById('events').innerText.slice(0, 1500),
+      session: document.getElementById('session-error').textContent, reg: document.getElementById('reg-result').textContent,
+    })).catch(() => 'unavailable'));
+    await page.screenshot({ path: path.join(artefacts, 'failure.png') }).catch(() => {});
+  }
   console.error(serverLog.split('\n').slice(-20).join('\n'));
 } finally {
   if (browser) await browser.close();

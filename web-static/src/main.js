@@ -5,6 +5,7 @@ import './style.css';
 import { api, ApiError, getToken, setToken } from './api.js';
 import { Viewer } from './viewer.js';
 import { LiveView } from './live.js';
+import uPlot from 'uplot';
 
 const $ = (id) => document.getElementById(id);
 const ROLES = ['viewer', 'planner', 'operator', 'admin'];
@@ -122,12 +123,14 @@ async function plan(ev) {
   try {
     const p = await api('POST', '/api/v1/plans', body);
     planId = p.id;
-    viewer.setPlan(await api('GET', `/api/v1/plans/${p.id}`));
+    const full = await api('GET', `/api/v1/plans/${p.id}`);
+    viewer.setPlan(full);
     const s = p.summary;
     dl($('plan-stats'), {
       plan: p.id, turns: s.n_turns, 'ΔH (mm)': fmt(s.delta_h_mm), 'thickness (mm)': `${fmt(s.thickness_min_mm)}–${fmt(s.thickness_max_mm)}`,
       'T_main (mm)': fmt(s.main_length_mm, 0), 'expected (s)': fmt(s.expected_time_s, 0),
     });
+    drawThickness(full.result.thickness.values_mm);
     $('plan-links').innerHTML = `<a href="${p.main_csv_href}" download>T_main CSV</a> · <a href="${p.aux_csv_href}" download>T_aux CSV</a>`;
   } catch (e) {
     $('plan-error').textContent = e.message;
@@ -136,6 +139,18 @@ async function plan(ev) {
       if (el) { el.classList.add('bad'); el.focus(); }
     }
   }
+}
+
+let thicknessChart = null;
+function drawThickness(values) {
+  const phi = values.map((_, i) => (360 * i) / values.length);
+  if (thicknessChart) thicknessChart.destroy();
+  thicknessChart = new uPlot({
+    title: 'bone thickness along the contour (mm)', width: $('chart-thickness').clientWidth || 290, height: 130,
+    scales: { x: { time: false } }, series: [{ label: 'φ (°)' }, { label: 'thickness', stroke: '#e8dcc0' }],
+    axes: [{ stroke: '#aaa' }, { stroke: '#aaa' }],
+  }, [phi, values], $('chart-thickness'));
+  $('chart-thickness').dataset.samples = String(values.length);
 }
 
 async function register() {
@@ -150,6 +165,12 @@ async function register() {
       initial_T_camera_model: camera.initial_T_camera_model, ...(planId ? { plan_id: planId } : {}),
     });
     regId = r.id;
+    // The cloud over the model: where the initial guess put it, and where registration did.
+    const bytes = await cloud.arrayBuffer();
+    const scale = (camera.unit || 'm') === 'm' ? 1000 : 1;
+    viewer.setCloud('before', bytes, scale, invert(camera.initial_T_camera_model));
+    viewer.setCloud('after', bytes, scale, invert(r.T_camera_model));
+    viewer.showCloud('before', $('show-before').checked);
     $('reg-result').textContent = `registration ${r.id}: fitness ${fmt(r.fitness, 3)}, RMSE ${fmt(r.rmse_mm)} mm, TRE ≈ ${fmt(r.tre_mm)} mm${r.acceptable ? '' : ' — NOT acceptable: ' + r.warnings.join('; ')}`;
   } catch (e) { $('reg-result').textContent = e.message; }
 }
@@ -255,6 +276,7 @@ for (const w of ['start', 'pause', 'resume', 'abort']) $(`${w}-btn`).addEventLis
 $('ack-btn').addEventListener('click', () => sessionCommand('acknowledge'));
 $('estop').addEventListener('click', estop);
 $('history-btn').addEventListener('click', loadHistory);
+$('show-before').addEventListener('change', () => viewer.showCloud('before', $('show-before').checked));
 $('clip').addEventListener('input', () => viewer.setClip(Number($('clip').value) / 100));
 window.addEventListener('keydown', (ev) => { if (ev.key === 'Escape' && role) estop(); });
 

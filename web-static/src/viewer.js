@@ -4,6 +4,7 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { STLLoader } from 'three/examples/jsm/loaders/STLLoader.js';
+import { PCDLoader } from 'three/examples/jsm/loaders/PCDLoader.js';
 
 export class Viewer {
   constructor(el) {
@@ -130,6 +131,26 @@ export class Viewer {
     this.el.dataset.auxPoints = String(aux.length);
     const c = result.frame.origin_mm;
     this.controls.target.set(c[0], c[1], c[2]);
+  }
+
+  // A camera cloud (PCD bytes, `scale` to mm) drawn in the model frame through a 4x4
+  // T_model_camera (rows): `which` is "before" (the initial guess) or "after" (registered).
+  setCloud(which, pcdBuffer, scale, T_model_camera) {
+    this.clouds = this.clouds || {};
+    if (this.clouds[which]) this.scene.remove(this.clouds[which]);
+    const points = new PCDLoader().parse(pcdBuffer);
+    const m = new THREE.Matrix4().set(...T_model_camera.flat());
+    points.geometry.applyMatrix4(new THREE.Matrix4().makeScale(scale, scale, scale));
+    points.geometry.applyMatrix4(m);
+    points.material = new THREE.PointsMaterial({ size: 1.2, color: which === 'after' ? 0x40ff80 : 0xff4040 });
+    this.clouds[which] = points;
+    this.scene.add(points);
+    this.el.dataset[`cloud${which === 'after' ? 'After' : 'Before'}`] =
+      String(points.geometry.attributes.position.count);
+    return points;
+  }
+  showCloud(which, visible) {
+    if (this.clouds && this.clouds[which]) this.clouds[which].visible = visible;
   }
 
   // The live tool in the model frame.
