@@ -454,11 +454,14 @@ paths:
       description: >
         Messages are JSON (schema: api/live-telemetry.schema.json): a snapshot on subscribe,
         then frames at the chosen rate, every event, state changes, "dropped" notices when this
-        client's queue had to drop frames, and an end message with the final session. Send
+        client's queue had to drop frames (events, state and end are never dropped), and an end
+        message with the final session. Send
         {"type":"rate","hz":N} to change the rate, {"type":"ping"} for a pong.
       parameters:
         - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
-        - { name: rate_hz, in: query, required: false, schema: { type: number, exclusiveMinimum: 0, maximum: 100, default: 20 } }
+        - { name: rate_hz, in: query, required: false, schema: { type: number, exclusiveMinimum: 0, maximum: 100, default: 20 }, description: "frames per second of wall time (a hurried simulation is thinned)" }
+        - { name: replay, in: query, required: false, schema: { type: string, enum: ["1"] }, description: "play an ended session's recording back in the same messages (frames carry the recorded state; beliefs are one-hot)" }
+        - { name: speed, in: query, required: false, schema: { type: number, minimum: 0.1, maximum: 1000, default: 10 }, description: "replay speed, × real time" }
       responses:
         "101": { description: Switching Protocols }
         "401": { $ref: "#/components/responses/Unauthorized" }

@@ -17,6 +17,7 @@ add_library(cranio_server STATIC
   plugin_host/plugin_host.cc
   session/control_loop.cc
   session/live_session.cc
+  session/replay.cc
   session/session_manager.cc
   session/session_store.cc
   session/sound_bands.cc

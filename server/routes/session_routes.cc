@@ -5,6 +5,7 @@
 
 #include "http/websocket_session.h"
 #include "services.h"
+#include "session/replay.h"
 #include "session/session_manager.h"
 #include "util/hash.h"
 
@@ -144,6 +145,27 @@ void register_session_routes(Router& router, Services& s) {
         if (!(hz > 0 && hz <= 100)) {
           send(error_body("bad_query", "rate_hz must be in (0, 100]", {{"field", "rate_hz"}}));
           ws->close(websocket::close_code::policy_error);
+          return;
+        }
+        if (ctx.query_param("replay").value_or("") == "1") {
+          auto record = s.sessions.store().get(id);
+          const auto file = s.sessions.store().recording_file(id);
+          double speed = 10;
+          if (auto sp = ctx.query_param("speed")) speed = std::atof(sp->c_str());
+          if (!record || !file || live || !(speed >= 0.1 && speed <= 1000)) {
+            send(error_body("no_recording",
+                            !record ? "no session " + std::to_string(id)
+                            : live  ? "the session is still live: watch it, replay it later"
+                            : !file ? "the session has no finished recording"
+                                    : "speed must be in [0.1, 1000]",
+                            {{"id", id}}));
+            ws->close(websocket::close_code::policy_error);
+            return;
+          }
+          if (!session::start_replay(ws, *record, *file, hz, speed)) {
+            send(error_body("busy", "too many replays running; try again shortly", {}));
+            ws->close(websocket::close_code::try_again_later);
+          }
           return;
         }
         if (!live) {

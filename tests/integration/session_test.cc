@@ -167,6 +167,25 @@ TEST_F(SessionTest, AWholeCraniotomyFromTheApiWatchedLiveThenReplayedOffline) {
   WsClient late(port(), "/api/v1/sessions/" + std::to_string(id) + "/live", viewer_);
   EXPECT_EQ(late.read()["type"], "snapshot");
   EXPECT_EQ(late.read()["type"], "end");
+
+  // The recording replayed in the same messages, 100× faster than it happened.
+  WsClient replayed(port(),
+                  "/api/v1/sessions/" + std::to_string(id) + "/live?replay=1&speed=100&rate_hz=50",
+                  viewer_);
+  const json rs = replayed.read();
+  EXPECT_EQ(rs["type"], "snapshot");
+  EXPECT_TRUE(rs.value("replay", false));
+  size_t replayed_frames = 0;
+  bool replayed_breakthrough = false;
+  for (;;) {
+    const json m = replayed.read(30);
+    if (m["type"] == "frame") ++replayed_frames;
+    if (m["type"] == "event" && m["event"]["type"] == "breakthrough_detected")
+      replayed_breakthrough = true;
+    if (m["type"] == "end") break;
+  }
+  EXPECT_GT(replayed_frames, 50u);
+  EXPECT_TRUE(replayed_breakthrough);
 }
 
 TEST_F(SessionTest, EmergencyStopFromAViewerTakesEffectWithinOneCycle) {

@@ -132,6 +132,17 @@ try {
   await page.waitForSelector('.ev-estop');
   await shot('5-estop');
 
+  // History: replay the finished craniotomy in the same live view.
+  await page.click('#history-btn');
+  await page.waitForSelector('#history .history-open');
+  await page.fill('#speed', '50');
+  const doneRow = page.locator('#history tr', { hasText: 'done' }).locator('.history-open');
+  await doneRow.first().click();
+  await page.waitForFunction(() => document.body.dataset.replay === 'ended', null, { timeout: 60000 });
+  assert.ok((await page.locator('#timeline .st').count()) >= 3, 'the replay drew the state timeline');
+  await page.waitForSelector('.ev-breakthrough_detected');
+  await shot('6-replay');
+
   assert.deepEqual(errors, [], 'no console errors');
   console.log('ui e2e: all passed; screenshots in', artefacts);
 } catch (e) {

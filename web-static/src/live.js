@@ -34,12 +34,15 @@ export class LiveView {
     this.lastState = null;
   }
 
-  connect(sessionId) {
+  // replay: play an ended session's recording back (speed × real time) in the same view.
+  connect(sessionId, replay = false, speed = 20) {
     this.close();
     this.sessionId = sessionId;
     this.closedByUs = false;
+    this.ended = false;
     const proto = location.protocol === 'https:' ? 'wss' : 'ws';
-    const ws = new WebSocket(`${proto}://${location.host}/api/v1/sessions/${sessionId}/live?rate_hz=20&access_token=${encodeURIComponent(getToken())}`);
+    const extra = replay ? `&replay=1&speed=${speed}` : '';
+    const ws = new WebSocket(`${proto}://${location.host}/api/v1/sessions/${sessionId}/live?rate_hz=20${extra}&access_token=${encodeURIComponent(getToken())}`);
     this.ws = ws;
     ws.onmessage = (ev) => this.onMessage(JSON.parse(ev.data));
     ws.onclose = () => {
@@ -60,6 +63,7 @@ export class LiveView {
     switch (m.type) {
       case 'snapshot':
         this.ended = false;
+        if (m.replay) document.body.dataset.replay = 'playing';
         this.h.state(m.session.state, m.session);
         for (const e of m.events) this.h.event(e);
         if (m.frame) this.onFrame(m.frame);
@@ -68,7 +72,12 @@ export class LiveView {
       case 'event': this.h.event(m.event); break;
       case 'state': this.h.state(m.state); break;
       case 'dropped': this.h.banner(`Your connection is slow: ${m.frames} live frames dropped (the robot is not affected).`); break;
-      case 'end': this.ended = true; this.h.state(m.session.state, m.session); this.h.end(m.session); break;
+      case 'end':
+        this.ended = true;
+        if (m.replay) document.body.dataset.replay = 'ended';
+        this.h.state(m.session.state, m.session);
+        this.h.end(m.session);
+        break;
       default: break;
     }
   }

@@ -256,8 +256,13 @@ async function loadHistory() {
       }
       const td = document.createElement('td');
       const b = document.createElement('button');
-      b.textContent = 'view'; b.type = 'button';
-      b.onclick = () => { session = s.id; live.reset(); $('events').replaceChildren(); live.connect(s.id); };
+      b.textContent = s.has_recording ? 'replay' : 'view'; b.type = 'button';
+      b.className = 'history-open';
+      b.dataset.session = String(s.id);
+      b.onclick = () => {
+        session = s.id; live.reset(); $('events').replaceChildren(); $('truth').replaceChildren();
+        live.connect(s.id, s.has_recording, Number($('speed').value) || 20);
+      };
       td.append(b); tr.append(td);
       return tr;
     }));
