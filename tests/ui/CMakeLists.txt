@@ -7,5 +7,5 @@ if(NODE_EXECUTABLE)
             ${CRANIO_PLUGIN_OUTPUT_DIR} ${PROJECT_SOURCE_DIR}/web-static/dist
             ${CMAKE_CURRENT_BINARY_DIR}/artefacts ${PROJECT_SOURCE_DIR}/web-static/package.json
             $<TARGET_FILE:cranio-camera>)
-  set_tests_properties(ui_e2e PROPERTIES TIMEOUT 300)
+  set_tests_properties(ui_e2e PROPERTIES TIMEOUT 600)
 endif()

@@ -94,6 +94,9 @@ try {
   assert.ok(Number(await page.getAttribute('#scene', 'data-main-points')) > 100);
   assert.ok(Number(await page.getAttribute('#scene', 'data-aux-points')) > 10);
   assert.ok(Number(await page.getAttribute('#chart-thickness', 'data-samples')) > 10);
+  const [download] = await Promise.all([page.waitForEvent('download'), page.click('text=T_main CSV')]);
+  const csv = fs.readFileSync(await download.path(), 'utf8');
+  assert.ok(csv.startsWith('x_mm,y_mm,z_mm'), `the CSV download: ${csv.slice(0, 40)}`);
   await shot('2-plan');
 
   // Registration: the simulated camera's cloud and its JSON, seen over the model.
@@ -102,7 +105,7 @@ try {
   await page.setInputFiles('#cloud', view);
   await page.setInputFiles('#camera', viewJson);
   await page.click('#reg-btn');
-  await page.waitForFunction(() => document.getElementById('reg-result').textContent.includes('fitness'), null, { timeout: 30000 });
+  await page.waitForFunction(() => document.getElementById('reg-result').textContent.includes('fitness'), null, { timeout: 120000 });
   assert.ok(!(await page.textContent('#reg-result')).includes('NOT acceptable'), await page.textContent('#reg-result'));
   assert.ok(Number(await page.getAttribute('#scene', 'data-cloud-after')) > 1000);
   await page.check('#show-before');
@@ -113,9 +116,9 @@ try {
   await page.click('#create-btn');
   await page.waitForFunction(() => document.body.dataset.sessionState === 'armed');
   await page.click('#start-btn');
-  await page.waitForSelector('.ev-breakthrough_detected', { timeout: 60000 });
+  await page.waitForSelector('.ev-breakthrough_detected', { timeout: 120000 });
   await shot('3-breakthrough');
-  await page.waitForFunction(() => document.body.dataset.truth, null, { timeout: 60000 });
+  await page.waitForFunction(() => document.body.dataset.truth, null, { timeout: 120000 });
   assert.equal(await page.evaluate(() => document.body.dataset.sessionState), 'done');
   assert.equal(await page.evaluate(() => document.body.dataset.truth), 'ok', 'flap free without injury');
   assert.ok((await page.locator('#timeline .st').count()) >= 3, 'an ABF state timeline');

@@ -131,7 +131,11 @@ async function plan(ev) {
       'T_main (mm)': fmt(s.main_length_mm, 0), 'expected (s)': fmt(s.expected_time_s, 0),
     });
     drawThickness(full.result.thickness.values_mm);
-    $('plan-links').innerHTML = `<a href="${p.main_csv_href}" download>T_main CSV</a> · <a href="${p.aux_csv_href}" download>T_aux CSV</a>`;
+    // Downloads go through fetch: the API wants the token in a header, which a plain link lacks.
+    $('plan-links').replaceChildren(
+      downloadLink('T_main CSV', p.main_csv_href, `plan-${p.id}-main.csv`), ' · ',
+      downloadLink('T_aux CSV', p.aux_csv_href, `plan-${p.id}-aux.csv`), ' · ',
+      downloadLink('plan JSON', p.href, `plan-${p.id}.json`));
   } catch (e) {
     $('plan-error').textContent = e.message;
     if (e instanceof ApiError && e.field) {
@@ -139,6 +143,21 @@ async function plan(ev) {
       if (el) { el.classList.add('bad'); el.focus(); }
     }
   }
+}
+
+function downloadLink(label, href, filename) {
+  const a = document.createElement('a');
+  a.href = '#';
+  a.textContent = label;
+  a.addEventListener('click', async (ev) => {
+    ev.preventDefault();
+    const res = await fetch(href, { headers: { Authorization: `Bearer ${getToken()}` } });
+    const url = URL.createObjectURL(await res.blob());
+    const tmp = document.createElement('a');
+    tmp.href = url; tmp.download = filename; tmp.click();
+    setTimeout(() => URL.revokeObjectURL(url), 1000);
+  });
+  return a;
 }
 
 let thicknessChart = null;
