@@ -37,8 +37,9 @@ uint16_t free_udp_port() {
 }
 
 // The loop and the emulator each keep their own 10 ms clock; on a CI machine running other
-// suites beside this one, 30 ms without a fresh message happens. The plugin's own watchdog
-// (3 periods) is what these tests exercise; the loop's freshness monitor is tested elsewhere.
+// suites beside this one (a browser test among them), the emulator itself is sometimes late by
+// 30–50 ms. These runs therefore give the loop's freshness monitor and the client's watchdog
+// more slack (the 3-period watchdog is tested in fri_tests; permanent silence still trips).
 session::LoopLimits tolerant() {
   session::LoopLimits l;
   l.stale_cycles = 10;
@@ -73,6 +74,7 @@ class FriPlugin : public ::testing::Test {
     plugins::PluginInstance hw(host_->loaded()[0],
                                nlohmann::json{{"address", "127.0.0.1"},
                                               {"port", port},
+                                              {"watchdog_periods", 8},
                                               {"wait_for_commanding_s", 5}}
                                    .dump());
     CranioError err{};
@@ -178,7 +180,9 @@ TEST_F(FriPlugin, APlannedCraniotomyPathRunsOnTheEmulatedRobot) {
   testing::Emulator emu(port, 10, {});
   emu.start_commanding();
   plugins::PluginInstance hw(host_->loaded()[0],
-                             nlohmann::json{{"address", "127.0.0.1"}, {"port", port}}.dump());
+                             nlohmann::json{{"address", "127.0.0.1"}, {"port", port},
+                                            {"watchdog_periods", 8}}
+                                 .dump());
   CranioError err{};
   ASSERT_EQ(hw.hardware()->start(hw.get(), &err), CRANIO_OK) << err.message;
   plugins::PluginInstance ex(host_->loaded()[1], "");
