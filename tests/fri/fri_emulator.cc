@@ -53,7 +53,7 @@ void Emulator::run() {
     const bool silent = faults_.silent_after_cycle >= 0 && cycle >= faults_.silent_after_cycle;
     int state = state_.load();
     // Session states as a controller would walk them.
-    if (missed > 2) state = 1, timely = 0;  // replies stopped: back to MONITORING_WAIT
+    if (missed > 5) state = 1, timely = 0;  // replies stopped: back to MONITORING_WAIT
     else if (state == 1 && timely >= 10) state = 2;
     if (state == 2 && wants_command_) state = 3, wait_cycles = 0;
     if (state == 3 && ++wait_cycles > 5) state = 4;
