@@ -9,6 +9,8 @@
 //                     [--skull phantom|anatomical|FILE.mha] [--skulls K]
 // --skull anatomical: K anatomical phantoms (seeds 1..K, each CT made once), window sites over
 // their vaults where a surgeon would accept one; FILE: a CT's bone (--iso-hu).
+#include <algorithm>
+#include <array>
 #include <boost/program_options.hpp>
 #include <cmath>
 #include <cstdio>
@@ -96,7 +98,8 @@ simulation::PerceptionFn make_perception(const std::string& spec,
     cs.audio_count = s.audio->size();
     cs.progress = s.progress;
     cs.T_base_tcp = s.T_base_tcp;
-    return st->pipeline.step(cs);
+    const int state = st->pipeline.step(cs);
+    return simulation::PerceptionReading(state, st->pipeline.raw()[4]);
   };
 }
 
@@ -111,6 +114,14 @@ double mean(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += x;
   return v.empty() ? NAN : s / double(v.size());
+}
+// The q-quantile (0…1) by linear interpolation between order statistics; NaN when empty.
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double x = q * double(v.size() - 1);
+  const size_t i = size_t(std::floor(x)), j = std::min(v.size() - 1, i + 1);
+  return v[i] + (x - double(i)) * (v[j] - v[i]);
 }
 double sd(const std::vector<double>& v) {
   const double m = mean(v);
@@ -142,6 +153,10 @@ int main(int argc, char** argv) {
       ("record", po::value<std::string>(), "folder: write each trial's recording there (<executor>-<seed>.crec)")
       ("json", "print every trial and the summary as JSON")
       ("sensed-completion", "closed-loop executors: completion by sensing per arc (off by default)")
+      ("background", po::value<std::string>(), "WAV of room noise mixed into the sound of some trials")
+      ("background-fraction", po::value<double>()->default_value(0.3), "--background: the share of trials that hear it (drawn per seed)")
+      ("extra-depth", po::value<double>(), "the executors' extra_depth_mm: how far below T_aux (or T_mod) the passes may go")
+      ("local-labels", "--record: label each cycle with the local truth (4 only where the tip is through), for DAgger")
       ("out", po::value<std::string>(), "also write that JSON to this file (the table still prints)");
   // clang-format on
   po::variables_map vm;
@@ -157,6 +172,12 @@ int main(int argc, char** argv) {
     if (!(vm["radius-min"].as<double>() >= 2 &&
           vm["radius-max"].as<double>() >= vm["radius-min"].as<double>()))
       throw po::error("need 2 <= --radius-min <= --radius-max");
+    if (vm.count("extra-depth") &&
+        !(vm["extra-depth"].as<double>() >= 0 && vm["extra-depth"].as<double>() <= 5))
+      throw po::error("--extra-depth must be in [0, 5] mm");
+    if (!(vm["background-fraction"].as<double>() >= 0 &&
+          vm["background-fraction"].as<double>() <= 1))
+      throw po::error("--background-fraction must be in [0, 1]");
     std::stringstream list(vm["executors"].as<std::string>());
     for (std::string name; std::getline(list, name, ',');)
       executors.push_back(execution::strategy_from_string(name));
@@ -223,6 +244,13 @@ int main(int argc, char** argv) {
         p.urdf = vm["urdf"].as<std::string>();
         p.strategy = execution::strategy_from_string(o.executor);
         p.sensed_completion = vm.count("sensed-completion") > 0;
+        p.local_labels = vm.count("local-labels") > 0;
+        if (vm.count("extra-depth")) p.extra_depth_mm = vm["extra-depth"].as<double>();
+        // Room noise in a seeded share of the trials (the same trials for every executor).
+        std::mt19937_64 noise_rng(o.d.seed * 104729 + 3);
+        if (vm.count("background") && std::uniform_real_distribution<double>(0, 1)(noise_rng) <
+                                          vm["background-fraction"].as<double>())
+          p.background_wav = vm["background"].as<std::string>();
         p.perception = make_perception(spec, model.get());
         p.T_model_true = o.d.T_model_true;
         p.skull_shift_mm = o.d.shift_mm;
@@ -249,18 +277,33 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "\n");
 
     nlohmann::json summary = nlohmann::json::array(), trials = nlohmann::json::array();
-    std::ostringstream table;
-    table << "| executor | trials | flap free | dural injury | overshoot mm (mean ± sd) | residual "
-             "mm (mean ± sd) "
-             "| breakthrough latency ms (mean ± sd) | premature | missed | time s "
-             "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+    std::ostringstream table, regime_table;
+    regime_table << "| executor | regime | cycles | tip through % | false alarms % of cycles not "
+                    "through | missed % of cycles through |\n|---|---|---|---|---|---|\n";
+    table << "| executor | trials | flap free | dural injury | premature | missed | residual mm "
+             "(mean ± sd) | residual max mm (mean; worst) | overshoot p99 mm | latency ms "
+             "(median; p95) | time s | failures: premature / shell left / no breakthrough "
+             "|\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (auto s : executors) {
       const std::string name = execution::to_string(s);
+      const bool watches = s != execution::Strategy::kOpenLoop;
       int count = 0, free = 0, injury = 0, missed = 0, premature = 0, failed = 0;
-      std::vector<double> overshoot, residual, latency, time;
+      int fail_premature = 0, fail_shell = 0, fail_none = 0;
+      std::vector<double> overshoot, residual, residual_max, latency, time;
+      std::array<simulation::RegimeCounts, simulation::kRegimes> regimes{};
       for (const auto& o : outcomes) {
         if (o.executor != name) continue;
         const auto& t = o.truth;
+        // Declared before the dura was exposed anywhere: the executor left T_main early.
+        const bool early = watches && t.detected_time_s >= 0 &&
+                           (t.breakthrough_time_s < 0 || t.detected_time_s < t.breakthrough_time_s);
+        const bool none = watches && t.detected_time_s < 0;
+        // Why a flap stayed attached: a premature call, no breakthrough ever detected (or, open
+        // loop, none made), or a breakthrough followed by a shell left somewhere on the contour.
+        const std::string cause = t.flap_free                             ? ""
+                                  : early                                 ? "premature"
+                                  : none || (!watches && !t.dura_exposed) ? "no_breakthrough"
+                                                                          : "shell_left";
         trials.push_back(
             {{"executor", name},
              {"seed", o.d.seed},
@@ -276,9 +319,13 @@ int main(int argc, char** argv) {
              {"window_centre_mm",
               {t.window_centre_mm.x(), t.window_centre_mm.y(), t.window_centre_mm.z()}},
              {"flap_free", t.flap_free},
+             {"failure", cause},
              {"dural_injury", t.dural_injury},
+             {"max_penetration_mm", t.max_penetration_mm},
              {"overshoot_mm", t.overshoot_mm},
              {"residual_mean_mm", t.residual_mean_mm},
+             {"residual_max_mm", t.residual_max_mm},
+             {"residual_planned_circle_max_mm", t.residual_planned_circle_max_mm},
              {"breakthrough_time_s", t.breakthrough_time_s},
              {"detected_time_s", t.detected_time_s},
              {"duration_s", t.duration_s}});
@@ -291,29 +338,60 @@ int main(int argc, char** argv) {
         injury += t.dural_injury;
         overshoot.push_back(t.overshoot_mm);
         residual.push_back(t.residual_mean_mm);
+        residual_max.push_back(t.residual_max_mm);
         time.push_back(t.duration_s);
-        if (s != execution::Strategy::kOpenLoop) {
-          if (t.detected_time_s < 0)
-            ++missed;
-          else if (t.breakthrough_time_s < 0 || t.detected_time_s < t.breakthrough_time_s)
-            ++premature;  // declared before the dura was exposed: left T_main early
-          else
-            latency.push_back(1000 * (t.detected_time_s - t.breakthrough_time_s));
+        for (size_t k = 0; k < regimes.size(); ++k) {
+          regimes[k].cycles += t.regimes[k].cycles;
+          regimes[k].through_cycles += t.regimes[k].through_cycles;
+          regimes[k].false_alarms += t.regimes[k].false_alarms;
+          regimes[k].missed += t.regimes[k].missed;
         }
+        fail_premature += cause == "premature";
+        fail_shell += cause == "shell_left";
+        fail_none += cause == "no_breakthrough";
+        if (none)
+          ++missed;
+        else if (early)
+          ++premature;
+        else if (watches)
+          latency.push_back(1000 * (t.detected_time_s - t.breakthrough_time_s));
       }
-      char row[512];
+      auto dash_or = [&](bool dash, const std::string& v) { return dash ? std::string("–") : v; };
+      char row[768];
       std::snprintf(
           row, sizeof row,
-          "| %s | %d%s | %d | %d | %.2f ± %.2f | %.2f ± %.2f | %s | %s | %s | %.0f |\n",
+          "| %s | %d%s | %d | %d | %s | %s | %.2f ± %.2f | %.2f; %.2f | %.3f | %s | %.0f | %d / "
+          "%d / %d |\n",
           name.c_str(), count, failed ? (" (+" + std::to_string(failed) + " failed)").c_str() : "",
-          free, injury, mean(overshoot), sd(overshoot), mean(residual), sd(residual),
-          latency.empty() ? "–"
-                          : (std::to_string(int(std::lround(mean(latency)))) + " ± " +
-                             std::to_string(int(std::lround(sd(latency)))))
-                                .c_str(),
-          s == execution::Strategy::kOpenLoop ? "–" : std::to_string(premature).c_str(),
-          s == execution::Strategy::kOpenLoop ? "–" : std::to_string(missed).c_str(), mean(time));
+          free, injury, dash_or(!watches, std::to_string(premature)).c_str(),
+          dash_or(!watches, std::to_string(missed)).c_str(), mean(residual), sd(residual),
+          mean(residual_max), percentile(residual_max, 1.0), percentile(overshoot, 0.99),
+          dash_or(latency.empty(), std::to_string(int(std::lround(percentile(latency, 0.5)))) +
+                                       "; " +
+                                       std::to_string(int(std::lround(percentile(latency, 0.95)))))
+              .c_str(),
+          mean(time), fail_premature, fail_shell, fail_none);
       table << row;
+      nlohmann::json per_regime = nlohmann::json::object();
+      for (int k = 0; k < simulation::kRegimes && watches; ++k) {
+        const auto& c = regimes[size_t(k)];
+        if (c.cycles == 0) continue;
+        const char* rname = simulation::regime_name(simulation::Regime(k));
+        per_regime[rname] = {{"cycles", c.cycles},
+                             {"tip_through_cycles", c.through_cycles},
+                             {"false_alarms", c.false_alarms},
+                             {"missed", c.missed}};
+        char line[256];
+        std::snprintf(
+            line, sizeof line, "| %s | %s | %ld | %.1f | %.2f | %.1f |\n", name.c_str(), rname,
+            c.cycles, 100.0 * double(c.through_cycles) / double(c.cycles),
+            100.0 * double(c.false_alarms) / double(std::max(1L, c.cycles - c.through_cycles)),
+            c.through_cycles ? 100.0 * double(c.missed) / double(c.through_cycles) : 0.0);
+        regime_table << line;
+      }
+      auto or_null = [](const std::vector<double>& v, double x) {
+        return v.empty() ? nlohmann::json() : nlohmann::json(x);
+      };
       summary.push_back(
           {{"executor", name},
            {"trials", count},
@@ -321,11 +399,22 @@ int main(int argc, char** argv) {
            {"flap_free", free},
            {"dural_injury", injury},
            {"overshoot_mean_mm", mean(overshoot)},
+           {"overshoot_p99_mm", or_null(overshoot, percentile(overshoot, 0.99))},
            {"residual_mean_mm", mean(residual)},
            {"residual_sd_mm", sd(residual)},
-           {"latency_mean_ms", latency.empty() ? nlohmann::json() : nlohmann::json(mean(latency))},
+           {"residual_max_mean_mm", mean(residual_max)},
+           {"residual_max_worst_mm", or_null(residual_max, percentile(residual_max, 1.0))},
+           {"latency_mean_ms", or_null(latency, mean(latency))},
+           {"latency_median_ms", or_null(latency, percentile(latency, 0.5))},
+           {"latency_p95_ms", or_null(latency, percentile(latency, 0.95))},
            {"premature", premature},
-           {"missed", missed}});
+           {"missed", missed},
+           {"time_mean_s", mean(time)},
+           {"perception_by_regime", per_regime},
+           {"failures",
+            {{"premature", fail_premature},
+             {"shell_left", fail_shell},
+             {"no_breakthrough", fail_none}}}});
     }
     const nlohmann::json all{
         {"perception", spec}, {"skull", skull_spec}, {"summary", summary}, {"trials", trials}};
@@ -337,7 +426,10 @@ int main(int argc, char** argv) {
     if (vm.count("json"))
       std::cout << all.dump(2) << "\n";
     else
-      std::cout << "perception: " << spec << ", skull: " << skull_spec << "\n\n" << table.str();
+      std::cout << "perception: " << spec << ", skull: " << skull_spec << "\n\n"
+                << table.str() << "\nPerception's through-signal against the local truth, per "
+                << "regime:\n\n"
+                << regime_table.str();
   } catch (const std::exception& e) {
     std::cerr << "cranio-experiment: error: " << e.what() << "\n";
     return 1;

@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
       ("seed", po::value<uint64_t>()->default_value(1), "seed of initialisation and shuffling")
       ("threads", po::value<int>()->default_value(1), "libtorch threads (1: OpenMP spin-waits badly when cores are shared)")
       ("check-seeds", po::value<std::string>(), "FIRST:COUNT plate trials simulated after training; their scores are recorded in the model (meta.check) for the shipped-model test")
+      ("init", po::value<std::string>(), "warm start from this CMA model (its weights and input normalisation; same network and features): a DAgger round")
       ("checkpoints", po::value<std::string>(), "folder for one model file per epoch")
       ("retune-abf", po::value<std::string>(), "re-tune the ABF of this trained model on the same validation split (no training) and write it to --out")
       ("quiet,q", "no progress bar");
@@ -120,7 +121,18 @@ int main(int argc, char** argv) {
       o.threads = vm["threads"].as<int>();
       o.progress = !vm.count("quiet");
       if (vm.count("checkpoints")) o.checkpoint_dir = vm["checkpoints"].as<std::string>();
-      auto result = train::train_network(net, features, trials, val, o);
+      ModelFile init;
+      NetConfig net_used = net;
+      if (vm.count("init")) {
+        init = read_model(vm["init"].as<std::string>());
+        if (model_kind(init) != "cma") throw std::invalid_argument("--init needs a CMA model");
+        // The network's sizes are the initial model's unless --net overrides them.
+        nlohmann::json j = init.meta.at("net");
+        j.update(nlohmann::json::parse(vm["net"].as<std::string>()));
+        net_used = NetConfig::from_json(j);
+        o.init = &init;
+      }
+      auto result = train::train_network(net_used, features, trials, val, o);
       model = std::move(result.model);
       // Tune Algorithm 1 on the validation trials, through the engine that will run it.
       const auto runs = run_detector(model, val, AbfParams{});

@@ -48,6 +48,7 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
                     : key == "max_turn_deg_s"      ? &p.max_turn_deg_s
                     : key == "completion_step_mm"  ? &p.completion_step_mm
                     : key == "completion_fraction" ? &p.completion_fraction
+                    : key == "through_threshold"   ? &p.through_threshold
                     : key == "gate_contact_s"      ? &p.gate_contact_s
                     : key == "gate_xi"             ? &p.gate_xi
                     : key == "sensed_completion"   ? &p.sensed_completion
@@ -79,6 +80,7 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
   positive(p.max_turn_deg_s, 360, "max_turn_deg_s");
   positive(p.completion_step_mm, 1, "completion_step_mm");
   positive(p.completion_fraction, 1, "completion_fraction");
+  positive(p.through_threshold, 1, "through_threshold");
   if (!(p.gate_contact_s >= 0 && p.gate_contact_s <= 60))
     throw std::invalid_argument("executor.gate_contact_s must be in [0, 60]");
   if (!(p.gate_xi >= 0 && p.gate_xi <= 1))
@@ -105,7 +107,7 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   phase_ = Phase::kMain;
   s_ = feed_ = retracted_ = 0;
   hint_ = 0;
-  breakthrough_ = sensed_free_ = contact_ = sensed_ = false;
+  breakthrough_ = sensed_free_ = contact_ = sensed_ = perceives_ = false;
   projection_.reset();
   base_ = nullptr;
   pass_ = 0;
@@ -176,9 +178,8 @@ void ClosedLoopExecutor::start_retract(const Eigen::Isometry3d& from) {
 }
 
 bool ClosedLoopExecutor::by_arcs_now() const {
-  // Decided by the run (air levels learned), not by this cycle: a cycle whose samples are
-  // late must not switch the passes' rule.
-  return contact_sensor_.ready() && p_.sensed_completion > 0.5;
+  // Decided by the run (perception present when the cut began), not by this cycle.
+  return perceives_ && p_.sensed_completion > 0.5;
 }
 
 bool ClosedLoopExecutor::gate_open() const {
@@ -265,16 +266,19 @@ void ClosedLoopExecutor::main_step(const ExecutorInput& in, bool reported, doubl
   if (s_ >= main_.length_mm()) start_passes(aux_, 0);
 }
 
-void ClosedLoopExecutor::pass_step(const ExecutorInput& in, bool contact, double dt) {
+void ClosedLoopExecutor::pass_step(const ExecutorInput& in, double dt) {
   const Path& r = *base_;
   const double length = r.length_mm();
   const double s_now = pass_start_ + pass_s_;
   const double s_on = r.closed() ? std::fmod(s_now, length) : std::min(s_now, length);
   const bool by_arcs = by_arcs_now();
-  // Bone left under this arc: cutting heard, and perception (when it reports) not saying the
-  // tip is through. Contact alone cannot tell (the kerf's walls are cut ~2 mm past the bone).
-  const bool through = in.perception_state && *in.perception_state == 4;
-  if (by_arcs && sensed_) arcs_.hear(in.T_base_tcp.translation(), contact && !through);
+  // Bone left under this arc: perception's own signal this cycle does not say the tip is past
+  // the bone. A missing reading counts as bone left (the arc goes deeper only by a step, under
+  // the cap and the loop's depth guard). Contact is not asked: the kerf's walls are cut ~2 mm
+  // past the bone, and a thin last shell is not heard (docs/execution.md).
+  const bool through = in.through_p ? *in.through_p >= p_.through_threshold
+                                    : in.perception_state && *in.perception_state == 4;
+  if (by_arcs) arcs_.hear(in.T_base_tcp.translation(), !through);
   // Where the last pass heard no bone the cutter only passes through: it may go at v_set.
   const bool free_arc = by_arcs && pass_ > 1 && arcs_.quiet(r.pose_at(s_on).translation());
   const double v = strategy_ == Strategy::kOpenLoop || !free_arc ? p_.v_safe_mm_s : p_.v_set_mm_s;
@@ -306,8 +310,10 @@ void ClosedLoopExecutor::end_pass() {
     again = !breakthrough_ && p_.extra_step_mm * pass_ <= p_.extra_depth_mm + 1e-9;
   } else {
     int capped = 0;
-    const int cutting =
-        arcs_.end_pass(p_.completion_fraction, p_.completion_step_mm, p_.extra_depth_mm, &capped);
+    // Before any breakthrough nothing is through anywhere: the search goes down at the uniform
+    // step (a breakthrough met on the way down is latched there); after it, the fine step.
+    const double step = breakthrough_ ? p_.completion_step_mm : p_.extra_step_mm;
+    const int cutting = arcs_.end_pass(p_.completion_fraction, step, p_.extra_depth_mm, &capped);
     if (cutting == 0) sensed_free_ = true;  // a whole loop with no bone: the flap is free
     again = cutting > capped && pass_ < p_.max_passes;
   }
@@ -323,7 +329,11 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   const double dt = in.dt_s;
   sensed_ =
       in.force_n && in.sound_rms && std::isfinite(*in.force_n) && std::isfinite(*in.sound_rms);
-  if (phase_ == Phase::kMain && !approached_) return approach(in, dt, out);
+  if (phase_ == Phase::kMain && !approached_) {
+    approach(in, dt, out);
+    perceives_ = approached_ && in.perception_state.has_value();
+    return;
+  }
   const bool watches = strategy_ != Strategy::kOpenLoop;
   contact_ = sensed_ && contact_sensor_.in_contact(*in.force_n, *in.sound_rms);
   if (contact_) contact_s_ += dt;
@@ -336,7 +346,7 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
     if (reported)
       latch_breakthrough(in);
     else
-      pass_step(in, contact_, dt);
+      pass_step(in, dt);
   }
   if (phase_ == Phase::kRetract) {
     retracted_ = std::min(p_.retract_mm, retracted_ + p_.retract_mm_s * dt);

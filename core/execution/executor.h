@@ -49,14 +49,15 @@ struct ExecutorParams {
   // 29°/s at 2 mm/s on R = 4 mm): a step between paths is followed over a few cycles instead
   // of in one; the loop's monitor trips at 90°/s.
   double max_turn_deg_s = 60;
-  // Completion by sensing (completion.h). An arc is taken deeper where cutting is heard and
-  // perception does not report the tip through (state 4). Off by default: with a ball cutter
-  // the kerf's walls are cut for ~2 mm past the bone, so contact alone does not mean bone left,
-  // and a perception whose filter locks at breakthrough (the ABF) reports "through" on every
-  // arc. 1 turns it on (docs/execution.md has the measurements); the gate works either way.
+  // Completion by sensing (completion.h). After the breakthrough an arc is taken deeper where
+  // perception's per-cycle through-signal (through_p, not the filter's locked state) did not
+  // say the tip was past the bone. Contact cannot tell: a ball cutter cuts the kerf's walls for
+  // ~2 mm past the bone, and a thin last shell is not heard. Off by default until the shipped
+  // network's through-signal is as safe as the truth's (docs/execution.md has the figures).
   double sensed_completion = 0;
   double completion_step_mm = 0.15;  // an arc still cutting goes this much deeper per pass
-  double completion_fraction = 0.2;  // … when at least this share of its cycles heard bone
+  double completion_fraction = 0.2;  // … when at least this share of its cycles was not through
+  double through_threshold = 0.5;    // through_p at or above this: the tip is past the bone here
   int max_passes = 14;               // loops after T_main, all told
   double gate_contact_s = 1.0;       // cutting heard before a breakthrough may count
   double gate_xi = 0.6;              // … or inner-table evidence from the progress
@@ -69,6 +70,9 @@ struct ExecutorInput {
   double dt_s = 0.01;
   Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();  // measured
   std::optional<int> perception_state;                           // s_t, or none without perception
+  // This cycle's own evidence that the tool tip is past the bone: the network's O_t[4] before
+  // the filter (the ABF locks at breakthrough and then reports 4 everywhere). Absent: s_t == 4.
+  std::optional<double> through_p;
   // This cycle's mean |F| (N) and sound RMS (full scale), when the host sends them.
   std::optional<double> force_n, sound_rms;
 };
@@ -110,7 +114,7 @@ class ClosedLoopExecutor {
   void latch_breakthrough(const ExecutorInput& in);
   void start_passes(const Path& base, double start_s);
   void reset_arcs(const Path& base);
-  void pass_step(const ExecutorInput& in, bool contact, double dt);
+  void pass_step(const ExecutorInput& in, double dt);
   void end_pass();
   void start_retract(const Eigen::Isometry3d& from);
   double ramp(double target, double dt);
@@ -119,7 +123,7 @@ class ClosedLoopExecutor {
   // The feed at which the tool frame turns no faster than max_turn_deg_s at s on `path`.
   double turn_capped(double feed_mm_s, const Path& path, double s_mm) const;
   bool gate_open() const;
-  bool by_arcs_now() const;  // completion by sensing: force and sound in, and switched on
+  bool by_arcs_now() const;  // completion by sensing: perception in, and switched on
 
   Strategy strategy_;
   ExecutorParams p_;
@@ -141,6 +145,7 @@ class ClosedLoopExecutor {
   static constexpr double kAirClearanceMm = 2.0;  // air levels only this far from T_main's start
   int pass_ = 0;
   bool sensed_ = false, sensed_free_ = false, contact_ = false;
+  bool perceives_ = false;  // the run's first cycle after the approach had perception
   ArcMap arcs_;
   ContactSensor contact_sensor_;
   double contact_s_ = 0;  // cutting heard so far (the gate)

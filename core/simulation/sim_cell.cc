@@ -1,6 +1,8 @@
 #include "simulation/sim_cell.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "planning/cylinder_frame.h"
@@ -169,9 +171,32 @@ std::vector<double> SimCell::residual_along_circle(double radius_mm, int samples
   return out;
 }
 
+std::vector<double> SimCell::residual_under_groove(double radius_mm, double band_mm,
+                                                   int samples) const {
+  const auto& g = bone_->spec();
+  std::vector<double> out;
+  out.reserve(static_cast<size_t>(samples));
+  const double r_lo = std::max(0.0, radius_mm - band_mm),
+               r_hi = std::min(g.half_width_mm, radius_mm + band_mm);
+  for (int j = 0; j < samples; ++j) {
+    const double phi = 2 * M_PI * j / samples;
+    const Eigen::Vector3d dir = std::cos(phi) * g.a + std::sin(phi) * g.b;
+    double least = std::numeric_limits<double>::infinity();
+    for (double r = r_lo; r <= r_hi + 1e-9; r += 0.5 * g.spacing_mm) {
+      const Eigen::Vector3d p = g.origin_mm + r * dir;
+      // A line that never held bone (a foramen, the CT's edge) is no cut.
+      if (bone_->original_thickness_mm(p) > 0) least = std::min(least, bone_->remaining_mm(p));
+    }
+    out.push_back(std::isfinite(least) ? least : 0.0);
+  }
+  return out;
+}
+
 SimCell::ContourTruth SimCell::contour_truth(double radius_mm) const {
   ContourTruth t;
-  t.residual_mm = residual_along_circle(radius_mm, 72);
+  for (double r : residual_along_circle(radius_mm, 72))
+    t.planned_circle_max_mm = std::max(t.planned_circle_max_mm, r);
+  t.residual_mm = residual_under_groove(radius_mm, kGrooveBandMm, 360);
   for (double r : t.residual_mm) {
     t.mean_mm += r / static_cast<double>(t.residual_mm.size());
     t.max_mm = std::max(t.max_mm, r);
@@ -197,6 +222,7 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
   double force_sum = 0;
   uint8_t label = 0;
   bool burst = false, tip_through = false;
+  uint8_t local_label = 0;
   const Eigen::Vector3d cycle_start_tip = last_tip_;
   for (int s = 0; s < kSubsteps; ++s) {
     const double t = time_s_ + s * dt;
@@ -242,6 +268,15 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
     const Eigen::Vector3d lowest = tip_in_skull - r * y - r * spec.c;
     const Column* col = bone_->column(lowest);
     tip_through = col && col->bone && (lowest - spec.origin_mm).dot(spec.c) < col->z_inner;
+    // As sticky within the cycle as the label: the last substep that said something.
+    if (tip_through)
+      local_label = 4;
+    else if (e.removed_mm3 > 1e-9)
+      local_label = static_cast<uint8_t>(
+          std::max(1, static_cast<int>(bone_->original_layer_at(tip_in_skull))));
+    else if (local_label == 4)
+      local_label = 0;  // out of the hole it went through, cutting nothing
+    if (!bone_->dura_exposed()) local_label = label;  // the same as the global one till then
   }
   // Descent along the window axis this cycle; the overshoot window closes when it stops.
   const double descended = (cycle_start_tip - last_tip_).dot(bone_->spec().c);
@@ -268,6 +303,7 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
   out->wrench_count = kSubsteps;
   out->truth_label = label;
   out->tip_through = tip_through;
+  out->local_label = local_label;
 }
 
 }  // namespace cranio::simulation

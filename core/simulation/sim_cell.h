@@ -66,6 +66,10 @@ struct CellFeedback {
   // The ball's lowest point is below the inner surface where it is now: the bone is cut
   // through here (truth for a per-arc oracle; the label above is global once exposed).
   bool tip_through = false;
+  // The label as the tool sees it here: 4 only where the tip is through, else the layer it
+  // cuts (0 when it cuts nothing). Before the first exposure it equals truth_label; what a
+  // network must learn to give completion by sensing its per-arc through-signal.
+  uint8_t local_label = 0;
 };
 
 class SimCell {
@@ -102,14 +106,23 @@ class SimCell {
   // from the window centre, at `samples` angles (residual-bone map, mm).
   std::vector<double> residual_along_circle(double radius_mm, int samples) const;
 
+  // DESIGN's residual, "bone left under the groove along the contour, per φ": at each of
+  // `samples` angles round the true window centre, the least bone left on the dexel lines
+  // within ±band_mm of `radius_mm` — the groove's bottom wherever the registration error,
+  // the skull's shift or the executor put it, not the planned circle (1.5 mm of registration
+  // error put the planned circle on the groove's wall, 0.6 mm above its bottom).
+  std::vector<double> residual_under_groove(double radius_mm, double band_mm, int samples) const;
+
   // The DESIGN's default truth thresholds: an injury is > 0.5 mm into the dura; a flap is free
   // when at most 0.5 mm of bone is left all the way round (breakable with forceps).
   static constexpr double kDuralInjuryMm = 0.5;
   static constexpr double kFreeFlapResidualMm = 0.5;
+  static constexpr double kGrooveBandMm = 4.0;  // ≥ registration error + skull shift + ball radius
   struct ContourTruth {
-    std::vector<double> residual_mm;  // every 5°
+    std::vector<double> residual_mm;  // under the groove, every 1°
     double mean_mm = 0, max_mm = 0;
     bool flap_free = false;
+    double planned_circle_max_mm = 0;  // on the planned circle itself (the figure before)
   };
   ContourTruth contour_truth(double radius_mm) const;
   bool dural_injury() const { return max_penetration_mm() > kDuralInjuryMm; }

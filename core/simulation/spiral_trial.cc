@@ -30,6 +30,24 @@ double rms(const std::vector<float>& audio) {
 
 }  // namespace
 
+const char* regime_name(Regime r) {
+  switch (r) {
+    case Regime::kApproach:
+      return "approach";
+    case Regime::kMain:
+      return "T_main";
+    case Regime::kSearch:
+      return "search passes";
+    case Regime::kTMod:
+      return "T_mod";
+    case Regime::kCompletion:
+      return "completion passes";
+    case Regime::kRetract:
+      return "retract";
+  }
+  return "?";
+}
+
 recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTruth* truth_out) {
   std::mt19937_64 rng(sp.seed);
   std::uniform_real_distribution<double> u(0, 1);
@@ -76,7 +94,8 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   chain.set_tool(p.T_flange_tcp);
   p.window_center_model_mm = plan.origin_mm;
   p.window_axis_model = plan.n;
-  p.window_half_width_mm = sp.radius_mm + 3;
+  // Room for the groove's residual band (SimCell::kGrooveBandMm) round the planned circle.
+  p.window_half_width_mm = sp.radius_mm + SimCell::kGrooveBandMm + 1;
   // The window faces up, 220 mm above the robot's base plane, 550 mm in front of it.
   const Eigen::Isometry3d T =
       robot::window_up_pose(plan.origin_mm, plan.n, Eigen::Vector3d(550, 0, 220));
@@ -102,6 +121,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   ep.v_safe_mm_s = sp.v_safe_mm_s;
   ep.xi_safe = sp.xi_safe;
   ep.sensed_completion = sp.sensed_completion ? 1 : 0;
+  if (sp.extra_depth_mm) ep.extra_depth_mm = *sp.extra_depth_mm;
   executor.load(to_base(plan.main_path), to_base(plan.aux_path), T.linear() * plan.n, ep);
   if (sp.strategy != execution::Strategy::kOpenLoop && !sp.perception)
     throw std::invalid_argument("spiral trial: a closed-loop executor needs a perception callback");
@@ -120,6 +140,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
                   {"trial", "spiral"},
                   {"seed", sp.seed},
                   {"labels", "truth"},
+                  {"label_kind", sp.local_labels ? "local" : "global"},
                   {"spindle_rpm", p.cutter.spindle_rpm},
                   {"radius_mm", sp.radius_mm},
                   {"depth_per_turn_mm", sp.depth_per_turn_mm},
@@ -136,7 +157,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
     cell.cycle(target, true, &fb);
     for (int k = 0; k < fb.wrench_count; ++k) {
       rec.wrench.push_back(fb.wrench[static_cast<size_t>(k)]);
-      rec.labels.push_back(fb.truth_label);
+      rec.labels.push_back(sp.local_labels ? fb.local_label : fb.truth_label);
     }
     rec.audio.insert(rec.audio.end(), audio.begin(), audio.end());
     recording::CycleRecord c;
@@ -158,6 +179,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   bool broke = false;
   double detected_s = -1;
   execution::ExecutorOutput out;
+  SpiralTruth t;
   // At most twice the planned time plus a minute: a stuck executor ends the trial, not the run.
   const int max_cycles = static_cast<int>((2 * plan.expected_time_s + 60) / SimCell::kCycleS);
   for (int k = 0; k < max_cycles && out.phase != execution::Phase::kDone; ++k) {
@@ -175,9 +197,33 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
       cs.T_base_tcp = fb.T_base_tcp;
       cs.truth_label = fb.truth_label;
       cs.tip_through = fb.tip_through;
-      x.perception_state = sp.perception(cs);
+      const PerceptionReading r = sp.perception(cs);
+      x.perception_state = r.state;
+      x.through_p = r.through_p;
     }
+    // The regime of this cycle, from what the executor did last cycle (its input's time).
+    const Regime regime = out.phase == execution::Phase::kIdle       ? Regime::kApproach
+                          : out.phase == execution::Phase::kMain     ? Regime::kMain
+                          : out.phase != execution::Phase::kResidual ? Regime::kRetract
+                          : !out.breakthrough                        ? Regime::kSearch
+                          : out.pass <= 1                            ? Regime::kTMod
+                                                                     : Regime::kCompletion;
+    if (x.perception_state) {
+      const bool says = x.through_p ? *x.through_p >= 0.5 : *x.perception_state == 4;
+      auto& c = t.regimes[size_t(regime)];
+      ++c.cycles;
+      c.through_cycles += fb.tip_through;
+      c.false_alarms += says && !fb.tip_through;
+      c.missed += !says && fb.tip_through;
+    }
+    const int pass_before = out.pass;
     executor.step(x, &out);
+    if (out.pass != pass_before && out.phase == execution::Phase::kResidual)
+      rec.events.push_back({fb.time_s,
+                            "pass",
+                            {{"pass", out.pass},
+                             {"after_breakthrough", out.breakthrough},
+                             {"arc_offset_max_mm", out.arc_offset_max_mm}}});
     if (out.breakthrough && detected_s < 0) {
       detected_s = fb.time_s;
       rec.events.push_back(
@@ -193,9 +239,9 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
     }
   }
   const auto contour = cell.contour_truth(sp.radius_mm);
-  SpiralTruth t;
   t.residual_mean_mm = contour.mean_mm;
   t.residual_max_mm = contour.max_mm;
+  t.residual_planned_circle_max_mm = contour.planned_circle_max_mm;
   t.breakthrough_time_s = cell.breakthrough_time_s();
   t.max_penetration_mm = cell.max_penetration_mm();
   t.overshoot_mm = cell.overshoot_mm();
@@ -216,6 +262,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
                            {"dural_injury", cell.dural_injury()},
                            {"residual_mean_mm", t.residual_mean_mm},
                            {"residual_max_mm", t.residual_max_mm},
+                           {"residual_planned_circle_max_mm", t.residual_planned_circle_max_mm},
                            {"flap_free", t.flap_free},
                            {"skull", t.skull},
                            {"region", t.region},

@@ -4,6 +4,7 @@
 // Algorithm 2 / stop, with a perception callback) with the plant's perturbations.
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -26,7 +27,15 @@ struct CycleSensing {
   uint8_t truth_label = 0;   // for oracle perception in experiments only
   bool tip_through = false;  // … and the local truth behind it (CellFeedback::tip_through)
 };
-using PerceptionFn = std::function<int(const CycleSensing&)>;
+// What perception says each cycle: s_t, and (optionally) its own unfiltered evidence that the
+// tip is past the bone (ExecutorInput::through_p). An int converts: a state alone.
+struct PerceptionReading {
+  PerceptionReading(int s = 0) : state(s) {}  // NOLINT: implicit on purpose
+  PerceptionReading(int s, double p) : state(s), through_p(p) {}
+  int state;
+  std::optional<double> through_p;
+};
+using PerceptionFn = std::function<PerceptionReading(const CycleSensing&)>;
 
 struct SpiralTrialParams {
   uint64_t seed = 1;
@@ -34,6 +43,10 @@ struct SpiralTrialParams {
   double depth_per_turn_mm = 0.5;
   double v_set_mm_s = 2.0, v_safe_mm_s = 1.0, xi_safe = 0.9;  // [C] the seed paper
   bool sensed_completion = false;  // the executor's completion by sensing (executor.h)
+  // Record CellFeedback::local_label instead of the global truth label (DAgger data for a
+  // network whose O_t[4] is the per-arc through-signal; metadata.label_kind says which).
+  bool local_labels = false;
+  std::optional<double> extra_depth_mm;  // the executor's, when not its default
   execution::Strategy strategy = execution::Strategy::kOpenLoop;
   PerceptionFn perception;  // required unless open loop; called once per cycle after approach
   // Perturbations of the plant (SimCellParams): registration error [model ← true], a skull
@@ -50,16 +63,29 @@ struct SpiralTrialParams {
   std::filesystem::path background_wav;
 };
 
+// Where in the run a cycle was, for perception's per-regime error counts.
+enum class Regime { kApproach = 0, kMain, kSearch, kTMod, kCompletion, kRetract };
+constexpr int kRegimes = 6;
+const char* regime_name(Regime r);
+// Perception's own through-signal (through_p ≥ 0.5, or s_t == 4 without it) against the local
+// truth (CellFeedback::tip_through) per cycle: a false alarm stops an arc (or the cut) early,
+// a miss sends a through arc a step deeper.
+struct RegimeCounts {
+  long cycles = 0, false_alarms = 0, through_cycles = 0, missed = 0;
+};
+
 struct SpiralTruth {
   double breakthrough_time_s = -1, max_penetration_mm = 0, overshoot_mm = 0;
   double detected_time_s = -1;  // when the executor latched a breakthrough (−1: never)
   Eigen::Vector3d delta_mm = Eigen::Vector3d::Zero();
   bool dural_injury = false;
-  double residual_mean_mm = 0, residual_max_mm = 0;
+  double residual_mean_mm = 0, residual_max_mm = 0;  // under the groove (SimCell::ContourTruth)
+  double residual_planned_circle_max_mm = 0;         // on the planned circle
   bool dura_exposed = false, flap_free = false;
   double duration_s = 0;
   std::string skull, region, truth_source;  // what was milled, where
   Eigen::Vector3d window_centre_mm = Eigen::Vector3d::Zero();
+  std::array<RegimeCounts, kRegimes> regimes{};
 };
 
 // Throws std::runtime_error if the plan or the robot's reach fails.

@@ -123,7 +123,11 @@ class Executor {
     ExecutorInput x;
     x.dt_s = in->dt_s;
     x.T_base_tcp = from_abi(in->T_base_tcp);
-    if (in->perception) x.perception_state = static_cast<int>(in->perception->state);
+    if (in->perception) {
+      x.perception_state = static_cast<int>(in->perception->state);
+      // O_t[4], before the filter's lock: the per-arc through-signal of completion by sensing.
+      x.through_p = in->perception->raw_posterior[CRANIO_STATE_BREAKTHROUGH];
+    }
     // A 1.0 host's input ends before the sensed fields: the executor then runs without them.
     if (in->struct_size >= offsetof(CranioExecutorInput, reserved2) && in->sensed) {
       x.force_n = in->force_n;

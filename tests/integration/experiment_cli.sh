@@ -19,6 +19,15 @@ assert s["projection"]["trials"] == 1 and s["projection"]["dural_injury"] == 0, 
 assert s["projection"]["residual_mean_mm"] <= 0.3, s
 assert s["stop"]["dural_injury"] == 0 and s["stop"]["residual_mean_mm"] > s["projection"]["residual_mean_mm"], s
 assert len(r["trials"]) == 2
+# One measure for all of it (issue #14): failure causes, overshoot p99, latency quantiles, and
+# perception's through-signal per regime.
+p = s["projection"]
+assert set(p["failures"]) == {"premature", "shell_left", "no_breakthrough"}, p
+assert sum(p["failures"].values()) == p["trials"] - p["flap_free"], p
+for k in ("overshoot_p99_mm", "residual_max_worst_mm", "latency_median_ms", "latency_p95_ms"):
+    assert k in p, k
+assert p["perception_by_regime"]["T_main"]["cycles"] > 0, p
+assert all(t["failure"] in ("", "premature", "shell_left", "no_breakthrough") for t in r["trials"])
 PY
 "$experiment" --trials 1 --seed 3 --perception oracle --radius-min 3 --radius-max 3 --pitch 1.0 \
   --executors open_loop 2>/dev/null | grep -q "^| open_loop | 1 |" || fail "no table row"

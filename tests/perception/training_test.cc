@@ -71,5 +71,33 @@ TEST(Training, SameSeedSameWeights) {
   EXPECT_EQ(a.model.tensors.at("head2.weight").data, b.model.tensors.at("head2.weight").data);
 }
 
+TEST(Training, AWarmStartBeginsWhereTheInitialModelEndedAndKeepsItsNormalisation) {
+  // A DAgger round (tools/dagger.sh) retrains from the last model on more data: its first loss
+  // is the initial model's, not a fresh network's, and its inputs are scaled as before.
+  const FeatureConfig f;
+  const auto train = plates(77000, 3, f), val = plates(77100, 1, f);
+  const NetConfig c = small_net(Modalities::kFused);
+  train::TrainOptions o;
+  o.epochs = 2;
+  o.batch = 64;
+  o.max_batches_per_epoch = 12;
+  o.stride = 3;
+  o.threads = 1;
+  o.progress = false;
+  o.seed = 4;
+  const auto first = train::train_network(c, f, train, val, o);
+  const auto more = plates(77200, 2, f);
+  o.init = &first.model;
+  o.epochs = 1;
+  const auto warm = train::train_network(c, f, more, val, o);
+  EXPECT_EQ(warm.model.meta["normalization"], first.model.meta["normalization"]);
+  EXPECT_LT(warm.initial_loss, 0.8 * first.initial_loss)
+      << "warm " << warm.initial_loss << ", fresh " << first.initial_loss;
+  // Another network's weights do not fit: refused with a reason.
+  NetConfig other = c;
+  other.d_model *= 2;
+  EXPECT_THROW(train::train_network(other, f, more, val, o), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace cranio::perception

@@ -1,9 +1,12 @@
 // Completion by sensing and the breakthrough gate, on a scripted skull with ideal tracking:
 // the bone under the contour is uneven (thicker on a few arcs than T_aux assumed); force and
-// sound come from what the cutter removes. The executor must go deeper only where bone is
-// still heard, free every arc, never pass the bone by more than a step, and ignore a
-// breakthrough call before it has cut through bone.
+// sound come from what the cutter removes, perception says where the tip is past the bone.
+// The executor must go deeper only where perception does not say the tip is through, free
+// every arc, never pass the bone by more than a step, and ignore a breakthrough call before it
+// has cut through bone.
 #include <gtest/gtest.h>
+#include <type_traits>
+#include <utility>
 
 #include <cmath>
 
@@ -46,6 +49,9 @@ struct Skull {
   static constexpr int kBins = 3600;
   static constexpr int kFootprintBins = 30;  // the cutter's width around the contour, ± 3°
   double extra_mm = 0.45;
+  // The last shell this thin is cut without being heard (in the milling simulator deepening a
+  // 0.15 mm groove at 1 mm/s is ~0.5 N, under the contact margin): 0 hears everything.
+  double silent_shell_mm = 0;
   std::array<double, kBins> removed{};  // the deepest z cut so far, per bin
   Skull() { removed.fill(1e9); }
   static int bin(const Eigen::Vector3d& p) {
@@ -67,7 +73,8 @@ struct Skull {
       const int b = (bin(p) + k + kBins) % kBins;
       double& r = removed[size_t(b)];
       const double bottom = std::max(z, underside(b));  // bone ends at its underside
-      if (bottom < std::min(r, 0.0) - 1e-9) removes = true;
+      if (bottom < std::min(r, 0.0) - 1e-9 && std::min(r, 0.0) > underside(b) + silent_shell_mm)
+        removes = true;
       r = std::min(r, z);
     }
     return removes;
@@ -89,8 +96,9 @@ struct Trace {
   long latched_at = -1;
 };
 
-// `state_of(tip, cut, k)`: the perception's call. Force 4 N while cutting, 0.3 N otherwise; sound
-// 0.2 while cutting, 0.03 idle.
+// `state_of(tip, cut, k)`: the perception's call — s_t, or a pair (s_t, O_t[4]) for a filter
+// whose state locks while the network's own output does not. Force 4 N while cutting, 0.3 N
+// otherwise; sound 0.2 while cutting, 0.03 idle.
 template <typename State>
 Trace run(Skull& skull, State state_of, ExecutorParams params = {}) {
   params.sensed_completion = 1;
@@ -105,7 +113,13 @@ Trace run(Skull& skull, State state_of, ExecutorParams params = {}) {
     in.T_base_tcp = measured;
     in.force_n = cutting ? 4.0 : 0.3 + 0.05 * std::sin(0.37 * double(k));
     in.sound_rms = cutting ? 0.2 : 0.03;
-    in.perception_state = state_of(measured.translation(), cutting, k);
+    const auto call = state_of(measured.translation(), cutting, k);
+    if constexpr (std::is_same_v<std::decay_t<decltype(call)>, std::pair<int, double>>) {
+      in.perception_state = call.first;
+      in.through_p = call.second;
+    } else {
+      in.perception_state = call;
+    }
     ExecutorOutput o;
     e.step(in, &o);
     if (o.breakthrough && r.latched_at < 0) r.latched_at = k;
@@ -116,7 +130,7 @@ Trace run(Skull& skull, State state_of, ExecutorParams params = {}) {
   return r;
 }
 
-TEST(Completion, UnevenBoneIsFollowedArcByArcUntilALoopHearsNothing) {
+TEST(Completion, UnevenBoneIsFollowedArcByArcUntilALoopIsThroughEverywhere) {
   Skull skull;
   // Perception calls the tip through where it is (as a good one does, without a filter that
   // locks at the first breakthrough).
@@ -125,15 +139,46 @@ TEST(Completion, UnevenBoneIsFollowedArcByArcUntilALoopHearsNothing) {
   });
   ASSERT_GE(r.latched_at, 0);
   EXPECT_EQ(r.out.back().phase, Phase::kDone);
-  EXPECT_TRUE(r.out.back().sensed_free) << "no quiet loop was heard";
+  EXPECT_TRUE(r.out.back().sensed_free) << "no loop was through everywhere";
   EXPECT_GE(r.out.back().pass, 3) << "the thick arcs needed further passes";
   // Every arc freed, none passed by more than a step (0.15 mm) plus what the bump changes
   // across an arc and the cutter's footprint either side (15° + 2 × 3°): an arc keeps
-  // deepening while any of it is heard cutting, so its shallow end goes that much deeper.
+  // deepening while any of it is not through, so its shallow end goes that much deeper.
   const double slope_mm_per_deg = skull.extra_mm * 0.5 * M_PI / 60;
   EXPECT_LE(skull.worst_residual(), 1e-6);
   EXPECT_LE(skull.worst_penetration(), 0.15 + slope_mm_per_deg * 21 + 0.01)
       << skull.worst_penetration();
+}
+
+TEST(Completion, AThinShellThatIsNotHeardIsStillCutThrough) {
+  // Reproduces the milling simulator's failures with contact as the signal (2026-12-16, local
+  // oracle: 9/24 free): the last 0.3 mm of bone under the thick arcs was cut without being
+  // heard, the arcs counted as quiet and the loop ended with a shell there. Perception's own
+  // through-signal is what decides, so the shell is cut.
+  Skull skull;
+  skull.silent_shell_mm = 0.3;
+  const Trace r = run(skull, [&](const Eigen::Vector3d& p, bool, long) {
+    return p.z() <= skull.underside(Skull::bin(p)) ? 4 : p.z() <= -4.5 ? 3 : 2;
+  });
+  EXPECT_TRUE(r.out.back().sensed_free);
+  EXPECT_LE(skull.worst_residual(), 1e-6);
+  EXPECT_LE(skull.worst_penetration(), 0.15 + skull.extra_mm * 0.5 * M_PI / 60 * 21 + 0.01);
+}
+
+TEST(Completion, TheNetworksOwnOutputDecidesNotTheFiltersLock) {
+  // The ABF locks at 4 after the first breakthrough; its network keeps saying where the tip is.
+  // The passes follow O_t[4], so the locked state does not end them early.
+  Skull skull;
+  long locked_at = -1;
+  const Trace r = run(skull, [&](const Eigen::Vector3d& p, bool, long k) {
+    const bool through = p.z() <= skull.underside(Skull::bin(p));
+    if (through && locked_at < 0) locked_at = k;
+    const int state = locked_at >= 0 ? 4 : p.z() <= -4.5 ? 3 : 2;
+    return std::pair<int, double>(state, through ? 0.9 : 0.1);
+  });
+  EXPECT_TRUE(r.out.back().sensed_free);
+  EXPECT_GE(r.out.back().pass, 3);
+  EXPECT_LE(skull.worst_residual(), 1e-6);
 }
 
 TEST(Completion, EvenBoneNeedsOnlyTheQuietLoopAfterTMod) {
@@ -162,10 +207,10 @@ TEST(Completion, ABreakthroughCallBeforeAnyBoneIsIgnoredByConstruction) {
   EXPECT_LE(skull.worst_residual(), 1e-6);
 }
 
-TEST(Completion, AStuckContactSignalGoesNoDeeperThanTheCap) {
+TEST(Completion, APerceptionThatNeverSaysThroughGoesNoDeeperThanTheCap) {
   // A sensor that always hears bone and a perception that never reports the tip through (a
-  // fault): every pass goes a step deeper, but never more than extra_depth_mm below T_aux, and
-  // the executor retracts once the cap is reached.
+  // fault, or bone far thicker than planned): every pass goes a step deeper, but never more than
+  // extra_depth_mm below T_aux, and the executor retracts once the cap is reached.
   ClosedLoopExecutor e(Strategy::kProjection);
   ExecutorParams p;
   p.extra_depth_mm = 0.6;

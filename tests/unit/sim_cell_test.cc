@@ -141,6 +141,45 @@ TEST(SimCell, ARegistrationErrorMovesTheTrueBreakthrough) {
   EXPECT_NEAR(b - a, 1.5, 0.3);
 }
 
+TEST(SimCell, TheResidualIsUnderTheGrooveWhereverTheRegistrationErrorPutIt) {
+  // Reproduces the closed-loop failures of 2026-12-16 (local oracle: 10/24 free, 12 with a
+  // "shell left"): the residual was read on the planned circle, which a registration error
+  // of 1–2 mm moves onto the groove's wall, so a groove cut through all round read as bone
+  // left. Here the true skull is 1.5 mm sideways of the registered one; the helix follows the
+  // registered circle down, never deeper than 0.1 mm past the true inner surface under the
+  // tip (as the closed loop cuts: just through), and goes round once more at the bottom.
+  Cell c(Eigen::Isometry3d(Eigen::Translation3d(1.5, 0, 0)));
+  const double r = 4.0, feed_mm_s = 8.0, pitch_mm = 1.0;
+  const auto& g = c.cell->bone().spec();
+  auto target = [&](double phi, double depth) {
+    Eigen::Vector3d p = c.vertex_base + Eigen::Vector3d(r * std::cos(phi), r * std::sin(phi), 0);
+    const Column* col = c.cell->bone().column(p);
+    const double floor_z = col && col->bone ? g.origin_mm.z() + col->z_inner - 0.1 : -1e9;
+    p.z() = std::max(c.vertex_base.z() - depth, floor_z);
+    return down_at(p);
+  };
+  double depth = -1.0, phi = 0;
+  for (int k = 0; k < 200; ++k) c.cell->cycle(target(0, depth), true, &c.fb);
+  while (depth < 9.0 + 2.0) {
+    phi += feed_mm_s * 0.01 / r;
+    depth += pitch_mm * feed_mm_s * 0.01 / (2 * M_PI * r);
+    c.cell->cycle(target(phi, depth), true, &c.fb);
+  }
+  for (int k = 0; k < 400; ++k) {
+    phi += feed_mm_s * 0.01 / r;
+    c.cell->cycle(target(phi, depth), true, &c.fb);
+  }
+  EXPECT_LT(c.cell->max_penetration_mm(), 0.3);
+  const auto truth = c.cell->contour_truth(r);
+  EXPECT_TRUE(truth.flap_free) << "under the groove: worst " << truth.max_mm << " mm";
+  EXPECT_LE(truth.max_mm, 0.05);
+  EXPECT_GT(truth.planned_circle_max_mm, 0.5) << "the planned circle lies on the groove's wall";
+  // An uncut skull has its whole thickness under every direction.
+  Cell uncut(Eigen::Isometry3d(Eigen::Translation3d(1.5, 0, 0)));
+  EXPECT_GT(uncut.cell->contour_truth(r).max_mm, 3.0);
+  EXPECT_FALSE(uncut.cell->contour_truth(r).flap_free);
+}
+
 TEST(SimCell, AHelixDownTheContourFreesTheFlap) {
   Cell c;
   const double r = 4.0, pitch_mm = 1.0, feed_mm_s = 8.0;

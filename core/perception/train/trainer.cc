@@ -91,7 +91,31 @@ void export_tensors(CmaNet& net, ModelFile* m) {
   for (const auto& b : net->named_buffers()) put(b.key(), b.value());
 }
 
+void import_tensors(const ModelFile& m, CmaNet& net) {
+  torch::NoGradGuard no_grad;
+  auto take = [&](const std::string& name, torch::Tensor& value) {
+    if (value.scalar_type() != torch::kFloat) return;
+    const auto it = m.tensors.find(name);
+    if (it == m.tensors.end())
+      throw std::invalid_argument("initial model has no tensor '" + name + "'");
+    const std::vector<int64_t> shape(value.sizes().begin(), value.sizes().end());
+    if (it->second.shape != shape)
+      throw std::invalid_argument("initial model's tensor '" + name + "' has another shape");
+    value.copy_(
+        torch::from_blob(const_cast<float*>(it->second.data.data()), value.sizes(), torch::kFloat));
+  };
+  for (auto& p : net->named_parameters()) take(p.key(), p.value());
+  for (auto& b : net->named_buffers()) take(b.key(), b.value());
+}
+
 namespace {
+
+Normalization normalization_of(const ModelFile& m) {
+  Normalization n;
+  n.mean = m.meta.at("normalization").at("mean").get<std::vector<float>>();
+  n.std = m.meta.at("normalization").at("std").get<std::vector<float>>();
+  return n;
+}
 
 void draw_progress(int epoch, int epochs, size_t done, size_t total, double loss, double val_acc) {
   const int width = 24;
@@ -113,7 +137,11 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
   torch::manual_seed(o.seed);
   if (o.threads > 0) torch::set_num_threads(o.threads);
   const int chunk = net_config.chunk();
-  const Normalization norm = fit_normalization(train_trials);
+  if (o.init && (o.init->meta.value("net", nlohmann::json()) != net_config.to_json() ||
+                 o.init->meta.value("features", nlohmann::json()) != features.to_json()))
+    throw std::invalid_argument(
+        "the initial model's network or features differ from this training's");
+  const Normalization norm = o.init ? normalization_of(*o.init) : fit_normalization(train_trials);
   const auto train_data = pad(train_trials, norm, chunk), val_data = pad(val_trials, norm, chunk);
   auto train_samples = samples_of(train_trials, o);
   const auto val_samples = samples_of(val_trials, o);
@@ -128,6 +156,7 @@ TrainResult train_network(const NetConfig& net_config, const FeatureConfig& feat
   const auto class_weights = torch::tensor(weights);
 
   CmaNet net(net_config, features.force_dim(), features.sound_dim(), features.prior_dim());
+  if (o.init) import_tensors(*o.init, net);
   torch::optim::AdamW optimizer(
       net->parameters(), torch::optim::AdamWOptions(o.learning_rate).weight_decay(o.weight_decay));
   TrainResult result;

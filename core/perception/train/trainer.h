@@ -31,6 +31,10 @@ struct TrainOptions {
   // Extra weight of inner-cortical samples: calling breakthrough there is the costly error
   // (the executor would leave T_main early), so it is made costlier to learn.
   double inner_cortical_weight = 2.0;
+  // Warm start (DAgger rounds): begin from this model's weights and keep its input
+  // normalisation, so that what the network learned still means the same; its network and
+  // feature configuration must match. Null: a fresh network.
+  const ModelFile* init = nullptr;
   std::filesystem::path checkpoint_dir;  // empty: no checkpoints
   bool progress = true;                  // progress bar on stderr
 };
@@ -48,6 +52,9 @@ struct TrainResult {
 
 // The network's float parameters and buffers, by their libtorch names, into m->tensors.
 void export_tensors(CmaNet& net, ModelFile* m);
+// The reverse: m's tensors into net's parameters and buffers (same names and shapes, or
+// std::invalid_argument naming the first that differs).
+void import_tensors(const ModelFile& m, CmaNet& net);
 
 TrainResult train_network(const NetConfig& net, const FeatureConfig& features,
                           const std::vector<Trial>& train, const std::vector<Trial>& val,
