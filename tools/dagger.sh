@@ -5,7 +5,8 @@
 # the tip is through: the per-arc signal completion by sensing uses); the network is retrained,
 # warm-started, on the plates plus every round so far; repeat.
 #
-#   tools/dagger.sh [OUT_DIR] [ROUNDS] [TRIALS]     (after ./cranio setup; defaults 3 and 24)
+#   tools/dagger.sh [OUT_DIR] [ROUNDS] [TRIALS]     (after ./cranio setup; defaults 3 and 16;
+#                                                    ≈ 15 min a round on 2 cores)
 #
 # Round r's experiment (seeds 600000 + 1000 r …) runs with round r−1's model, so its tables are
 # that model's closed-loop figures, per regime (approach, T_main, search passes, T_mod,
@@ -15,7 +16,7 @@ cd "$(dirname "$0")/.."
 build=${BUILD_DIR:-build}
 out=${1:-dagger-run}
 rounds=${2:-3}
-trials=${3:-24}
+trials=${3:-16}
 noise=${NOISE_WAV:-../shared/data/sounds/circular_saw.wav}
 model=${INIT_MODEL:-models/cma-craniotomy.cpm}
 exp="$build/tools/cranio-experiment"
@@ -26,7 +27,7 @@ for r in $(seq 1 "$rounds"); do
   d="$out/round-$r"
   seed=$((600000 + 1000 * r))
   common=(--executors projection --perception "$model" --sensed-completion --local-labels
-    --background "$noise" --radius-min 4 --radius-max 10)
+    --background "$noise" --radius-min 4 --radius-max 8 --extra-depth 2.5)
   [ -f "$d/phantom.json" ] || "$exp" "${common[@]}" --trials "$trials" --seed "$seed" \
     --record "$d/phantom" --out "$d/phantom.json" >"$d-phantom.md" 2>/dev/null
   [ -f "$d/anatomical.json" ] || "$exp" "${common[@]}" --trials $((trials / 2)) \

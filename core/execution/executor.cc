@@ -43,6 +43,7 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
                     : key == "retract_mm"          ? &p.retract_mm
                     : key == "retract_mm_s"        ? &p.retract_mm_s
                     : key == "extra_depth_mm"      ? &p.extra_depth_mm
+                    : key == "completion_depth_mm" ? &p.completion_depth_mm
                     : key == "extra_step_mm"       ? &p.extra_step_mm
                     : key == "approach_mm_s"       ? &p.approach_mm_s
                     : key == "max_turn_deg_s"      ? &p.max_turn_deg_s
@@ -75,6 +76,8 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
   positive(p.retract_mm_s, 50, "retract_mm_s");
   if (!(p.extra_depth_mm >= 0 && p.extra_depth_mm <= 5))
     throw std::invalid_argument("executor.extra_depth_mm must be in [0, 5]");
+  if (!(p.completion_depth_mm >= 0 && p.completion_depth_mm <= p.extra_depth_mm))
+    throw std::invalid_argument("executor.completion_depth_mm must be in [0, extra_depth_mm]");
   positive(p.extra_step_mm, 5, "extra_step_mm");
   positive(p.approach_mm_s, 50, "approach_mm_s");
   positive(p.max_turn_deg_s, 360, "max_turn_deg_s");
@@ -313,7 +316,8 @@ void ClosedLoopExecutor::end_pass() {
     // Before any breakthrough nothing is through anywhere: the search goes down at the uniform
     // step (a breakthrough met on the way down is latched there); after it, the fine step.
     const double step = breakthrough_ ? p_.completion_step_mm : p_.extra_step_mm;
-    const int cutting = arcs_.end_pass(p_.completion_fraction, step, p_.extra_depth_mm, &capped);
+    const double cap = breakthrough_ ? p_.completion_depth_mm : p_.extra_depth_mm;
+    const int cutting = arcs_.end_pass(p_.completion_fraction, step, cap, &capped);
     if (cutting == 0) sensed_free_ = true;  // a whole loop with no bone: the flap is free
     again = cutting > capped && pass_ < p_.max_passes;
   }

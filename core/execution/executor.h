@@ -42,8 +42,16 @@ struct ExecutorParams {
   double accel_mm_s2 = 2.0;  // the feed changes at most this fast: the "smooth" reduction
   double retract_mm = 10;    // along +n̂, out of the skull
   double retract_mm_s = 5;
-  double approach_mm_s = 10;    // from wherever the tool is to T_main's first point (phase idle)
-  double extra_depth_mm = 1.0;  // how far below T_aux (or T_mod) the passes may take an arc
+  double approach_mm_s = 10;  // from wherever the tool is to T_main's first point (phase idle)
+  // How far below T_aux the search passes may go when T_main ended without a breakthrough:
+  // the bone may be thicker than planned by the CT's error (±1 mm) plus the registration's
+  // along n̂ (≤ 2 mm, less in practice); perception's breakthrough ends the search.
+  double extra_depth_mm = 2.5;
+  // How far below T_mod completion by sensing may take an arc. T_mod meets the inner surface
+  // where the bone broke through first (the thinnest place), so below it lies at most the
+  // unevenness of the underside round the contour; kept under DESIGN's 0.5 mm injury depth,
+  // so even a perception that never says "through" cannot injure by these passes alone.
+  double completion_depth_mm = 0.45;
   double extra_step_mm = 0.25;  // uniform step when nothing is sensed
   // The commanded tool orientation turns at most this fast (the spiral itself turns at v/R:
   // 29°/s at 2 mm/s on R = 4 mm): a step between paths is followed over a few cycles instead

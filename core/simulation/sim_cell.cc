@@ -176,7 +176,8 @@ std::vector<double> SimCell::residual_under_groove(double radius_mm, double band
   const auto& g = bone_->spec();
   std::vector<double> out;
   out.reserve(static_cast<size_t>(samples));
-  const double r_lo = std::max(0.0, radius_mm - band_mm),
+  // The band's inner edge stays at 2/3 of the radius: a hole in the flap is not the groove.
+  const double r_lo = radius_mm - std::min(band_mm, radius_mm / 3),
                r_hi = std::min(g.half_width_mm, radius_mm + band_mm);
   for (int j = 0; j < samples; ++j) {
     const double phi = 2 * M_PI * j / samples;

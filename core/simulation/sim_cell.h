@@ -108,7 +108,8 @@ class SimCell {
 
   // DESIGN's residual, "bone left under the groove along the contour, per φ": at each of
   // `samples` angles round the true window centre, the least bone left on the dexel lines
-  // within ±band_mm of `radius_mm` — the groove's bottom wherever the registration error,
+  // within ±band_mm of `radius_mm` (inwards at most a third of it: a hole in the flap is not
+  // the groove) — the groove's bottom wherever the registration error,
   // the skull's shift or the executor put it, not the planned circle (1.5 mm of registration
   // error put the planned circle on the groove's wall, 0.6 mm above its bottom).
   std::vector<double> residual_under_groove(double radius_mm, double band_mm, int samples) const;

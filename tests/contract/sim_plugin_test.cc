@@ -74,7 +74,7 @@ TEST_F(SimPlugin, CutsThroughTheVertexAndReportsTruth) {
   EXPECT_GT(j["max_penetration_mm"].get<double>(), 0.5);
   EXPECT_EQ(j["dural_injury"], true) << "11 mm down on a 7 mm skull is an injury";
   // A plunge at the centre leaves the contour (radius 4 mm here) untouched: no free flap.
-  ASSERT_EQ(j["residual_mm"].size(), 72u);
+  ASSERT_EQ(j["residual_mm"].size(), 360u);  // under the groove, every 1°
   EXPECT_EQ(j["flap_free"], false);
   EXPECT_GT(j["residual_mean_mm"].get<double>(), 4.0);
   EXPECT_EQ(api->safe_stop(sim.get(), &err), CRANIO_OK);

@@ -181,6 +181,29 @@ TEST(Completion, TheNetworksOwnOutputDecidesNotTheFiltersLock) {
   EXPECT_LE(skull.worst_residual(), 1e-6);
 }
 
+TEST(Completion, ANetworkThatNeverSaysThroughAfterTheBreakthroughCannotInjure) {
+  // Measured in the milling simulator with the shipped network (2026-12-17): its O_t[4] misses
+  // half the through cycles on the passes after T_mod, and with arcs allowed 2.5 mm below T_mod
+  // 8 of 24 trials went > 0.5 mm into the dura. Below T_mod the arcs may go only
+  // completion_depth_mm (0.45, under DESIGN's 0.5 mm injury), whatever perception says.
+  Skull skull;
+  skull.extra_mm = 0;
+  long locked_at = -1;
+  const Trace r = run(skull, [&](const Eigen::Vector3d& p, bool, long k) {
+    if (locked_at < 0 && p.z() <= skull.underside(Skull::bin(p))) locked_at = k;
+    return std::pair<int, double>(locked_at >= 0 ? 4 : p.z() <= -4.5 ? 3 : 2, 0.0);
+  });
+  ASSERT_GE(r.latched_at, 0);
+  const double t_mod_z = -6.0 + r.out.back().delta_mm.z();
+  double deepest = 0;
+  for (size_t k = size_t(r.latched_at); k < r.out.size(); ++k)
+    deepest = std::min(deepest, r.out[k].T_base_target.translation().z());
+  EXPECT_GE(deepest, t_mod_z - 0.45 - 1e-6);
+  EXPECT_LE(deepest, t_mod_z - 0.3) << "the passes did not use the depth they may";
+  EXPECT_LE(skull.worst_penetration(), 0.5);
+  EXPECT_FALSE(r.out.back().sensed_free);
+}
+
 TEST(Completion, EvenBoneNeedsOnlyTheQuietLoopAfterTMod) {
   Skull skull;
   skull.extra_mm = 0;

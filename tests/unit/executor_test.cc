@@ -76,8 +76,8 @@ TEST(Algorithm2, FeedSwitchesToVSafeAtXiSafeWithinTheAccelerationLimit) {
     }
   }
   EXPECT_TRUE(slowed);
-  // No breakthrough on T_main: keep watching round T_aux and 4 copies 0.25 mm deeper each,
-  // at v_safe, never below T_aux − 1 mm, then retract without a guess.
+  // No breakthrough on T_main: keep watching round T_aux and 10 copies 0.25 mm deeper each,
+  // at v_safe, never below T_aux − extra_depth_mm (2.5 mm), then retract without a guess.
   double deepest = 0;
   int residual_cycles = 0;
   for (const auto& o : r.out) {
@@ -88,10 +88,10 @@ TEST(Algorithm2, FeedSwitchesToVSafeAtXiSafeWithinTheAccelerationLimit) {
       EXPECT_FALSE(o.breakthrough);
     }
   }
-  EXPECT_NEAR(deepest, -7.0, 1e-9);
-  EXPECT_NEAR(residual_cycles * 0.01 * 1.0, 5 * 2 * M_PI * 5, 1.0);  // five loops at 1 mm/s
+  EXPECT_NEAR(deepest, -8.5, 1e-9);
+  EXPECT_NEAR(residual_cycles * 0.01 * 1.0, 11 * 2 * M_PI * 5, 1.0);  // 11 loops at 1 mm/s
   EXPECT_EQ(r.out.back().phase, Phase::kDone);
-  EXPECT_NEAR(r.out.back().T_base_target.translation().z(), -7 + 10, 1e-6);
+  EXPECT_NEAR(r.out.back().T_base_target.translation().z(), -8.5 + 10, 1e-6);
 }
 
 TEST(Algorithm2, ProjectionShiftsTAuxByDeltaAndRemovesTheResidualAtVSafe) {

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 namespace cranio::simulation {
 namespace {
 
@@ -24,7 +26,9 @@ TEST(SpiralTrial, OpenLoopMillsThroughAndFreesTheFlapOnAnExactSkull) {
   for (uint8_t l : rec.labels) ++seen[l];
   for (int l = 1; l < 5; ++l) EXPECT_GT(seen[static_cast<size_t>(l)], 0) << "label " << l;
   EXPECT_TRUE(truth.dura_exposed);
-  ASSERT_EQ(rec.events.size(), 1u);
+  EXPECT_EQ(std::count_if(rec.events.begin(), rec.events.end(),
+                          [](const auto& e) { return e.type == "breakthrough"; }),
+            1);
   // T_main ends on the inner contour and T_aux goes round it once more: with no registration
   // error the flap comes free without a deep plunge into the dura.
   EXPECT_TRUE(truth.flap_free) << "residual max " << truth.residual_max_mm << " mm";
