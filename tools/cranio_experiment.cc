@@ -277,7 +277,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "\n");
 
     nlohmann::json summary = nlohmann::json::array(), trials = nlohmann::json::array();
-    std::ostringstream table, regime_table;
+    std::ostringstream table, regime_table, notes;
     regime_table << "| executor | regime | cycles | tip through % | false alarms % of cycles not "
                     "through | missed % of cycles through |\n|---|---|---|---|---|---|\n";
     table << "| executor | trials | flap free | dural injury | premature | missed | residual mm "
@@ -288,7 +288,7 @@ int main(int argc, char** argv) {
       const std::string name = execution::to_string(s);
       const bool watches = s != execution::Strategy::kOpenLoop;
       int count = 0, free = 0, injury = 0, missed = 0, premature = 0, failed = 0;
-      int fail_premature = 0, fail_shell = 0, fail_none = 0;
+      int fail_premature = 0, fail_shell = 0, fail_none = 0, unfinished = 0;
       std::vector<double> overshoot, residual, residual_max, latency, time;
       std::array<simulation::RegimeCounts, simulation::kRegimes> regimes{};
       for (const auto& o : outcomes) {
@@ -328,7 +328,8 @@ int main(int argc, char** argv) {
              {"residual_planned_circle_max_mm", t.residual_planned_circle_max_mm},
              {"breakthrough_time_s", t.breakthrough_time_s},
              {"detected_time_s", t.detected_time_s},
-             {"duration_s", t.duration_s}});
+             {"duration_s", t.duration_s},
+             {"finished", t.finished}});
         if (!o.error.empty()) {
           ++failed;
           continue;
@@ -346,6 +347,7 @@ int main(int argc, char** argv) {
           regimes[k].false_alarms += t.regimes[k].false_alarms;
           regimes[k].missed += t.regimes[k].missed;
         }
+        unfinished += !t.finished;
         fail_premature += cause == "premature";
         fail_shell += cause == "shell_left";
         fail_none += cause == "no_breakthrough";
@@ -372,6 +374,9 @@ int main(int argc, char** argv) {
               .c_str(),
           mean(time), fail_premature, fail_shell, fail_none);
       table << row;
+      if (unfinished)
+        notes << name << ": " << unfinished
+              << " trial(s) ended by the time limit before the executor retracted\n";
       nlohmann::json per_regime = nlohmann::json::object();
       for (int k = 0; k < simulation::kRegimes && watches; ++k) {
         const auto& c = regimes[size_t(k)];
@@ -410,6 +415,7 @@ int main(int argc, char** argv) {
            {"premature", premature},
            {"missed", missed},
            {"time_mean_s", mean(time)},
+           {"unfinished", unfinished},
            {"perception_by_regime", per_regime},
            {"failures",
             {{"premature", fail_premature},
@@ -427,7 +433,8 @@ int main(int argc, char** argv) {
       std::cout << all.dump(2) << "\n";
     else
       std::cout << "perception: " << spec << ", skull: " << skull_spec << "\n\n"
-                << table.str() << "\nPerception's through-signal against the local truth, per "
+                << table.str() << notes.str()
+                << "\nPerception's through-signal against the local truth, per "
                 << "regime:\n\n"
                 << regime_table.str();
   } catch (const std::exception& e) {

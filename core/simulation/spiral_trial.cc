@@ -181,7 +181,11 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   execution::ExecutorOutput out;
   SpiralTruth t;
   // At most twice the planned time plus a minute: a stuck executor ends the trial, not the run.
-  const int max_cycles = static_cast<int>((2 * plan.expected_time_s + 60) / SimCell::kCycleS);
+  // The passes after T_main may add one loop at v_safe per search step (2.5 mm / 0.25 mm) and
+  // per completion pass: room for them, then the trial ends (finished = false says so).
+  const double loop_s = 2 * M_PI * sp.radius_mm / sp.v_safe_mm_s;
+  const int max_cycles = static_cast<int>(
+      (2 * plan.expected_time_s + (ep.max_passes + 11) * loop_s + 60) / SimCell::kCycleS);
   for (int k = 0; k < max_cycles && out.phase != execution::Phase::kDone; ++k) {
     execution::ExecutorInput x;
     x.dt_s = SimCell::kCycleS;
@@ -248,6 +252,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   t.dura_exposed = cell.dura_exposed();
   t.flap_free = contour.flap_free;
   t.duration_s = cell.time_s();
+  t.finished = out.phase == execution::Phase::kDone;
   t.detected_time_s = detected_s;
   t.delta_mm = out.delta_mm;
   t.dural_injury = cell.dural_injury();
@@ -268,6 +273,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
                            {"region", t.region},
                            {"truth_source", t.truth_source},
                            {"duration_s", t.duration_s},
+                           {"finished", t.finished},
                            {"detected_time_s", t.detected_time_s},
                            {"delta_mm", {t.delta_mm.x(), t.delta_mm.y(), t.delta_mm.z()}}};
   if (truth_out) *truth_out = t;

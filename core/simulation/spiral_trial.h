@@ -83,6 +83,7 @@ struct SpiralTruth {
   double residual_planned_circle_max_mm = 0;         // on the planned circle
   bool dura_exposed = false, flap_free = false;
   double duration_s = 0;
+  bool finished = false;  // the executor retracted (false: the trial's time limit ended it)
   std::string skull, region, truth_source;  // what was milled, where
   Eigen::Vector3d window_centre_mm = Eigen::Vector3d::Zero();
   std::array<RegimeCounts, kRegimes> regimes{};
