@@ -300,7 +300,7 @@ int main(int argc, char** argv) {
         const bool none = watches && t.detected_time_s < 0;
         // Why a flap stayed attached: a premature call, no breakthrough ever detected (or, open
         // loop, none made), or a breakthrough followed by a shell left somewhere on the contour.
-        const std::string cause = t.flap_free                             ? ""
+        const std::string cause = t.flap_free || !o.error.empty()         ? ""
                                   : early                                 ? "premature"
                                   : none || (!watches && !t.dura_exposed) ? "no_breakthrough"
                                                                           : "shell_left";

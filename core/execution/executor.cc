@@ -76,6 +76,9 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
   positive(p.retract_mm_s, 50, "retract_mm_s");
   if (!(p.extra_depth_mm >= 0 && p.extra_depth_mm <= 5))
     throw std::invalid_argument("executor.extra_depth_mm must be in [0, 5]");
+  // Unless set, the completion cap follows a smaller search depth (0.35 mm is its default).
+  if (!j.contains("completion_depth_mm"))
+    p.completion_depth_mm = std::min(p.completion_depth_mm, p.extra_depth_mm);
   if (!(p.completion_depth_mm >= 0 && p.completion_depth_mm <= p.extra_depth_mm))
     throw std::invalid_argument("executor.completion_depth_mm must be in [0, extra_depth_mm]");
   positive(p.extra_step_mm, 5, "extra_step_mm");
@@ -126,7 +129,9 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
 }
 
 double ClosedLoopExecutor::max_depth_below_aux_mm() const {
-  return strategy_ == Strategy::kOpenLoop ? 0.0 : p_.extra_depth_mm;
+  // The search's depth below T_aux, or the completion's below T_mod (the floor follows δ).
+  return strategy_ == Strategy::kOpenLoop ? 0.0
+                                          : std::max(p_.extra_depth_mm, p_.completion_depth_mm);
 }
 
 double ClosedLoopExecutor::max_feed_mm_s() const {

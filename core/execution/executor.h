@@ -49,9 +49,11 @@ struct ExecutorParams {
   double extra_depth_mm = 2.5;
   // How far below T_mod completion by sensing may take an arc. T_mod meets the inner surface
   // where the bone broke through first (the thinnest place), so below it lies at most the
-  // unevenness of the underside round the contour; kept under DESIGN's 0.5 mm injury depth,
-  // so even a perception that never says "through" cannot injure by these passes alone.
-  double completion_depth_mm = 0.45;
+  // unevenness of the underside round the contour. 0.35 = DESIGN's 0.5 mm injury depth less
+  // the latch's own overshoot (≤ 0.15 mm: T_mod starts at the measured tip after the
+  // detection latency), so a perception that never says "through" again cannot turn the
+  // breakthrough point into an injury by these passes.
+  double completion_depth_mm = 0.35;
   double extra_step_mm = 0.25;  // uniform step when nothing is sensed
   // The commanded tool orientation turns at most this fast (the spiral itself turns at v/R:
   // 29°/s at 2 mm/s on R = 4 mm): a step between paths is followed over a few cycles instead

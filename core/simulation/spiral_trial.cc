@@ -1,5 +1,7 @@
 #include "simulation/spiral_trial.h"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -121,7 +123,10 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   ep.v_safe_mm_s = sp.v_safe_mm_s;
   ep.xi_safe = sp.xi_safe;
   ep.sensed_completion = sp.sensed_completion ? 1 : 0;
-  if (sp.extra_depth_mm) ep.extra_depth_mm = *sp.extra_depth_mm;
+  if (sp.extra_depth_mm) {
+    ep.extra_depth_mm = *sp.extra_depth_mm;
+    ep.completion_depth_mm = std::min(ep.completion_depth_mm, ep.extra_depth_mm);  // as from_json
+  }
   executor.load(to_base(plan.main_path), to_base(plan.aux_path), T.linear() * plan.n, ep);
   if (sp.strategy != execution::Strategy::kOpenLoop && !sp.perception)
     throw std::invalid_argument("spiral trial: a closed-loop executor needs a perception callback");
@@ -181,11 +186,12 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   execution::ExecutorOutput out;
   SpiralTruth t;
   // At most twice the planned time plus a minute: a stuck executor ends the trial, not the run.
-  // The passes after T_main may add one loop at v_safe per search step (2.5 mm / 0.25 mm) and
+  // The passes after T_main may add one loop at v_safe per search step (extra_depth / step) and
   // per completion pass: room for them, then the trial ends (finished = false says so).
   const double loop_s = 2 * M_PI * sp.radius_mm / sp.v_safe_mm_s;
+  const int search_loops = static_cast<int>(std::ceil(ep.extra_depth_mm / ep.extra_step_mm)) + 1;
   const int max_cycles = static_cast<int>(
-      (2 * plan.expected_time_s + (ep.max_passes + 11) * loop_s + 60) / SimCell::kCycleS);
+      (2 * plan.expected_time_s + (ep.max_passes + search_loops) * loop_s + 60) / SimCell::kCycleS);
   for (int k = 0; k < max_cycles && out.phase != execution::Phase::kDone; ++k) {
     execution::ExecutorInput x;
     x.dt_s = SimCell::kCycleS;
@@ -213,7 +219,8 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
                           : out.pass <= 1                            ? Regime::kTMod
                                                                      : Regime::kCompletion;
     if (x.perception_state) {
-      const bool says = x.through_p ? *x.through_p >= 0.5 : *x.perception_state == 4;
+      const bool says =
+          x.through_p ? *x.through_p >= ep.through_threshold : *x.perception_state == 4;
       auto& c = t.regimes[size_t(regime)];
       ++c.cycles;
       c.through_cycles += fb.tip_through;

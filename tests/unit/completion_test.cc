@@ -99,8 +99,16 @@ struct Trace {
 // `state_of(tip, cut, k)`: the perception's call — s_t, or a pair (s_t, O_t[4]) for a filter
 // whose state locks while the network's own output does not. Force 4 N while cutting, 0.3 N
 // otherwise; sound 0.2 while cutting, 0.03 idle.
+// The scripted skull's bump lies 0.45 mm below T_aux: the passes get room for it below T_mod
+// (the default cap, 0.35 mm, is tested on its own).
+ExecutorParams scripted() {
+  ExecutorParams p;
+  p.completion_depth_mm = 0.6;
+  return p;
+}
+
 template <typename State>
-Trace run(Skull& skull, State state_of, ExecutorParams params = {}) {
+Trace run(Skull& skull, State state_of, ExecutorParams params = scripted()) {
   params.sensed_completion = 1;
   ClosedLoopExecutor e(Strategy::kProjection);
   e.load(helix(), circle(-6), Eigen::Vector3d::UnitZ(), params);
@@ -132,11 +140,15 @@ Trace run(Skull& skull, State state_of, ExecutorParams params = {}) {
 
 TEST(Completion, UnevenBoneIsFollowedArcByArcUntilALoopIsThroughEverywhere) {
   Skull skull;
+  const ExecutorParams params = scripted();
   // Perception calls the tip through where it is (as a good one does, without a filter that
   // locks at the first breakthrough).
-  const Trace r = run(skull, [&](const Eigen::Vector3d& p, bool, long) {
-    return p.z() <= skull.underside(Skull::bin(p)) ? 4 : p.z() <= -4.5 ? 3 : 2;
-  });
+  const Trace r = run(
+      skull,
+      [&](const Eigen::Vector3d& p, bool, long) {
+        return p.z() <= skull.underside(Skull::bin(p)) ? 4 : p.z() <= -4.5 ? 3 : 2;
+      },
+      params);
   ASSERT_GE(r.latched_at, 0);
   EXPECT_EQ(r.out.back().phase, Phase::kDone);
   EXPECT_TRUE(r.out.back().sensed_free) << "no loop was through everywhere";
@@ -185,21 +197,25 @@ TEST(Completion, ANetworkThatNeverSaysThroughAfterTheBreakthroughCannotInjure) {
   // Measured in the milling simulator with the shipped network (2026-12-17): its O_t[4] misses
   // half the through cycles on the passes after T_mod, and with arcs allowed 2.5 mm below T_mod
   // 8 of 24 trials went > 0.5 mm into the dura. Below T_mod the arcs may go only
-  // completion_depth_mm (0.45, under DESIGN's 0.5 mm injury), whatever perception says.
+  // completion_depth_mm (0.35: DESIGN's 0.5 mm injury less the latch's overshoot), whatever
+  // perception says.
   Skull skull;
   skull.extra_mm = 0;
   long locked_at = -1;
-  const Trace r = run(skull, [&](const Eigen::Vector3d& p, bool, long k) {
-    if (locked_at < 0 && p.z() <= skull.underside(Skull::bin(p))) locked_at = k;
-    return std::pair<int, double>(locked_at >= 0 ? 4 : p.z() <= -4.5 ? 3 : 2, 0.0);
-  });
+  const Trace r = run(
+      skull,
+      [&](const Eigen::Vector3d& p, bool, long k) {
+        if (locked_at < 0 && p.z() <= skull.underside(Skull::bin(p))) locked_at = k;
+        return std::pair<int, double>(locked_at >= 0 ? 4 : p.z() <= -4.5 ? 3 : 2, 0.0);
+      },
+      ExecutorParams{});
   ASSERT_GE(r.latched_at, 0);
   const double t_mod_z = -6.0 + r.out.back().delta_mm.z();
   double deepest = 0;
   for (size_t k = size_t(r.latched_at); k < r.out.size(); ++k)
     deepest = std::min(deepest, r.out[k].T_base_target.translation().z());
-  EXPECT_GE(deepest, t_mod_z - 0.45 - 1e-6);
-  EXPECT_LE(deepest, t_mod_z - 0.3) << "the passes did not use the depth they may";
+  EXPECT_GE(deepest, t_mod_z - 0.35 - 1e-6);
+  EXPECT_LE(deepest, t_mod_z - 0.25) << "the passes did not use the depth they may";
   EXPECT_LE(skull.worst_penetration(), 0.5);
   EXPECT_FALSE(r.out.back().sensed_free);
 }

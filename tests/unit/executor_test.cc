@@ -208,6 +208,13 @@ TEST(Algorithm2, ParametersAreCheckedWithTheKeyNamed) {
             std::string::npos);
   EXPECT_NE(message(R"({"speed": 1})").find("executor.speed"), std::string::npos);
   EXPECT_NE(message(R"({"extra_depth_mm": 9})").find("extra_depth_mm"), std::string::npos);
+  // A shallower search takes the completion cap down with it, unless that is set too.
+  EXPECT_EQ(ExecutorParams::from_json(nlohmann::json::parse(R"({"extra_depth_mm": 0.3})"))
+                .completion_depth_mm,
+            0.3);
+  EXPECT_NE(
+      message(R"({"extra_depth_mm": 0.3, "completion_depth_mm": 0.4})").find("completion_depth_mm"),
+      std::string::npos);
   EXPECT_EQ(message(R"({"v_set_mm_s": 1.5})"), "accepted");
 }
 
