@@ -193,7 +193,7 @@ TEST(Completion, TheNetworksOwnOutputDecidesNotTheFiltersLock) {
   EXPECT_LE(skull.worst_residual(), 1e-6);
 }
 
-TEST(Completion, ANetworkThatNeverSaysThroughAfterTheBreakthroughCannotInjure) {
+TEST(Completion, ANetworkThatNeverSaysThroughAgainGoesNoMoreThanTheCapBelowTMod) {
   // Measured in the milling simulator with the shipped network (2026-12-17): its O_t[4] misses
   // half the through cycles on the passes after T_mod, and with arcs allowed 2.5 mm below T_mod
   // 8 of 24 trials went > 0.5 mm into the dura. Below T_mod the arcs may go only
