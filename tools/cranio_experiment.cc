@@ -341,12 +341,7 @@ int main(int argc, char** argv) {
         residual.push_back(t.residual_mean_mm);
         residual_max.push_back(t.residual_max_mm);
         time.push_back(t.duration_s);
-        for (size_t k = 0; k < regimes.size(); ++k) {
-          regimes[k].cycles += t.regimes[k].cycles;
-          regimes[k].through_cycles += t.regimes[k].through_cycles;
-          regimes[k].false_alarms += t.regimes[k].false_alarms;
-          regimes[k].missed += t.regimes[k].missed;
-        }
+        for (size_t k = 0; k < regimes.size(); ++k) regimes[k] += t.regimes[k];
         unfinished += !t.finished;
         fail_premature += cause == "premature";
         fail_shell += cause == "shell_left";

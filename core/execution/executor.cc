@@ -284,9 +284,7 @@ void ClosedLoopExecutor::pass_step(const ExecutorInput& in, double dt) {
   // the bone. A missing reading counts as bone left (the arc goes deeper only by a step, under
   // the cap and the loop's depth guard). Contact is not asked: the kerf's walls are cut ~2 mm
   // past the bone, and a thin last shell is not heard (docs/execution.md).
-  const bool through = in.through_p ? *in.through_p >= p_.through_threshold
-                                    : in.perception_state && *in.perception_state == 4;
-  if (by_arcs) arcs_.hear(in.T_base_tcp.translation(), !through);
+  if (by_arcs) arcs_.hear(in.T_base_tcp.translation(), !says_through(in, p_.through_threshold));
   // Where the last pass heard no bone the cutter only passes through: it may go at v_set.
   const bool free_arc = by_arcs && pass_ > 1 && arcs_.quiet(r.pose_at(s_on).translation());
   const double v = strategy_ == Strategy::kOpenLoop || !free_arc ? p_.v_safe_mm_s : p_.v_set_mm_s;

@@ -87,6 +87,13 @@ struct ExecutorInput {
   std::optional<double> force_n, sound_rms;
 };
 
+// Perception's own evidence this cycle that the tip is past the bone: through_p at or above
+// the threshold, or s_t == 4 from a perception without it. A NaN through_p is not through.
+inline bool says_through(const ExecutorInput& in, double threshold) {
+  return in.through_p ? *in.through_p >= threshold
+                      : in.perception_state && *in.perception_state == 4;
+}
+
 struct ExecutorOutput {
   Phase phase = Phase::kIdle;
   Eigen::Isometry3d T_base_target = Eigen::Isometry3d::Identity();

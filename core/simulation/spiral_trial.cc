@@ -1,6 +1,5 @@
 #include "simulation/spiral_trial.h"
 
-#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <random>
@@ -118,15 +117,16 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
     return execution::Path(std::move(pts));
   };
   execution::ClosedLoopExecutor executor(sp.strategy);
-  execution::ExecutorParams ep;
+  // from_json applies the parameters' rules (a smaller search depth takes the completion cap
+  // down with it); the rest are the trial's own draws.
+  execution::ExecutorParams ep =
+      sp.extra_depth_mm
+          ? execution::ExecutorParams::from_json({{"extra_depth_mm", *sp.extra_depth_mm}})
+          : execution::ExecutorParams{};
   ep.v_set_mm_s = sp.v_set_mm_s;
   ep.v_safe_mm_s = sp.v_safe_mm_s;
   ep.xi_safe = sp.xi_safe;
   ep.sensed_completion = sp.sensed_completion ? 1 : 0;
-  if (sp.extra_depth_mm) {
-    ep.extra_depth_mm = *sp.extra_depth_mm;
-    ep.completion_depth_mm = std::min(ep.completion_depth_mm, ep.extra_depth_mm);  // as from_json
-  }
   executor.load(to_base(plan.main_path), to_base(plan.aux_path), T.linear() * plan.n, ep);
   if (sp.strategy != execution::Strategy::kOpenLoop && !sp.perception)
     throw std::invalid_argument("spiral trial: a closed-loop executor needs a perception callback");
@@ -219,8 +219,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
                           : out.pass <= 1                            ? Regime::kTMod
                                                                      : Regime::kCompletion;
     if (x.perception_state) {
-      const bool says =
-          x.through_p ? *x.through_p >= ep.through_threshold : *x.perception_state == 4;
+      const bool says = execution::says_through(x, ep.through_threshold);
       auto& c = t.regimes[size_t(regime)];
       ++c.cycles;
       c.through_cycles += fb.tip_through;

@@ -72,6 +72,13 @@ const char* regime_name(Regime r);
 // a miss sends a through arc a step deeper.
 struct RegimeCounts {
   long cycles = 0, false_alarms = 0, through_cycles = 0, missed = 0;
+  RegimeCounts& operator+=(const RegimeCounts& o) {
+    cycles += o.cycles;
+    false_alarms += o.false_alarms;
+    through_cycles += o.through_cycles;
+    missed += o.missed;
+    return *this;
+  }
 };
 
 struct SpiralTruth {

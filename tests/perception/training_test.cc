@@ -22,19 +22,25 @@ std::vector<Trial> plates(uint64_t first_seed, int n, const FeatureConfig& f) {
   return trials;
 }
 
-TEST(Training, LossFallsAndTheExportRunsInTheEngine) {
-  const FeatureConfig f;
-  const auto train = plates(77000, 3, f), val = plates(77100, 1, f);
-  NetConfig c = small_net(Modalities::kFused);
+// A few small batches on one thread, quietly: seconds, not minutes.
+train::TrainOptions tiny(int epochs) {
   train::TrainOptions o;
-  o.epochs = 3;
+  o.epochs = epochs;
   o.batch = 64;
   o.max_batches_per_epoch = 12;
   o.stride = 3;
   o.threads = 1;
   o.progress = false;
-  o.patience = 5;
   o.seed = 4;
+  return o;
+}
+
+TEST(Training, LossFallsAndTheExportRunsInTheEngine) {
+  const FeatureConfig f;
+  const auto train = plates(77000, 3, f), val = plates(77100, 1, f);
+  NetConfig c = small_net(Modalities::kFused);
+  train::TrainOptions o = tiny(3);
+  o.patience = 5;
   const auto result = train::train_network(c, f, train, val, o);
   ASSERT_EQ(result.epochs.size(), 3u);
   EXPECT_LT(result.epochs.back().train_loss, 0.8 * result.initial_loss)
@@ -77,14 +83,7 @@ TEST(Training, AWarmStartBeginsWhereTheInitialModelEndedAndKeepsItsNormalisation
   const FeatureConfig f;
   const auto train = plates(77000, 3, f), val = plates(77100, 1, f);
   const NetConfig c = small_net(Modalities::kFused);
-  train::TrainOptions o;
-  o.epochs = 2;
-  o.batch = 64;
-  o.max_batches_per_epoch = 12;
-  o.stride = 3;
-  o.threads = 1;
-  o.progress = false;
-  o.seed = 4;
+  train::TrainOptions o = tiny(2);
   const auto first = train::train_network(c, f, train, val, o);
   const auto more = plates(77200, 2, f);
   o.init = &first.model;

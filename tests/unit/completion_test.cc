@@ -138,27 +138,31 @@ Trace run(Skull& skull, State state_of, ExecutorParams params = scripted()) {
   return r;
 }
 
+// Perception that calls the tip through where it is (as a good one does, without a filter that
+// locks at the first breakthrough): 4 past the underside, inner cortical in the last 1.5 mm.
+auto local_truth(const Skull& skull) {
+  return [&skull](const Eigen::Vector3d& p, bool, long) {
+    return p.z() <= skull.underside(Skull::bin(p)) ? 4 : p.z() <= -4.5 ? 3 : 2;
+  };
+}
+
+// How far past the bone an arc may go: a step (0.15 mm) plus what the bump changes across an
+// arc and the cutter's footprint either side (15° + 2 × 3°) — an arc keeps deepening while any
+// of it is not through, so its shallow end goes that much deeper.
+double step_and_slope_mm(const Skull& skull) {
+  return 0.15 + skull.extra_mm * 0.5 * M_PI / 60 * 21;
+}
+
 TEST(Completion, UnevenBoneIsFollowedArcByArcUntilALoopIsThroughEverywhere) {
   Skull skull;
-  const ExecutorParams params = scripted();
-  // Perception calls the tip through where it is (as a good one does, without a filter that
-  // locks at the first breakthrough).
-  const Trace r = run(
-      skull,
-      [&](const Eigen::Vector3d& p, bool, long) {
-        return p.z() <= skull.underside(Skull::bin(p)) ? 4 : p.z() <= -4.5 ? 3 : 2;
-      },
-      params);
+  const Trace r = run(skull, local_truth(skull));
   ASSERT_GE(r.latched_at, 0);
   EXPECT_EQ(r.out.back().phase, Phase::kDone);
   EXPECT_TRUE(r.out.back().sensed_free) << "no loop was through everywhere";
   EXPECT_GE(r.out.back().pass, 3) << "the thick arcs needed further passes";
-  // Every arc freed, none passed by more than a step (0.15 mm) plus what the bump changes
-  // across an arc and the cutter's footprint either side (15° + 2 × 3°): an arc keeps
-  // deepening while any of it is not through, so its shallow end goes that much deeper.
-  const double slope_mm_per_deg = skull.extra_mm * 0.5 * M_PI / 60;
+  // Every arc freed, none passed by more than step_and_slope_mm.
   EXPECT_LE(skull.worst_residual(), 1e-6);
-  EXPECT_LE(skull.worst_penetration(), 0.15 + slope_mm_per_deg * 21 + 0.01)
+  EXPECT_LE(skull.worst_penetration(), step_and_slope_mm(skull) + 0.01)
       << skull.worst_penetration();
 }
 
@@ -169,12 +173,10 @@ TEST(Completion, AThinShellThatIsNotHeardIsStillCutThrough) {
   // through-signal is what decides, so the shell is cut.
   Skull skull;
   skull.silent_shell_mm = 0.3;
-  const Trace r = run(skull, [&](const Eigen::Vector3d& p, bool, long) {
-    return p.z() <= skull.underside(Skull::bin(p)) ? 4 : p.z() <= -4.5 ? 3 : 2;
-  });
+  const Trace r = run(skull, local_truth(skull));
   EXPECT_TRUE(r.out.back().sensed_free);
   EXPECT_LE(skull.worst_residual(), 1e-6);
-  EXPECT_LE(skull.worst_penetration(), 0.15 + skull.extra_mm * 0.5 * M_PI / 60 * 21 + 0.01);
+  EXPECT_LE(skull.worst_penetration(), step_and_slope_mm(skull) + 0.01);
 }
 
 TEST(Completion, TheNetworksOwnOutputDecidesNotTheFiltersLock) {
@@ -223,9 +225,7 @@ TEST(Completion, ANetworkThatNeverSaysThroughAgainGoesNoMoreThanTheCapBelowTMod)
 TEST(Completion, EvenBoneNeedsOnlyTheQuietLoopAfterTMod) {
   Skull skull;
   skull.extra_mm = 0;
-  const Trace r = run(skull, [&](const Eigen::Vector3d& p, bool, long) {
-    return p.z() <= skull.underside(Skull::bin(p)) ? 4 : p.z() <= -4.5 ? 3 : 2;
-  });
+  const Trace r = run(skull, local_truth(skull));
   // T_mod hears the wedge T_aux is there to cut, so one more loop a step deeper listens.
   EXPECT_TRUE(r.out.back().sensed_free);
   EXPECT_LE(r.out.back().pass, 2);
