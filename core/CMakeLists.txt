@@ -62,6 +62,7 @@ add_library(cranio_core STATIC
   storage/blob_store.cc
   storage/database.cc
   storage/migrations.cc
+  util/bounded_json.cc
   util/clock.cc
   util/hash.cc)
 add_library(cranio::core ALIAS cranio_core)

@@ -2,12 +2,15 @@
 
 #include "util/format.h"
 
+#include <algorithm>
+
 #include <vtkCellArray.h>
 #include <vtkDICOMImageReader.h>
 #include <vtkDataArray.h>
 #include <vtkFlyingEdges3D.h>
 #include <vtkImageData.h>
 #include <vtkImageReader2.h>
+#include <vtkInformation.h>
 #include <vtkMetaImageReader.h>
 #include <vtkNIFTIImageReader.h>
 #include <vtkNew.h>
@@ -15,10 +18,15 @@
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkSmartPointer.h>
+#include <vtkStreamingDemandDrivenPipeline.h>
 
 namespace cranio::geometry {
 
 namespace {
+
+// 512³: a head CT at 0.5 mm is 512×512×≤ 500. Above this the reader alone would take > 256 MiB
+// at 2 bytes a voxel, and our float copy twice that.
+constexpr int64_t kMaxVolumeVoxels = int64_t{512} * 512 * 512;
 
 // The reader for `format`, run: the image, or MeshIoError.
 vtkSmartPointer<vtkImageData> read_image(const std::filesystem::path& path, VolumeFormat format) {
@@ -43,6 +51,23 @@ vtkSmartPointer<vtkImageData> read_image(const std::filesystem::path& path, Volu
       throw MeshIoError("the volume file is not readable as " +
                         std::string(format == VolumeFormat::kMetaImage ? "MetaImage" : "NIfTI"));
     reader->SetFileName(path.c_str());
+  }
+  // The header alone says how much the volume will take: refuse before any voxel is read.
+  reader->UpdateInformation();
+  int extent[6] = {0, -1, 0, -1, 0, -1};
+  if (vtkInformation* out = reader->GetOutputInformation(0);
+      out && out->Has(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT()))
+    out->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent);
+  const int64_t nx = int64_t{extent[1]} - extent[0] + 1, ny = int64_t{extent[3]} - extent[2] + 1,
+                nz = int64_t{extent[5]} - extent[4] + 1;
+  if (nx > 0 && ny > 0 && nz > 0) {
+    const int64_t voxels = nx * ny * nz;
+    const int components = std::max(1, reader->GetNumberOfScalarComponents());
+    if (voxels > kMaxVolumeVoxels || components > 4)
+      throw MeshIoError("the volume declares " + std::to_string(nx) + "×" + std::to_string(ny) +
+                        "×" + std::to_string(nz) + " voxels × " + std::to_string(components) +
+                        " components; the limit is " + std::to_string(kMaxVolumeVoxels) +
+                        " voxels of one component");
   }
   reader->Update();
   vtkSmartPointer<vtkImageData> image = reader->GetOutput();

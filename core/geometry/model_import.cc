@@ -6,6 +6,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <vector>
 
 #include "geometry/ct_import.h"
 #include "geometry/mesh_io.h"
@@ -92,41 +94,91 @@ void write_file(const fs::path& p, std::string_view bytes) {
     throw ImportError("parse_failed", "cannot write a temporary file for the volume reader");
 }
 
+struct ZipCloser {
+  void operator()(zip_t* z) const { zip_discard(z); }
+};
+struct ZipFileCloser {
+  void operator()(zip_file_t* f) const { zip_fclose(f); }
+};
+
+[[noreturn]] void too_large(const std::string& why, nlohmann::json details) {
+  throw ImportError("too_large", "the .zip is refused before unpacking: " + why,
+                    std::move(details));
+}
+
 // Unpacks a zip of DICOM slices (or an .mhd + raw pair) into `dir`; returns the .mhd if any.
-std::optional<fs::path> unzip(std::string_view bytes, const fs::path& dir) {
+// The budgets are checked on the sizes the archive declares, and again on the bytes that
+// actually come out (a crafted archive may declare less than it inflates to).
+std::optional<fs::path> unzip(std::string_view bytes, const fs::path& dir,
+                              const ZipBudget& budget) {
   zip_error_t err;
   zip_error_init(&err);
   zip_source_t* src = zip_source_buffer_create(bytes.data(), bytes.size(), 0, &err);
-  zip_t* archive = src ? zip_open_from_source(src, ZIP_RDONLY, &err) : nullptr;
+  std::unique_ptr<zip_t, ZipCloser> archive(src ? zip_open_from_source(src, ZIP_RDONLY, &err)
+                                                : nullptr);
+  zip_error_fini(&err);
   if (!archive) {
     if (src) zip_source_free(src);
-    zip_error_fini(&err);
     throw ImportError("parse_failed", "the .zip cannot be opened");
   }
-  std::optional<fs::path> mhd;
-  const zip_int64_t n = zip_get_num_entries(archive, 0);
-  int files = 0;
+  const zip_int64_t n = zip_get_num_entries(archive.get(), 0);
+  if (n > budget.max_entries)
+    too_large(std::to_string(n) + " entries, more than " + std::to_string(budget.max_entries),
+              {{"entries", n}, {"max_entries", budget.max_entries}});
+  // The budget for everything it will inflate to: the absolute cap, and the ratio cap once
+  // the archive is big enough for a ratio to mean something.
+  const uint64_t ratio_cap = std::max<uint64_t>(
+      budget.ratio_applies_above_bytes,
+      static_cast<uint64_t>(budget.max_ratio * static_cast<double>(bytes.size())));
+  const uint64_t cap = std::min(budget.max_total_bytes, ratio_cap);
+  auto over_budget = [&](uint64_t total) {
+    const bool by_ratio = total > ratio_cap;
+    too_large(
+        (by_ratio
+             ? "it inflates more than " + fmt_number(budget.max_ratio) + "× (" +
+                   std::to_string(total) + " bytes from " + std::to_string(bytes.size()) + ")"
+             : "it inflates to more than " + std::to_string(budget.max_total_bytes) + " bytes"),
+        {{"inflated_bytes_at_least", total},
+         {"compressed_bytes", bytes.size()},
+         {"max_total_bytes", budget.max_total_bytes},
+         {"max_ratio", budget.max_ratio}});
+  };
+  uint64_t declared = 0;
   for (zip_int64_t i = 0; i < n; ++i) {
     zip_stat_t st;
-    if (zip_stat_index(archive, static_cast<zip_uint64_t>(i), 0, &st) != 0) continue;
+    if (zip_stat_index(archive.get(), static_cast<zip_uint64_t>(i), 0, &st) != 0) continue;
+    if (st.valid & ZIP_STAT_SIZE) declared += st.size;
+    if (declared > cap) over_budget(declared);
+  }
+  std::optional<fs::path> mhd;
+  int files = 0;
+  uint64_t inflated = 0;
+  std::vector<char> chunk(1 << 20);
+  for (zip_int64_t i = 0; i < n; ++i) {
+    zip_stat_t st;
+    if (zip_stat_index(archive.get(), static_cast<zip_uint64_t>(i), 0, &st) != 0) continue;
     const std::string entry = st.name;
     if (entry.empty() || entry.back() == '/') continue;
     // Flatten: only the file name is used, so no entry can write outside `dir`.
     const std::string base = fs::path(entry).filename().string();
     if (base.empty() || base[0] == '.') continue;
-    std::string data(static_cast<size_t>(st.size), '\0');
-    zip_file_t* f = zip_fopen_index(archive, static_cast<zip_uint64_t>(i), 0);
-    if (!f || zip_fread(f, data.data(), st.size) != static_cast<zip_int64_t>(st.size)) {
-      if (f) zip_fclose(f);
-      zip_close(archive);
-      throw ImportError("parse_failed", "cannot read '" + entry + "' from the .zip");
+    std::unique_ptr<zip_file_t, ZipFileCloser> f(
+        zip_fopen_index(archive.get(), static_cast<zip_uint64_t>(i), 0));
+    if (!f) throw ImportError("parse_failed", "cannot read '" + entry + "' from the .zip");
+    std::ofstream out(dir / base, std::ios::binary);
+    for (;;) {
+      const zip_int64_t got = zip_fread(f.get(), chunk.data(), chunk.size());
+      if (got < 0) throw ImportError("parse_failed", "cannot read '" + entry + "' from the .zip");
+      if (got == 0) break;
+      inflated += static_cast<uint64_t>(got);
+      if (inflated > cap) over_budget(inflated);
+      out.write(chunk.data(), got);
     }
-    zip_fclose(f);
-    write_file(dir / base, data);
+    if (!out)
+      throw ImportError("parse_failed", "cannot write a temporary file for the volume reader");
     ++files;
     if (ends_with(lower(base), ".mhd") || ends_with(lower(base), ".mha")) mhd = dir / base;
   }
-  zip_close(archive);
   if (files == 0) throw ImportError("parse_failed", "the .zip holds no files");
   return mhd;
 }
@@ -149,7 +201,7 @@ fs::path volume_path(std::string_view bytes, const Scratch& scratch, std::string
     path = scratch.path / (*format == "nii" ? "volume.nii" : "volume.nii.gz");
     write_file(path, bytes);
   } else {  // zip
-    const auto mhd = unzip(bytes, scratch.path);
+    const auto mhd = unzip(bytes, scratch.path, ZipBudget{});
     if (mhd) {
       path = *mhd;
       *format = "mhd-zip";

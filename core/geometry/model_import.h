@@ -15,10 +15,20 @@
 
 namespace cranio::geometry {
 
-// Codes: "unsupported_format", "parse_failed", "unknown_unit", "bad_unit", "no_surface".
+// Codes: "unsupported_format", "parse_failed", "too_large", "unknown_unit", "bad_unit",
+// "no_surface".
 class ImportError : public CodedError {
  public:
   using CodedError::CodedError;
+};
+
+// What a .zip may unpack to. A DICOM series of 2,000 slices of 512² int16 is 1 GiB, but CT
+// series compress 2–5×; a zip of zeros 1000×. Defaults: the largest head CT we expect.
+struct ZipBudget {
+  int64_t max_entries = 4096;
+  uint64_t max_total_bytes = 768ull << 20;
+  double max_ratio = 50.0;                           // inflated / compressed, once above …
+  uint64_t ratio_applies_above_bytes = 64ull << 20;  // … this many inflated bytes
 };
 
 struct ImportOptions {

@@ -2,6 +2,8 @@
 
 #include <charconv>
 
+#include "util/bounded_json.h"
+
 namespace cranio::server {
 
 std::vector<std::string> split_path(const std::string& path) {
@@ -58,10 +60,19 @@ const json& RequestContext::json_body() {
                        " bytes exceeds the limit of " + std::to_string(max_json_body_bytes_),
                    {{"limit_bytes", max_json_body_bytes_}});
   try {
-    body_ = json::parse(req_.body());
-  } catch (const json::parse_error& e) {
-    throw ApiError(http::status::bad_request, "invalid_json", "request body is not valid JSON",
-                   {{"byte", e.byte}, {"reason", e.what()}});
+    body_ = parse_bounded_json(req_.body());
+  } catch (const JsonInputError& e) {
+    json details = {{"reason", e.what()}};
+    if (e.kind() == JsonInputError::Kind::kSyntax)
+      details["byte"] = e.byte();
+    else
+      details["pointer"] = e.pointer();
+    if (e.kind() == JsonInputError::Kind::kTooDeep) details["max_depth"] = JsonLimits{}.max_depth;
+    throw ApiError(http::status::bad_request, "invalid_json",
+                   e.kind() == JsonInputError::Kind::kSyntax
+                       ? std::string("request body is not valid JSON")
+                       : std::string("request body refused: ") + e.what(),
+                   details);
   }
   if (!body_->is_object()) {
     body_.reset();

@@ -2,6 +2,7 @@
 #include "cranio/version.h"
 #include "log.h"
 #include "services.h"
+#include "util/bounded_json.h"
 
 namespace cranio::server {
 
@@ -20,7 +21,7 @@ void register_event_stream(Router& router, Services& s) {
         ws->on_text([weak](const std::string& text) {
           auto self = weak.lock();
           if (!self) return;
-          json msg = json::parse(text, nullptr, false);
+          json msg = parse_bounded_json_or_discarded(text);
           json reply;
           if (!msg.is_discarded() && msg.is_object() && msg.value("type", "") == "ping")
             reply = {{"type", "pong"}};

@@ -7,6 +7,7 @@
 #include "services.h"
 #include "session/replay.h"
 #include "session/session_manager.h"
+#include "util/bounded_json.h"
 #include "util/clock.h"
 #include "util/hash.h"
 
@@ -206,7 +207,7 @@ void register_session_routes(Router& router, Services& s) {
         ws->on_text([weak_live, weak_ws](const std::string& text) {
           auto self = weak_ws.lock();
           if (!self) return;
-          const json msg = json::parse(text, nullptr, false);
+          const json msg = parse_bounded_json_or_discarded(text);
           json reply;
           if (msg.is_object() && msg.value("type", "") == "ping") {
             reply = {{"type", "pong"}};

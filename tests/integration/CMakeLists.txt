@@ -6,6 +6,7 @@ add_executable(integration_tests
   api_test.cc
   auth_test.cc
   limits_test.cc
+  hostile_input_test.cc
   lifecycle_test.cc
   motion_safety_test.cc
   planning_test.cc
@@ -13,7 +14,8 @@ add_executable(integration_tests
   registration_api_test.cc
   session_test.cc
   websocket_test.cc)
-target_link_libraries(integration_tests PRIVATE cranio_server GTest::gtest_main)
+find_package(ZLIB REQUIRED)
+target_link_libraries(integration_tests PRIVATE cranio_server GTest::gtest_main ZLIB::ZLIB)
 target_compile_options(integration_tests PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(integration_tests PRIVATE
   CRANIOD_PATH="$<TARGET_FILE:craniod>"

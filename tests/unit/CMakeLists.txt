@@ -1,5 +1,7 @@
 add_executable(unit_tests
   anatomical_phantom_test.cc
+  bounded_json_test.cc
+  import_budget_test.cc
   bone_dexels_test.cc
   completion_test.cc
   config_test.cc
@@ -26,7 +28,8 @@ add_executable(unit_tests
   url_test.cc
   volume_formats_test.cc)
 find_package(CGAL 5 REQUIRED)
-target_link_libraries(unit_tests PRIVATE CGAL::CGAL cranio_server cranio::registration GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES})
+find_package(ZLIB REQUIRED)
+target_link_libraries(unit_tests PRIVATE CGAL::CGAL ZLIB::ZLIB cranio_server cranio::registration GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES})
 target_compile_options(unit_tests PRIVATE ${CRANIO_WARNINGS})
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 30)
 target_compile_definitions(unit_tests PRIVATE CRANIO_OPENAPI_PATH="${PROJECT_SOURCE_DIR}/api/openapi.yaml")

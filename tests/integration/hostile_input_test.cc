@@ -1,0 +1,81 @@
+// Hostile input against a craniod with its production limits (8 MiB JSON bodies): each
+// case is a request that once crashed it, answered 500, or cost it memory or a thread.
+#include <chrono>
+#include <fstream>
+
+#include "../unit/zero_zip.h"
+#include "server_fixture.h"
+
+namespace cranio::testing {
+namespace {
+
+// The standard test server, but with the default body limits (256 MiB uploads, 8 MiB JSON):
+// the deep document below is 400 KB, the zip bomb 2 MB.
+class HostileInput : public ServerTest {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = std::make_unique<TempDir>();
+    make_web_root(dir_->path() / "web");
+    auto args = standard_args(dir_->path() / "web");
+    for (const char* flag : {"--max-json-body-bytes", "--max-body-bytes"}) {
+      const auto it = std::find(args.begin(), args.end(), flag);
+      args.erase(it, it + 2);
+    }
+    server_ = std::make_unique<Craniod>(dir_->path() / "data", args);
+    ASSERT_FALSE(server_->admin_token().empty()) << server_->stdout_text();
+  }
+};
+
+TEST_F(HostileInput, A200000DeepJsonBodyIs400NamingTheDepthLimitAndTheServerStaysUp) {
+  // This body (400 KB, under the JSON size limit) segfaulted craniod: nlohmann parsed it, and
+  // the first copy of the document recursed off the stack.
+  const std::string token = token_with_role("operator");
+  const std::string body = R"({"pairs":[{"T_base_flange":)" + std::string(200000, '[') +
+                           std::string(200000, ']') + "}]}";
+  auto r = request(port(), http::verb::post, "/api/v1/hand-eye", token, body);
+  ASSERT_TRUE(is_error(r, 400, "invalid_json")) << r.body.substr(0, 300);
+  EXPECT_EQ(r.body_json()["error"]["details"]["max_depth"], 64);
+  EXPECT_EQ(r.body_json()["error"]["details"]["pointer"].get<std::string>().rfind(
+                "/pairs/0/T_base_flange/0", 0),
+            0u);
+  EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
+}
+
+TEST_F(HostileInput, AnOutOfRangeNumberIs400NamingTheField) {
+  // Was 500 "internal": nlohmann throws out_of_range, not parse_error, for 1e400.
+  const std::string token = token_with_role("planner");
+  auto r = request(port(), http::verb::post, "/api/v1/plans", token,
+                   R"({"model_id":1,"center_mm":[0,0,1e400],"radius_mm":6})");
+  ASSERT_TRUE(is_error(r, 400, "invalid_json")) << r.body;
+  EXPECT_EQ(r.body_json()["error"]["details"]["pointer"], "/center_mm/2");
+  EXPECT_NE(r.body_json()["error"]["message"].get<std::string>().find("center_mm/2"),
+            std::string::npos);
+}
+
+// The high-water mark of craniod's resident memory, from /proc.
+long peak_rss_mib(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6)) / 1024;
+  return -1;
+}
+
+TEST_F(HostileInput, AZipOfTwoGibOfZerosIsRefusedWithinThreeSecondsUnderOneGib) {
+  // Was 422 after 9.4 s at 2.2 GB resident: the importer allocated what the zip declared.
+  const std::string bomb = zero_zip(2048ull << 20);
+  const std::string token = token_with_role("planner");
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = request(port(), http::verb::post, "/api/v1/models?name=series.zip", token, bomb,
+                   "application/zip");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(is_error(r, 422, "too_large")) << r.body;
+  EXPECT_LT(s, 3.0);
+  const long rss = peak_rss_mib(server_->pid());
+  ASSERT_GT(rss, 0);
+  EXPECT_LT(rss, 1024);
+  EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
+}
+
+}  // namespace
+}  // namespace cranio::testing
