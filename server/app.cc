@@ -2,6 +2,7 @@
 
 #include "geometry/mesh_io.h"
 #include "http/url.h"
+#include "http/websocket_session.h"
 #include "log.h"
 #include "phantom/phantom_skull.h"
 #include "util/coded_error.h"
@@ -37,18 +38,28 @@ App::App(Config config)
       sessions_(db_, blobs_, plugins_, models_, catalog_, config_.data_dir,
                 load_cell_description(config_.cell_dir)),
       static_files_(config_.web_root),
-      services_{
-          config_,  db_,
-          blobs_,   tokens_,
-          audit_,   plugins_,
-          hub_,     started_,
-          models_,  sessions_,
-          catalog_, [this](std::function<void()> job) {
-                  workers_.post_urgent(std::move(job)); }},
+      services_{config_,
+                db_,
+                blobs_,
+                tokens_,
+                audit_,
+                plugins_,
+                hub_,
+                started_,
+                models_,
+                sessions_,
+                catalog_,
+                [this](std::function<void()> job) { workers_.post_urgent(std::move(job)); },
+                [this](int64_t token_id) { close_sockets_of(token_id); }},
       workers_(config_.workers, static_cast<size_t>(config_.max_queued_requests)) {
   for (const auto& dir : config_.plugin_dirs) plugins_.load_folder(dir);
+  // The audit trail is for admins (as GET /audit is); everyone else hears that something
+  // changed, not who did it or with what.
   audit_.set_observer([this](const storage::AuditEntry& e) {
-    hub_.publish("events", {{"type", "audit"}, {"entry", audit_entry_json(e)}});
+    hub_.publish(kAuditTopic, {{"type", "audit"}, {"entry", audit_entry_json(e)}});
+    if (e.outcome == "ok")
+      hub_.publish(kChangeTopic,
+                   {{"type", "change"}, {"action", e.action}, {"target", e.target}, {"at", e.at}});
   });
   register_system_routes(router_, services_);
   register_token_routes(router_, services_);
@@ -144,6 +155,73 @@ void App::handle(std::shared_ptr<const Request> req, const std::string& remote, 
   done(std::move(res));
 }
 
+std::optional<ApiError> App::screen(const Request& header, const std::string& path,
+                                    const Router::Route** route) {
+  *route = router_.find(header.method(), path);
+  if (!*route) {
+    try {
+      router_.match(header.method(), path);  // for the 404 or the 405 with its Allow list
+    } catch (const ApiError& e) {
+      return e;
+    }
+  }
+  if (!(*route)->min_role) return std::nullopt;
+  const std::string secret = bearer_token(header);
+  if (secret.empty())
+    return ApiError(http::status::unauthorized, "unauthorized",
+                    "this route needs a token: send 'Authorization: Bearer <token>'");
+  const auto token = tokens_.authenticate_cached(secret);
+  if (!token)
+    return ApiError(http::status::unauthorized, "unauthorized",
+                    "the token is not valid (unknown or revoked)");
+  if (!auth::role_at_least(token->role, *(*route)->min_role)) {
+    const std::string need(auth::role_name(*(*route)->min_role));
+    const std::string have(auth::role_name(token->role));
+    if (is_mutation(header.method()))
+      workers_.try_post([this, id = token->id, name = token->name, path, need, have,
+                         method = std::string(header.method_string())] {
+        audit_.append(id, name, "access.denied", path, "denied",
+                      json{{"method", method}, {"needs", need}, {"has", have}}.dump());
+      });
+    return ApiError(http::status::forbidden, "forbidden",
+                    "this route needs role '" + need + "' or higher; the token has '" + have + "'",
+                    {{"required_role", need}, {"role", have}});
+  }
+  return std::nullopt;
+}
+
+Admission App::admit(const Request& header, const std::string& remote) {
+  // Paths that are not API routes (the UI's files, a malformed target) take no body to speak
+  // of; their answer (the file, a 400) comes from respond().
+  constexpr uint64_t kNoBody = 64u << 10;
+  Admission out{std::nullopt, kNoBody};
+  const auto target = parse_target(header.target());
+  if (!target || !is_api_path(target->path)) return out;
+  const Router::Route* route = nullptr;
+  if (auto refusal = screen(header, target->path, &route)) {
+    Response res = error_response(refusal->status(), refusal->code(), refusal->what(),
+                                  refusal->details(), header.version(), false);
+    if (refusal->details().contains("allow"))
+      res.set(http::field::allow, refusal->details()["allow"].get<std::string>());
+    if (refusal->status() == http::status::unauthorized)
+      res.set(http::field::www_authenticate, "Bearer");
+    res.set(http::field::server, "craniod");
+    log_off_io_thread([line = json{{"remote", remote},
+                                   {"method", std::string(header.method_string())},
+                                   {"path", target->path},
+                                   {"status", res.result_int()},
+                                   {"before_body", true}}] { log::info("http.request", line); });
+    out.refusal = std::move(res);
+    return out;
+  }
+  out.max_body_bytes = route->upload ? config_.max_body_bytes : config_.max_json_body_bytes;
+  return out;
+}
+
+void App::log_off_io_thread(std::function<void()> write) {
+  if (!workers_.try_post(std::move(write))) dropped_log_lines_.fetch_add(1);
+}
+
 void App::upgrade(std::shared_ptr<const Request> req, const std::string& remote, UpgradeDone done) {
   const bool queued =
       workers_.try_post([this, req, remote, done] { done(decide_upgrade(*req, remote)); });
@@ -177,7 +255,10 @@ Response App::route_request(const Request& req, RequestContext& ctx) {
 Response App::respond(const Request& req, const std::string& remote, bool inline_route) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::string request_id = std::to_string(++request_counter_);
-  std::string path = std::string(req.target());
+  // Until the target parses, only what precedes its query is logged: a query may hold a
+  // secret (?access_token=…).
+  const std::string_view raw = req.target();
+  std::string path = std::string(raw.substr(0, std::min<size_t>(raw.find('?'), 256)));
   Response res;
   std::string actor = "anonymous";
   auto target = parse_target(req.target());
@@ -251,7 +332,14 @@ UpgradeDecision App::decide_upgrade(const Request& req, const std::string& remot
     authorize(*ctx, *match.route, secret);
     const auto* route = match.route;
     log::info("ws.open", {{"remote", remote}, {"path", target->path}, {"actor", ctx->actor()}});
-    out.attach = [route, ctx](const std::shared_ptr<WebSocketSession>& ws) {
+    out.attach = [this, route, ctx](const std::shared_ptr<WebSocketSession>& ws) {
+      if (const auto id = ctx->token_id()) {
+        remember_socket(*id, ws);
+        // Revoked between the upgrade's check and now: close_sockets_of() ran before this
+        // socket was known.
+        const auto token = tokens_.find(*id);
+        if (!token || token->revoked_at) return ws->close(websocket::close_code::policy_error);
+      }
       route->ws_handler(*ctx, ws);
     };
   } catch (const ApiError& e) {
@@ -268,8 +356,30 @@ UpgradeDecision App::decide_upgrade(const Request& req, const std::string& remot
   return out;
 }
 
+void App::remember_socket(int64_t token_id, const std::shared_ptr<WebSocketSession>& ws) {
+  std::lock_guard lock(sockets_mutex_);
+  std::erase_if(sockets_by_token_, [](const auto& entry) { return entry.second.expired(); });
+  sockets_by_token_.emplace(token_id, ws);
+}
+
+void App::close_sockets_of(int64_t token_id) {
+  std::vector<std::shared_ptr<WebSocketSession>> doomed;
+  {
+    std::lock_guard lock(sockets_mutex_);
+    const auto [from, to] = sockets_by_token_.equal_range(token_id);
+    for (auto it = from; it != to; ++it)
+      if (auto ws = it->second.lock()) doomed.push_back(std::move(ws));
+    sockets_by_token_.erase(from, to);
+  }
+  for (const auto& ws : doomed) ws->close(websocket::close_code::policy_error);
+  if (!doomed.empty())
+    log::info("ws.closed_revoked", {{"token_id", token_id}, {"sockets", doomed.size()}});
+}
+
 void App::log_transport_error(const std::string& remote, const std::string& what, int status) {
-  log::warn("http.rejected", {{"remote", remote}, {"status", status}, {"reason", what}});
+  log_off_io_thread([line = json{{"remote", remote}, {"status", status}, {"reason", what}}] {
+    log::warn("http.rejected", line);
+  });
 }
 
 }  // namespace cranio::server

@@ -3,7 +3,9 @@
 
 #include <atomic>
 #include <chrono>
+#include <map>
 #include <memory>
+#include <mutex>
 
 #include "auth/token_store.h"
 #include "cell_description.h"
@@ -31,6 +33,7 @@ class App : public Dispatcher {
   explicit App(Config config);
 
   void handle(std::shared_ptr<const Request> req, const std::string& remote, Done done) override;
+  Admission admit(const Request& header, const std::string& remote) override;
   void upgrade(std::shared_ptr<const Request> req, const std::string& remote,
                UpgradeDone done) override;
   void attach(std::function<void()> job) override;
@@ -55,6 +58,18 @@ class App : public Dispatcher {
   // The whole answer to one request: routing, auth, the handler, the error envelope, the log.
   Response respond(const Request& req, const std::string& remote, bool inline_route);
   UpgradeDecision decide_upgrade(const Request& req, const std::string& remote);
+  // The 401/403/404/405 of admit(), from memory; nullopt when the request may proceed.
+  std::optional<ApiError> screen(const Request& header, const std::string& path,
+                                 const Router::Route** route);
+  // A log line written by a worker, never by the I/O thread (the log takes a lock and writes
+  // to a pipe). Dropped, and counted, when the workers are saturated.
+  void log_off_io_thread(std::function<void()> write);
+  std::atomic<uint64_t> dropped_log_lines_{0};
+  // WebSockets by the token that opened them: revoking the token closes them.
+  void remember_socket(int64_t token_id, const std::shared_ptr<WebSocketSession>& ws);
+  void close_sockets_of(int64_t token_id);
+  std::mutex sockets_mutex_;
+  std::multimap<int64_t, std::weak_ptr<WebSocketSession>> sockets_by_token_;
 
   Config config_;
   std::chrono::steady_clock::time_point started_;

@@ -36,6 +36,17 @@ void validate(const Config& c) {
     throw ConfigError("--max-queued-requests must be in [1, 10000]");
   if (c.max_body_bytes < 1024) throw ConfigError("--max-body-bytes must be at least 1024");
   if (c.max_header_bytes < 1024) throw ConfigError("--max-header-bytes must be at least 1024");
+  for (const auto& [name, ms] : {std::pair{"--header-timeout-ms", c.header_timeout_ms},
+                                 std::pair{"--body-idle-timeout-ms", c.body_idle_timeout_ms}})
+    if (ms < 100 || ms > 3600000)
+      throw ConfigError(std::string(name) + " must be in [100, 3600000]");
+  if (c.body_grace_ms < 0 || c.body_grace_ms > 3600000)
+    throw ConfigError("--body-grace-ms must be in [0, 3600000]");
+  if (c.max_connections < 8 || c.max_connections > 1000000)
+    throw ConfigError("--max-connections must be in [8, 1000000]");
+  if (c.max_inflight_body_bytes < c.max_body_bytes)
+    throw ConfigError("--max-inflight-body-bytes must be at least --max-body-bytes (" +
+                      std::to_string(c.max_body_bytes) + ")");
   if (c.data_dir.empty()) throw ConfigError("--data-dir must not be empty");
 }
 
@@ -73,6 +84,18 @@ void apply_config_file(const std::filesystem::path& file, Config& c) {
       c.max_body_bytes = get_number<uint64_t>(value, key, file, 1024, 1ull << 34);
     else if (key == "max_json_body_bytes")
       c.max_json_body_bytes = get_number<uint32_t>(value, key, file, 1024, 1u << 30);
+    else if (key == "max_connections")
+      c.max_connections = get_number<int>(value, key, file, 8, 1000000);
+    else if (key == "max_inflight_body_bytes")
+      c.max_inflight_body_bytes = get_number<uint64_t>(value, key, file, 1024, 1ull << 40);
+    else if (key == "header_timeout_ms")
+      c.header_timeout_ms = get_number<int>(value, key, file, 100, 3600000);
+    else if (key == "body_idle_timeout_ms")
+      c.body_idle_timeout_ms = get_number<int>(value, key, file, 100, 3600000);
+    else if (key == "body_grace_ms")
+      c.body_grace_ms = get_number<int>(value, key, file, 0, 3600000);
+    else if (key == "min_body_bytes_per_s")
+      c.min_body_bytes_per_s = get_number<uint64_t>(value, key, file, 0, 1ull << 40);
     else if (key == "max_header_bytes")
       c.max_header_bytes = get_number<uint32_t>(value, key, file, 1024, 1u << 20);
     else if (key == "threads")
@@ -108,6 +131,13 @@ ParsedArgs parse_args(int argc, char** argv) {
       ("max-body-bytes", po::value<uint64_t>(), "largest request body (default 256 MiB)")
       ("max-json-body-bytes", po::value<uint32_t>(), "largest JSON request body (default 8 MiB)")
       ("max-header-bytes", po::value<uint32_t>(), "largest request header block (default 16 KiB)")
+      ("max-connections", po::value<int>(), "open connections at most (default 1000)")
+      ("max-inflight-body-bytes", po::value<uint64_t>(),
+       "request body bytes being received at once, all connections (default 1 GiB)")
+      ("header-timeout-ms", po::value<int>(), "a request header must arrive whole within this (default 10000)")
+      ("body-idle-timeout-ms", po::value<int>(), "longest pause inside a request body (default 15000)")
+      ("body-grace-ms", po::value<int>(), "after this, a body must keep the minimum rate (default 10000)")
+      ("min-body-bytes-per-s", po::value<uint64_t>(), "least average body rate (default 16384)")
       ("threads", po::value<int>(), "I/O threads (default 2)")
       ("workers", po::value<int>(), "request worker threads (default 4)")
       ("max-queued-requests", po::value<int>(), "requests waiting for a worker before 503 (default 64)")
@@ -156,6 +186,15 @@ ParsedArgs parse_args(int argc, char** argv) {
   if (vm.count("max-json-body-bytes"))
     c.max_json_body_bytes = vm["max-json-body-bytes"].as<uint32_t>();
   if (vm.count("max-header-bytes")) c.max_header_bytes = vm["max-header-bytes"].as<uint32_t>();
+  if (vm.count("header-timeout-ms")) c.header_timeout_ms = vm["header-timeout-ms"].as<int>();
+  if (vm.count("body-idle-timeout-ms"))
+    c.body_idle_timeout_ms = vm["body-idle-timeout-ms"].as<int>();
+  if (vm.count("body-grace-ms")) c.body_grace_ms = vm["body-grace-ms"].as<int>();
+  if (vm.count("min-body-bytes-per-s"))
+    c.min_body_bytes_per_s = vm["min-body-bytes-per-s"].as<uint64_t>();
+  if (vm.count("max-connections")) c.max_connections = vm["max-connections"].as<int>();
+  if (vm.count("max-inflight-body-bytes"))
+    c.max_inflight_body_bytes = vm["max-inflight-body-bytes"].as<uint64_t>();
   if (vm.count("threads")) c.threads = vm["threads"].as<int>();
   if (vm.count("workers")) c.workers = vm["workers"].as<int>();
   if (vm.count("max-queued-requests")) c.max_queued_requests = vm["max-queued-requests"].as<int>();

@@ -18,6 +18,16 @@ struct Config {
   uint64_t max_body_bytes = 256ull << 20;  // CT volumes and meshes are large
   uint32_t max_header_bytes = 16u << 10;
   uint32_t max_json_body_bytes = 8u << 20;  // JSON requests are small; uploads are not JSON
+  // Open connections (lowered to the file limit less a reserve), and the body bytes being
+  // received by all of them together; see docs/security.md.
+  int max_connections = 1000;
+  uint64_t max_inflight_body_bytes = 1ull << 30;
+  // Deadlines (see HttpDeadlines): a whole request header, a pause inside a body, and the
+  // least average body rate once body_grace_ms has passed.
+  int header_timeout_ms = 10000;
+  int body_idle_timeout_ms = 15000;
+  int body_grace_ms = 10000;
+  uint64_t min_body_bytes_per_s = 16u << 10;
   int threads = 2;  // I/O threads: sockets and the e-stop only, never a handler's work
   // Worker threads for request handlers (imports, planning, registration, …) and how many
   // requests may wait for one; beyond that a request is refused with 503 at once.

@@ -1,10 +1,13 @@
 // craniod: the Cranio server. See README.md and `craniod --help`.
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <boost/asio/signal_set.hpp>
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <thread>
@@ -21,16 +24,28 @@ using namespace cranio;
 using namespace cranio::server;
 
 // Writes `text` to `file` so that a reader never sees a partial file.
+// The file is created with `mode` (O_EXCL on a fresh temporary name): a secret is never
+// readable by others, not even between open and chmod.
 void write_file_atomically(const std::filesystem::path& file, const std::string& text,
                            mode_t mode) {
   if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
   const auto tmp = file.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp);
-    out << text;
+  ::unlink(tmp.c_str());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, mode);
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(errno));
+  ::fchmod(fd, mode);  // exactly `mode`, whatever the umask
+  size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      ::close(fd);
+      throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(errno));
+    }
+    done += static_cast<size_t>(n);
   }
-  ::chmod(tmp.c_str(), mode);
+  ::fsync(fd);
+  ::close(fd);
   std::filesystem::rename(tmp, file);
 }
 
@@ -77,7 +92,12 @@ int run(int argc, char** argv) {
     log::error("model.seed_failed", {{"reason", e.what()}});
   }
 
-  HttpServer server(*app, {config.max_body_bytes, config.max_header_bytes});
+  HttpServer server(*app,
+                    {config.max_body_bytes, config.max_header_bytes, config.max_connections,
+                     config.max_inflight_body_bytes},
+                    {std::chrono::milliseconds(config.header_timeout_ms),
+                     std::chrono::milliseconds(config.body_idle_timeout_ms),
+                     std::chrono::milliseconds(config.body_grace_ms), config.min_body_bytes_per_s});
   try {
     server.listen(config.bind_address, config.port);
   } catch (const std::exception& e) {

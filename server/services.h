@@ -29,6 +29,8 @@ struct Services {
   class CatalogStore& catalog;
   // Runs small bookkeeping off the calling thread (the e-stop's audit entry).
   std::function<void(std::function<void()>)> defer;
+  // Closes every WebSocket opened with this token (it was revoked).
+  std::function<void(int64_t)> close_sockets_of;
 
   // Stores bytes as a blob (file first, then its row) and returns the hash; `created` tells
   // whether it was new. The one way every route stores a blob.
@@ -43,6 +45,10 @@ struct Services {
 };
 
 json audit_entry_json(const storage::AuditEntry& entry);
+
+// Topics of /api/v1/events: whole audit entries for admins, "something changed" for all.
+inline constexpr const char* kAuditTopic = "audit";
+inline constexpr const char* kChangeTopic = "events";
 
 // Imports a model file (or finds the one made from the same bytes and options) and stores
 // it. Throws ApiError 422 for a file it cannot use. `created` tells whether it was new.

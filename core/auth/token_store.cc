@@ -99,16 +99,22 @@ std::optional<TokenInfo> TokenStore::find(int64_t id) const {
   });
 }
 
-bool TokenStore::revoke(int64_t id) {
-  const bool revoked = db_.with([&](storage::Database& db) {
-    db.prepare("UPDATE tokens SET revoked_at = ? WHERE id = ? AND revoked_at IS NULL")
+TokenStore::Revoked TokenStore::revoke(int64_t id) {
+  const Revoked result = db_.with([&](storage::Database& db) {
+    db.prepare(
+          "UPDATE tokens SET revoked_at = ? WHERE id = ? AND revoked_at IS NULL AND (role <> "
+          "'admin' OR (SELECT COUNT(*) FROM tokens WHERE role = 'admin' AND revoked_at IS NULL) > "
+          "1)")
         .bind(1, utc_now_iso8601())
         .bind(2, id)
         .run();
-    return db.changes() > 0;
+    if (db.changes() > 0) return Revoked::kYes;
+    auto s = db.prepare("SELECT revoked_at IS NULL FROM tokens WHERE id = ?");
+    s.bind(1, id);
+    return s.step() && s.column_int64(0) == 1 ? Revoked::kLastAdmin : Revoked::kWasNotActive;
   });
   refresh_cache();
-  return revoked;
+  return result;
 }
 
 int64_t TokenStore::count_active_admins() const {

@@ -44,8 +44,10 @@ class TokenStore {
   std::optional<TokenInfo> authenticate_cached(const std::string& secret) const;
   std::vector<TokenInfo> list() const;
   std::optional<TokenInfo> find(int64_t id) const;
-  // True if it existed and was active.
-  bool revoke(int64_t id);
+  enum class Revoked { kYes, kWasNotActive, kLastAdmin };
+  // In one statement, so that two admins revoking each other cannot both succeed: the last
+  // active admin token is never revoked.
+  Revoked revoke(int64_t id);
   int64_t count_active_admins() const;
 
   static constexpr const char* kSecretPrefix = "cranio_";

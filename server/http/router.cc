@@ -91,6 +91,22 @@ void Router::add_inline(http::verb verb, const std::string& pattern,
   routes_.push_back({verb, pattern, split_path(pattern), min_role, std::move(handler), {}, true});
 }
 
+void Router::add_upload(http::verb verb, const std::string& pattern,
+                        std::optional<auth::Role> min_role, Handler handler) {
+  routes_.push_back(
+      {verb, pattern, split_path(pattern), min_role, std::move(handler), {}, false, true});
+}
+
+const Router::Route* Router::find(http::verb verb, const std::string& path) const {
+  const auto segments = split_path(path);
+  std::map<std::string, std::string> params;
+  for (const auto& r : routes_)
+    if ((r.verb == verb || (verb == http::verb::head && r.verb == http::verb::get)) &&
+        matches(r, segments, &params))
+      return &r;
+  return nullptr;
+}
+
 const Router::Route* Router::find_inline(http::verb verb, const std::string& path) const {
   const auto segments = split_path(path);
   std::map<std::string, std::string> params;

@@ -78,6 +78,10 @@ class Router {
            Handler handler);
   void add_websocket(const std::string& pattern, std::optional<auth::Role> min_role,
                      WebSocketHandler handler);
+  // A route whose body is an upload (a model, a blob): it may be as large as the server's
+  // body limit. Every other route takes at most the JSON body limit.
+  void add_upload(http::verb verb, const std::string& pattern, std::optional<auth::Role> min_role,
+                  Handler handler);
   // A route answered on the I/O thread itself, never queued behind other work: only for a
   // handler that takes no lock another request may hold and touches no disk (the e-stop).
   // Its token is checked from memory.
@@ -92,6 +96,7 @@ class Router {
     Handler handler;
     WebSocketHandler ws_handler;
     bool inline_io = false;
+    bool upload = false;
   };
   struct Match {
     const Route* route;
@@ -101,6 +106,8 @@ class Router {
   // Throws ApiError 404 (no such path) or 405 (path exists, method does not; lists Allow).
   Match match(http::verb verb, const std::string& path) const;
   Match match_websocket(const std::string& path) const;
+  // The HTTP route for this request, or null; never throws (for admission on the I/O thread).
+  const Route* find(http::verb verb, const std::string& path) const;
   // The inline route for this request, or null; never throws.
   const Route* find_inline(http::verb verb, const std::string& path) const;
   const std::vector<Route>& routes() const { return routes_; }

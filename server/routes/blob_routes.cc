@@ -43,24 +43,25 @@ std::string Services::put_blob(std::optional<int64_t> token_id, std::string_view
 }
 
 void register_blob_routes(Router& router, Services& s) {
-  router.add(http::verb::post, "/api/v1/blobs", auth::Role::kPlanner, [&s](RequestContext& ctx) {
-    const auto& body = ctx.request().body();
-    if (body.empty())
-      throw ApiError(http::status::unprocessable_entity, "empty_body",
-                     "send the file's bytes as the request body");
-    std::string media(ctx.request()[http::field::content_type]);
-    if (media.empty()) media = "application/octet-stream";
-    if (media.size() > 200)
-      throw ApiError(http::status::bad_request, "bad_header", "Content-Type is too long");
-    bool inserted = false;
-    const std::string hash = s.put_blob(ctx.token_id(), body, media, &inserted);
-    const std::string now = utc_now_iso8601();
-    if (inserted)
-      s.record(ctx, "blob.create", "blob/" + hash,
-               {{"size_bytes", body.size()}, {"media_type", media}});
-    return ctx.reply(inserted ? http::status::created : http::status::ok,
-                     blob_json(hash, static_cast<int64_t>(body.size()), media, now));
-  });
+  router.add_upload(
+      http::verb::post, "/api/v1/blobs", auth::Role::kPlanner, [&s](RequestContext& ctx) {
+        const auto& body = ctx.request().body();
+        if (body.empty())
+          throw ApiError(http::status::unprocessable_entity, "empty_body",
+                         "send the file's bytes as the request body");
+        std::string media(ctx.request()[http::field::content_type]);
+        if (media.empty()) media = "application/octet-stream";
+        if (media.size() > 200)
+          throw ApiError(http::status::bad_request, "bad_header", "Content-Type is too long");
+        bool inserted = false;
+        const std::string hash = s.put_blob(ctx.token_id(), body, media, &inserted);
+        const std::string now = utc_now_iso8601();
+        if (inserted)
+          s.record(ctx, "blob.create", "blob/" + hash,
+                   {{"size_bytes", body.size()}, {"media_type", media}});
+        return ctx.reply(inserted ? http::status::created : http::status::ok,
+                         blob_json(hash, static_cast<int64_t>(body.size()), media, now));
+      });
 
   router.add(http::verb::get, "/api/v1/blobs", auth::Role::kViewer, [&s](RequestContext& ctx) {
     json items = json::array();

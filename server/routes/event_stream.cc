@@ -1,4 +1,5 @@
-// WebSocket /api/v1/events: a hello snapshot, then every audit entry as it is written.
+// WebSocket /api/v1/events: a hello snapshot, then, as they are written, every audit entry
+// (admins, like GET /audit) or a "change" notice without actor or details (everyone else).
 #include "cranio/version.h"
 #include "log.h"
 #include "services.h"
@@ -10,11 +11,10 @@ void register_event_stream(Router& router, Services& s) {
   router.add_websocket(
       "/api/v1/events", auth::Role::kViewer,
       [&s](RequestContext& ctx, const std::shared_ptr<WebSocketSession>& ws) {
-        json hello = {{"type", "hello"},
-                      {"server", "craniod"},
-                      {"version", kVersion},
-                      {"api_version", kApiVersion},
-                      {"actor", ctx.actor()}};
+        const bool admin = ctx.token() && ctx.token()->role == auth::Role::kAdmin;
+        json hello = {{"type", "hello"},      {"server", "craniod"},
+                      {"version", kVersion},  {"api_version", kApiVersion},
+                      {"actor", ctx.actor()}, {"audit", admin}};
         ws->send(std::make_shared<const std::string>(hello.dump()));
         std::weak_ptr<WebSocketSession> weak = ws;
         // Clients may send {"type":"ping"}; anything else gets an error frame.
@@ -29,7 +29,7 @@ void register_event_stream(Router& router, Services& s) {
             reply = error_body("bad_message", "expected {\"type\":\"ping\"}", json::object());
           self->send(std::make_shared<const std::string>(reply.dump()));
         });
-        s.hub.subscribe("events", ws);
+        s.hub.subscribe(admin ? kAuditTopic : kChangeTopic, ws);
       });
 }
 

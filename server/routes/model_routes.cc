@@ -103,23 +103,25 @@ json create_model(Services& s, std::optional<int64_t> token_id, const std::strin
 }
 
 void register_model_routes(Router& router, Services& s) {
-  router.add(http::verb::post, "/api/v1/models", auth::Role::kPlanner, [&s](RequestContext& ctx) {
-    ModelUpload upload{ctx.request().body(), file_name(ctx),
-                       std::string(ctx.request()[http::field::content_type]), std::nullopt, 300.0};
-    if (auto unit = ctx.query_param("unit")) upload.unit = *unit;
-    if (auto iso = ctx.query_param("iso_hu")) {
-      double v = 0;
-      auto [ptr, ec] = std::from_chars(iso->data(), iso->data() + iso->size(), v);
-      if (ec != std::errc() || ptr != iso->data() + iso->size() || !std::isfinite(v))
-        throw ApiError(http::status::bad_request, "bad_parameter",
-                       "query 'iso_hu' must be a number",
-                       {{"parameter", "iso_hu"}, {"value", *iso}});
-      upload.iso_hu = v;
-    }
-    bool created = false;
-    json model = create_model(s, ctx.token_id(), ctx.actor(), upload, &created);
-    return ctx.reply(created ? http::status::created : http::status::ok, model);
-  });
+  router.add_upload(
+      http::verb::post, "/api/v1/models", auth::Role::kPlanner, [&s](RequestContext& ctx) {
+        ModelUpload upload{ctx.request().body(), file_name(ctx),
+                           std::string(ctx.request()[http::field::content_type]), std::nullopt,
+                           300.0};
+        if (auto unit = ctx.query_param("unit")) upload.unit = *unit;
+        if (auto iso = ctx.query_param("iso_hu")) {
+          double v = 0;
+          auto [ptr, ec] = std::from_chars(iso->data(), iso->data() + iso->size(), v);
+          if (ec != std::errc() || ptr != iso->data() + iso->size() || !std::isfinite(v))
+            throw ApiError(http::status::bad_request, "bad_parameter",
+                           "query 'iso_hu' must be a number",
+                           {{"parameter", "iso_hu"}, {"value", *iso}});
+          upload.iso_hu = v;
+        }
+        bool created = false;
+        json model = create_model(s, ctx.token_id(), ctx.actor(), upload, &created);
+        return ctx.reply(created ? http::status::created : http::status::ok, model);
+      });
 
   router.add(http::verb::get, "/api/v1/models", auth::Role::kViewer, [&s](RequestContext& ctx) {
     json items = json::array();

@@ -77,10 +77,14 @@ void register_token_routes(Router& router, Services& s) {
         if (token->revoked_at)
           throw ApiError(http::status::conflict, "already_revoked",
                          "token " + std::to_string(id) + " was revoked at " + *token->revoked_at);
-        if (token->role == auth::Role::kAdmin && s.tokens.count_active_admins() <= 1)
+        const auto revoked = s.tokens.revoke(id);
+        if (revoked == auth::TokenStore::Revoked::kLastAdmin)
           throw ApiError(http::status::conflict, "last_admin",
                          "refusing to revoke the last active admin token");
-        s.tokens.revoke(id);
+        if (revoked == auth::TokenStore::Revoked::kWasNotActive)
+          throw ApiError(http::status::conflict, "already_revoked",
+                         "token " + std::to_string(id) + " is already revoked");
+        s.close_sockets_of(id);  // a revoked token keeps no WebSocket open
         s.record(ctx, "token.revoke", "token/" + std::to_string(id));
         return ctx.reply(http::status::ok, token_json(*s.tokens.find(id)));
       });

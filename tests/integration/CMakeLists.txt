@@ -7,6 +7,7 @@ add_executable(integration_tests
   auth_test.cc
   limits_test.cc
   hostile_input_test.cc
+  abuse_test.cc
   lifecycle_test.cc
   motion_safety_test.cc
   planning_test.cc

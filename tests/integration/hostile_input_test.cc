@@ -2,6 +2,7 @@
 // case is a request that once crashed it, answered 500, or cost it memory or a thread.
 #include <chrono>
 #include <fstream>
+#include <thread>
 
 #include "../unit/zero_zip.h"
 #include "server_fixture.h"
@@ -75,6 +76,54 @@ TEST_F(HostileInput, AZipOfTwoGibOfZerosIsRefusedWithinThreeSecondsUnderOneGib) 
   ASSERT_GT(rss, 0);
   EXPECT_LT(rss, 1024);
   EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
+}
+
+TEST_F(HostileInput, AViewerOnTheEventStreamHearsOfChangesButNotTheAuditTrail) {
+  // GET /audit is admin-only; the event stream used to send viewers every entry in full.
+  auto viewer = request(port(), http::verb::post, "/api/v1/tokens", admin(),
+                        R"({"name":"watcher","role":"viewer"})");
+  ASSERT_EQ(viewer.status, 201);
+  WsClient as_viewer(port(), "/api/v1/events", viewer.body_json()["token"]);
+  WsClient as_admin(port(), "/api/v1/events", admin());
+  EXPECT_EQ(as_viewer.read()["audit"], false);
+  EXPECT_EQ(as_admin.read()["audit"], true);
+  ASSERT_EQ(request(port(), http::verb::post, "/api/v1/tokens", admin(),
+                    R"({"name":"secret-name","role":"planner"})")
+                .status,
+            201);
+  const json seen = as_viewer.read();
+  EXPECT_EQ(seen["type"], "change");
+  EXPECT_EQ(seen["action"], "token.create");
+  EXPECT_EQ(seen.dump().find("secret-name"), std::string::npos) << seen.dump();
+  EXPECT_FALSE(seen.contains("actor"));
+  const json full = as_admin.read();
+  EXPECT_EQ(full["type"], "audit");
+  EXPECT_EQ(full["entry"]["details"]["name"], "secret-name");
+}
+
+TEST_F(HostileInput, RevokingATokenClosesTheWebSocketsItOpened) {
+  auto viewer = request(port(), http::verb::post, "/api/v1/tokens", admin(),
+                        R"({"name":"soon-revoked","role":"viewer"})");
+  ASSERT_EQ(viewer.status, 201);
+  WsClient ws(port(), "/api/v1/events", viewer.body_json()["token"]);
+  ASSERT_EQ(ws.read()["type"], "hello");
+  const std::string id = std::to_string(viewer.body_json()["id"].get<int64_t>());
+  ASSERT_EQ(request(port(), http::verb::delete_, "/api/v1/tokens/" + id, admin()).status, 200);
+  // Closed by the server (a system_error), not left open until the read times out.
+  EXPECT_THROW(
+      {
+        for (int i = 0; i < 10; ++i) ws.read(5.0);
+      },
+      boost::system::system_error);
+}
+
+TEST_F(HostileInput, AMalformedTargetIsLoggedWithoutItsQuery) {
+  const std::string reply = raw_exchange(
+      port(), "GET /api/v1/x%zz?access_token=cranio_leakedsecret HTTP/1.1\r\nHost: x\r\n\r\n");
+  EXPECT_EQ(reply.rfind("HTTP/1.1 400", 0), 0u) << reply;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the log is written by a worker
+  EXPECT_NE(server_->stderr_text().find("/api/v1/x%zz"), std::string::npos);
+  EXPECT_EQ(server_->stderr_text().find("leakedsecret"), std::string::npos);
 }
 
 }  // namespace

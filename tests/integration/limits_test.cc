@@ -25,7 +25,9 @@ TEST_F(LimitsTest, Expect100ContinueIsRefusedEarlyWhenTooLarge) {
   const std::string reply = raw_exchange(
       port(),
       "POST /api/v1/blobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/octet-stream\r\n"
-      "Content-Length: 99999999\r\nExpect: 100-continue\r\n\r\n");
+      "Authorization: Bearer " +
+          token_with_role("planner") +
+          "\r\nContent-Length: 99999999\r\nExpect: 100-continue\r\n\r\n");
   EXPECT_EQ(reply.rfind("HTTP/1.1 413", 0), 0u) << reply;
 }
 

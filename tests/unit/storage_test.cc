@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <fstream>
+#include <thread>
 
 #include "auth/token_store.h"
 #include "storage/audit_log.h"
@@ -129,9 +131,27 @@ TEST(TokenStore, StoresOnlyAHashAndAuthenticatesTheSecret) {
   EXPECT_EQ(who->role, auth::Role::kOperator);
   EXPECT_FALSE(tokens.authenticate(t.secret + "x"));
   EXPECT_FALSE(tokens.authenticate("not-a-token"));
-  EXPECT_TRUE(tokens.revoke(t.info.id));
-  EXPECT_FALSE(tokens.revoke(t.info.id));
+  EXPECT_EQ(tokens.revoke(t.info.id), auth::TokenStore::Revoked::kYes);
+  EXPECT_EQ(tokens.revoke(t.info.id), auth::TokenStore::Revoked::kWasNotActive);
   EXPECT_FALSE(tokens.authenticate(t.secret));
+}
+
+TEST(Tokens, TheLastActiveAdminIsNeverRevokedEvenByTwoAdminsAtOnce) {
+  testing::TempDir dir;
+  Database db(dir.path() / "t.db");
+  auth::TokenStore tokens(db);
+  const auto a = tokens.create("a", auth::Role::kAdmin, std::nullopt);
+  const auto b = tokens.create("b", auth::Role::kAdmin, std::nullopt);
+  // Each revokes the other at the same moment: the check and the revoke are one statement.
+  std::atomic<int> revoked{0};
+  std::thread ta([&] { revoked += tokens.revoke(b.info.id) == auth::TokenStore::Revoked::kYes; });
+  std::thread tb([&] { revoked += tokens.revoke(a.info.id) == auth::TokenStore::Revoked::kYes; });
+  ta.join();
+  tb.join();
+  EXPECT_EQ(revoked.load(), 1);
+  EXPECT_EQ(tokens.count_active_admins(), 1);
+  const auto left = tokens.authenticate(a.secret) ? a.info.id : b.info.id;
+  EXPECT_EQ(tokens.revoke(left), auth::TokenStore::Revoked::kLastAdmin);
 }
 
 TEST(Roles, AreOrdered) {
