@@ -4,6 +4,7 @@ configure_file(version.h.in ${CMAKE_BINARY_DIR}/generated/cranio/version.h @ONLY
 add_library(cranio_server STATIC
   app.cc
   cell_description.cc
+  cloud_reader.cc
   config.cc
   data_dir_lock.cc
   json_transform.cc

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "app.h"
+#include "cloud_reader.h"
 #include "config.h"
 #include "cranio/version.h"
 #include "http/http_server.h"
@@ -138,6 +139,9 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A child started by craniod itself to read a point cloud (see cloud_reader.h).
+  if (argc > 1 && std::strcmp(argv[1], cranio::server::kCloudReaderFlag) == 0)
+    return cranio::server::cloud_reader_child_main(argc, argv);
   // A full disk or a file-size limit must fail a write (EFBIG), not kill the process mid-cut.
   std::signal(SIGXFSZ, SIG_IGN);
   std::signal(SIGPIPE, SIG_IGN);

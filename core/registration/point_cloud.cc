@@ -1,5 +1,6 @@
 #include "registration/point_cloud.h"
 
+#include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
@@ -8,7 +9,9 @@
 #include <atomic>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <random>
+#include <sstream>
 
 namespace cranio::registration {
 
@@ -24,7 +27,8 @@ CloudFormat sniff_format(std::string_view bytes) {
 CloudUnit parse_unit(const std::string& unit) {
   if (unit == "m") return CloudUnit::kMetre;
   if (unit == "mm") return CloudUnit::kMillimetre;
-  throw RegistrationError("invalid_parameter", "unit: must be \"m\" or \"mm\"", {{"field", "unit"}});
+  throw RegistrationError("invalid_parameter", "unit: must be \"m\" or \"mm\"",
+                          {{"field", "unit"}});
 }
 
 namespace {
@@ -39,6 +43,121 @@ Cloud to_mm(const pcl::PointCloud<pcl::PointXYZ>& in, CloudUnit unit) {
   return out;
 }
 
+// The point count a PCD or PLY header declares, checked against the file's size before PCL
+// allocates for it: a 1 KB file claiming a billion points is refused here.
+constexpr uint64_t kMaxCloudPoints = 20'000'000;
+
+void check_declared_points(const std::string& head, uint64_t file_bytes, CloudFormat format) {
+  std::istringstream lines(head);
+  std::string line;
+  uint64_t declared = 0;
+  while (std::getline(lines, line)) {
+    std::istringstream words(line);
+    std::string a, b;
+    words >> a;
+    if (format == CloudFormat::kPcd && a == "POINTS") {
+      words >> declared;
+    } else if (format == CloudFormat::kPly && a == "element" && (words >> b) && b == "vertex") {
+      words >> declared;
+    }
+    if (a == "DATA" || a == "end_header") break;
+  }
+  // Every point takes at least 2 bytes even in ASCII ("0\n" per coordinate is more).
+  if (declared > kMaxCloudPoints || declared > file_bytes / 2)
+    throw RegistrationError(
+        "bad_cloud", "the header declares " + std::to_string(declared) + " points; a file of " +
+                         std::to_string(file_bytes) + " bytes holds at most " +
+                         std::to_string(std::min(file_bytes / 2, kMaxCloudPoints)));
+}
+
+// PCL 1.13's PCDReader dereferences null on headers it does not expect ("FIELDSDATA" is
+// enough: found by fuzz_point_cloud). Only a header that follows the format's grammar
+// reaches it: comments, then KEY value lines in the order VERSION, FIELDS, SIZE, TYPE,
+// COUNT, WIDTH, HEIGHT, VIEWPOINT, POINTS, DATA, with one SIZE, TYPE and COUNT per field.
+void check_pcd_header(const std::string& head) {
+  auto refuse = [](const std::string& why) {
+    throw RegistrationError("bad_cloud", "the PCD header is malformed: " + why);
+  };
+  static const std::vector<std::string> kOrder = {"VERSION", "FIELDS", "SIZE",   "TYPE",
+                                                  "COUNT",   "WIDTH",  "HEIGHT", "VIEWPOINT",
+                                                  "POINTS",  "DATA"};
+  std::istringstream lines(head);
+  std::string line;
+  size_t next = 0;
+  std::map<std::string, std::vector<std::string>> seen;
+  while (std::getline(lines, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream words(line);
+    std::string key;
+    words >> key;
+    size_t at = next;
+    while (at < kOrder.size() && kOrder[at] != key) ++at;
+    if (at == kOrder.size()) refuse("unexpected line '" + line.substr(0, 40) + "'");
+    next = at + 1;
+    std::vector<std::string> values;
+    for (std::string v; words >> v;) values.push_back(v);
+    if (values.empty()) refuse(key + " has no value");
+    seen[key] = values;
+    if (key == "DATA") break;
+  }
+  for (const char* key : {"FIELDS", "SIZE", "TYPE", "WIDTH", "HEIGHT", "POINTS", "DATA"})
+    if (!seen.count(key)) refuse(std::string("no ") + key + " line");
+  const size_t fields = seen["FIELDS"].size();
+  for (const char* key : {"SIZE", "TYPE", "COUNT"})
+    if (seen.count(key) && seen[key].size() != fields)
+      refuse(std::string(key) + " lists " + std::to_string(seen[key].size()) + " values for " +
+             std::to_string(fields) + " fields");
+  for (const auto& v : seen["SIZE"])
+    if (v != "1" && v != "2" && v != "4" && v != "8") refuse("SIZE " + v + " is not 1, 2, 4 or 8");
+  for (const auto& v : seen["TYPE"])
+    if (v != "I" && v != "U" && v != "F") refuse("TYPE " + v + " is not I, U or F");
+  auto number = [&](const std::string& key) {
+    const std::string& v = seen[key][0];
+    if (v.empty() || v.size() > 12 || v.find_first_not_of("0123456789") != std::string::npos)
+      refuse(key + " '" + v + "' is not a count");
+    return std::stoull(v);
+  };
+  if (seen.count("COUNT"))
+    for (const auto& v : seen["COUNT"])
+      if (v.empty() || v.size() > 6 || v.find_first_not_of("0123456789") != std::string::npos ||
+          v == "0")
+        refuse("COUNT '" + v + "' is not a positive count");
+  if (number("WIDTH") * number("HEIGHT") != number("POINTS"))
+    refuse("WIDTH × HEIGHT is not POINTS");
+  const std::string& data = seen["DATA"][0];
+  if (data != "ascii" && data != "binary" && data != "binary_compressed")
+    refuse("DATA '" + data + "' is not ascii, binary or binary_compressed");
+}
+
+// PCL's readers build a generic cloud from the header; a header whose fields, sizes and
+// data disagree (a property listed twice, no vertex element) made fromPCLPointCloud2 read
+// past its buffer (found by fuzz_point_cloud). Checked here before any point is copied.
+void check_blob(const pcl::PCLPointCloud2& blob) {
+  const uint64_t points = uint64_t{blob.width} * blob.height;
+  if (uint64_t{blob.point_step} * points > blob.data.size() ||
+      (points > 0 && blob.row_step < uint64_t{blob.point_step} * blob.width))
+    throw RegistrationError("bad_cloud", "the cloud's header and its data disagree in size");
+  for (const char* axis : {"x", "y", "z"}) {
+    int found = 0;
+    for (const auto& f : blob.fields)
+      if (f.name == axis) {
+        ++found;
+        const uint64_t bytes = f.datatype == pcl::PCLPointField::FLOAT32   ? 4
+                               : f.datatype == pcl::PCLPointField::FLOAT64 ? 8
+                                                                           : 0;
+        if (bytes == 0)
+          throw RegistrationError("bad_cloud", std::string("field ") + axis + " is not a float");
+        if (f.offset + bytes > blob.point_step)
+          throw RegistrationError("bad_cloud",
+                                  std::string("field ") + axis + " lies outside its point");
+      }
+    if (found != 1)
+      throw RegistrationError("bad_cloud", std::string("the cloud has ") + std::to_string(found) +
+                                               " fields named " + axis + "; it needs exactly one");
+  }
+}
+
 }  // namespace
 
 Cloud read_cloud_file(const std::filesystem::path& file, CloudUnit unit) {
@@ -48,15 +167,25 @@ Cloud read_cloud_file(const std::filesystem::path& file, CloudUnit unit) {
   in.read(head.data(), static_cast<std::streamsize>(head.size()));
   head.resize(static_cast<size_t>(in.gcount()));
   const CloudFormat format = sniff_format(head);
-  pcl::PointCloud<pcl::PointXYZ> cloud;
+  {
+    std::string header(64 * 1024, '\0');
+    in.seekg(0);
+    in.read(header.data(), static_cast<std::streamsize>(header.size()));
+    header.resize(static_cast<size_t>(in.gcount()));
+    if (format == CloudFormat::kPcd) check_pcd_header(header);
+    check_declared_points(header, std::filesystem::file_size(file), format);
+  }
+  pcl::PCLPointCloud2 blob;
   // PCL prints its own complaints to stderr; the caller gets ours.
-  const int rc = format == CloudFormat::kPcd ? pcl::io::loadPCDFile(file.string(), cloud)
-                                             : pcl::io::loadPLYFile(file.string(), cloud);
+  const int rc = format == CloudFormat::kPcd ? pcl::io::loadPCDFile(file.string(), blob)
+                                             : pcl::io::loadPLYFile(file.string(), blob);
+  if (rc >= 0) check_blob(blob);
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  if (rc >= 0) pcl::fromPCLPointCloud2(blob, cloud);
   if (rc < 0)
-    throw RegistrationError("bad_cloud", std::string("the ") +
-                                             (format == CloudFormat::kPcd ? "PCD" : "PLY") +
-                                             " file could not be parsed (PCL error " +
-                                             std::to_string(rc) + ")");
+    throw RegistrationError("bad_cloud",
+                            std::string("the ") + (format == CloudFormat::kPcd ? "PCD" : "PLY") +
+                                " file could not be parsed (PCL error " + std::to_string(rc) + ")");
   Cloud out = to_mm(cloud, unit);
   if (out.size() < 100)
     throw RegistrationError("bad_cloud", "the cloud has " + std::to_string(out.size()) +

@@ -2,6 +2,7 @@
 // calibration. T_base_model = T_base_camera · T_camera_model is what a session uses.
 #include <set>
 
+#include "cloud_reader.h"
 #include "json_transform.h"
 #include "model_cache.h"
 #include "registration/hand_eye.h"
@@ -113,7 +114,7 @@ void register_registration_routes(Router& router, Services& s) {
         try {
           const auto unit = registration::parse_unit(body["unit"].get<std::string>());
           const auto cloud =
-              registration::read_cloud(s.blobs.read(cloud_hash), unit, s.config.data_dir / "tmp");
+              read_cloud_in_child(s.blobs.read(cloud_hash), unit, s.config.data_dir / "tmp");
           const auto flat = s.models.get(mesh_hash);
           geometry::TriangleMesh mesh;
           for (size_t i = 0; i + 2 < flat->vertices_mm.size(); i += 3)

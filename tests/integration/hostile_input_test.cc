@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "../unit/zero_zip.h"
+#include "cloud_reader.h"
 #include "server_fixture.h"
 
 namespace cranio::testing {
@@ -18,6 +19,7 @@ class HostileInput : public ServerTest {
     dir_ = std::make_unique<TempDir>();
     make_web_root(dir_->path() / "web");
     auto args = standard_args(dir_->path() / "web");
+    args.push_back("--seed-phantom");
     for (const char* flag : {"--max-json-body-bytes", "--max-body-bytes"}) {
       const auto it = std::find(args.begin(), args.end(), flag);
       args.erase(it, it + 2);
@@ -78,6 +80,53 @@ TEST_F(HostileInput, AZipOfTwoGibOfZerosIsRefusedWithinThreeSecondsUnderOneGib) 
   EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
 }
 
+TEST_F(HostileInput, ACloudThatCrashedPclsReaderIs422AndCraniodLives) {
+  // Found by fuzz_point_cloud: PCL 1.13's PCDReader dereferenced null on this header. The
+  // header is now checked first, and the reader runs in a child process anyway.
+  std::ifstream in(CRANIO_FUZZ_REGRESSIONS "/fuzz_point_cloud/pcd-reader-segv", std::ios::binary);
+  const std::string cloud((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_GT(cloud.size(), 100u);
+  const std::string op = token_with_role("operator");
+  auto blob =
+      request(port(), http::verb::post, "/api/v1/blobs", op, cloud, "application/octet-stream");
+  ASSERT_EQ(blob.status, 201) << blob.body;
+  auto r = request(
+      port(), http::verb::post, "/api/v1/registrations", op,
+      json{{"model_id", 1}, {"cloud_hash", blob.body_json()["hash"]}, {"unit", "m"}}.dump());
+  ASSERT_TRUE(is_error(r, 422, "bad_cloud")) << r.body;
+  EXPECT_NE(r.body.find("PCD header is malformed"), std::string::npos) << r.body;
+  EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
+}
+
+// The child that reads clouds is the real craniod binary; its limits are lowered here so
+// that each way out of it happens.
+TEST(CloudReaderChild, AReadThatNeedsMoreMemoryThanItsLimitIsRefusedByName) {
+  std::ifstream in(CRANIO_SHARED_DATA "/pointclouds/person.pcd", std::ios::binary);
+  const std::string cloud((std::istreambuf_iterator<char>(in)), {});
+  server::CloudReaderLimits limits;
+  limits.executable = CRANIOD_PATH;
+  const auto ok = server::read_cloud_in_child(cloud, registration::CloudUnit::kMetre,
+                                              std::filesystem::temp_directory_path(), limits);
+  EXPECT_GT(ok.size(), 10000u);
+  limits.max_address_space_bytes = 48ull << 20;  // less than craniod's own libraries map
+  try {
+    server::read_cloud_in_child(cloud, registration::CloudUnit::kMetre,
+                                std::filesystem::temp_directory_path(), limits);
+    FAIL();
+  } catch (const registration::RegistrationError& e) {
+    EXPECT_EQ(e.code(), "bad_cloud") << e.what();
+  }
+  limits.max_address_space_bytes = 4ull << 30;
+  limits.timeout_s = 0.001;
+  try {
+    server::read_cloud_in_child(cloud, registration::CloudUnit::kMetre,
+                                std::filesystem::temp_directory_path(), limits);
+    FAIL();
+  } catch (const registration::RegistrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("took longer"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(HostileInput, AViewerOnTheEventStreamHearsOfChangesButNotTheAuditTrail) {
   // GET /audit is admin-only; the event stream used to send viewers every entry in full.
   auto viewer = request(port(), http::verb::post, "/api/v1/tokens", admin(),
@@ -119,7 +168,9 @@ TEST_F(HostileInput, RevokingATokenClosesTheWebSocketsItOpened) {
 
 TEST_F(HostileInput, AMalformedTargetIsLoggedWithoutItsQuery) {
   const std::string reply = raw_exchange(
-      port(), "GET /api/v1/x%zz?access_token=cranio_leakedsecret HTTP/1.1\r\nHost: x\r\n\r\n");
+      port(),
+      "GET /api/v1/x%zz?access_token=cranio_leakedsecret HTTP/1.1\r\nHost: x\r\nConnection: "
+      "close\r\n\r\n");
   EXPECT_EQ(reply.rfind("HTTP/1.1 400", 0), 0u) << reply;
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the log is written by a worker
   EXPECT_NE(server_->stderr_text().find("/api/v1/x%zz"), std::string::npos);

@@ -50,10 +50,11 @@ TEST(Registration, AKinectFaceTemplateIsFoundInThePersonCloudFromAnyStartingPose
   for (const auto& p : tmpl) moved.push_back(M * p);
   const auto r1 = register_surface(moved, person, o);
   const Eigen::Isometry3d a = r0.T_target_source, b = r1.T_target_source * M;
-  std::printf("face template 0: %zu pts, fitness %.3f / %.3f, rmse %.2f / %.2f mm, the two "
-              "answers differ by %.2f mm, %.2f°; TRE est %.2f mm; %.0f + %.0f ms\n",
-              tmpl.size(), r0.fitness, r1.fitness, r0.rmse_mm, r1.rmse_mm,
-              (a * c - b * c).norm(), angle_deg(a, b), r0.tre_mm, r0.coarse_ms, r0.fine_ms);
+  std::printf(
+      "face template 0: %zu pts, fitness %.3f / %.3f, rmse %.2f / %.2f mm, the two "
+      "answers differ by %.2f mm, %.2f°; TRE est %.2f mm; %.0f + %.0f ms\n",
+      tmpl.size(), r0.fitness, r1.fitness, r0.rmse_mm, r1.rmse_mm, (a * c - b * c).norm(),
+      angle_deg(a, b), r0.tre_mm, r0.coarse_ms, r0.fine_ms);
   for (const auto* r : {&r0, &r1}) {
     EXPECT_GT(r->fitness, 0.8);
     EXPECT_LT(r->rmse_mm, 2.5);  // the Kinect's noise at 0.7 m is ~1.5 mm
@@ -88,10 +89,11 @@ TEST_F(PhantomView, ASimulatedDepthViewRegistersWithinTwoMillimetresAtTheWindow)
   o.initial = pose({1, -1, 0.5}, 8, {6, -5, 6}) * truth;
   const auto r = register_surface(cloud, *model_, o);
   const double err_mm = (r.T_target_source * (T_camera_model * center_) - center_).norm();
-  std::printf("phantom view: %zu pts, fitness %.3f, rmse %.2f mm, error at window %.3f mm, "
-              "%.3f°, TRE est %.3f mm (cov %.3f, spread %.3f), coarse %.0f ms fine %.0f ms\n",
-              cloud.size(), r.fitness, r.rmse_mm, err_mm, angle_deg(r.T_target_source, truth),
-              r.tre_mm, r.tre_covariance_mm, r.tre_spread_mm, r.coarse_ms, r.fine_ms);
+  std::printf(
+      "phantom view: %zu pts, fitness %.3f, rmse %.2f mm, error at window %.3f mm, "
+      "%.3f°, TRE est %.3f mm (cov %.3f, spread %.3f), coarse %.0f ms fine %.0f ms\n",
+      cloud.size(), r.fitness, r.rmse_mm, err_mm, angle_deg(r.T_target_source, truth), r.tre_mm,
+      r.tre_covariance_mm, r.tre_spread_mm, r.coarse_ms, r.fine_ms);
   EXPECT_EQ(r.coarse_method, "initial");
   EXPECT_TRUE(r.converged);
   EXPECT_GT(r.fitness, 0.9);
@@ -112,7 +114,7 @@ TEST_F(PhantomView, LandmarkPairsGiveTheCoarseStageAndTheSameAnswer) {
   std::mt19937_64 rng(4);
   std::normal_distribution<double> g(0, 2.0);  // picked by hand: a couple of millimetres off
   for (const Eigen::Vector3d& dir : {Eigen::Vector3d(0.3, 0, 1), Eigen::Vector3d(-0.2, 0.3, 1),
-                                    Eigen::Vector3d(0, -0.3, 1), Eigen::Vector3d(0.1, 0.1, 1)}) {
+                                     Eigen::Vector3d(0, -0.3, 1), Eigen::Vector3d(0.1, 0.1, 1)}) {
     const Eigen::Vector3d m = skull_->outer_point_mm(dir.normalized());
     o.landmarks.push_back({T_camera_model * m + Eigen::Vector3d(g(rng), g(rng), g(rng)), m});
   }
@@ -147,11 +149,71 @@ TEST(Registration, BadCloudsAreRefusedByName) {
   EXPECT_THROW(read_cloud(cut, CloudUnit::kMetre, std::filesystem::temp_directory_path()),
                RegistrationError);
   EXPECT_THROW(parse_unit("cm"), RegistrationError);
-  const Cloud ok = read_cloud(bytes.str(), CloudUnit::kMillimetre,
-                              std::filesystem::temp_directory_path());
+  const Cloud ok =
+      read_cloud(bytes.str(), CloudUnit::kMillimetre, std::filesystem::temp_directory_path());
   const Cloud in_m = read_cloud_file(kClouds + "face_template_1.pcd", CloudUnit::kMetre);
   ASSERT_EQ(ok.size(), in_m.size());
   EXPECT_NEAR(in_m[0].z(), 1000 * ok[0].z(), 1e-3);
+}
+
+TEST(Registration, APlyWhoseHeaderAndDataDisagreeIsRefusedNotReadPastItsBuffer) {
+  // Found by fuzz_point_cloud: a property listed twice and no vertex element made PCL's
+  // fromPCLPointCloud2 bind a reference into an empty vector (UBSan), reading past it.
+  static const char kCrash[] =
+      "ply\x0a"
+      "format ascii 1.0\x0a"
+      "e 2\x0a"
+      "propererty fl\x87"
+      "at y\x0a"
+      "propty float y\x0a"
+      "pro1erty float z\x0a"
+      "+nd_header\x0a"
+      " \xed"
+      "\xff"
+      "\xff"
+      "\xff"
+      "ob00 0\x0a"
+      "1 1 1\x0a";
+  try {
+    read_cloud(std::string(kCrash, sizeof kCrash - 1), CloudUnit::kMillimetre,
+               std::filesystem::temp_directory_path());
+    FAIL();
+  } catch (const RegistrationError& e) {
+    EXPECT_EQ(e.code(), "bad_cloud") << e.what();
+    // Refused by the check on the header, before a point was copied (not later, for having
+    // too few points).
+    EXPECT_NE(std::string(e.what()).find("fields named x"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Registration, APcdHeaderOutsideTheGrammarNeverReachesPcl) {
+  // "FIELDSDATA" segfaulted PCL 1.13's PCDReader (fuzz_point_cloud, minimised).
+  for (const std::string bad :
+       {"FIELDSDATA", "FIELDS x y z\nDATA ascii\n",
+        "FIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n0 0 0\n",
+        "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 1\nDATA ascii\n0 0 0\n"}) {
+    try {
+      read_cloud(bad, CloudUnit::kMillimetre, std::filesystem::temp_directory_path());
+      ADD_FAILURE() << "accepted: " << bad;
+    } catch (const RegistrationError& e) {
+      EXPECT_NE(std::string(e.what()).find("PCD header is malformed"), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
+TEST(Registration, ACloudHeaderDeclaringABillionPointsIsRefusedBeforePclAllocates) {
+  const std::string pcd =
+      "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1000000000\n"
+      "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1000000000\nDATA binary\n" +
+      std::string(1000, '\0');
+  try {
+    read_cloud(pcd, CloudUnit::kMillimetre, std::filesystem::temp_directory_path());
+    FAIL();
+  } catch (const RegistrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("declares 1000000000 points"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(HandEye, ParkRecoversTheCameraAndTsaiAgreesForBothMountings) {
@@ -162,9 +224,8 @@ TEST(HandEye, ParkRecoversTheCameraAndTsaiAgreesForBothMountings) {
   for (const bool eye_in_hand : {true, false}) {
     std::vector<HandEyePair> pairs;
     for (int i = 0; i < 12; ++i) {
-      const Eigen::Isometry3d F =
-          pose({g(rng), g(rng), g(rng)}, 20 + 10 * std::abs(g(rng)),
-               {500 + 60 * g(rng), 60 * g(rng), 400 + 60 * g(rng)});
+      const Eigen::Isometry3d F = pose({g(rng), g(rng), g(rng)}, 20 + 10 * std::abs(g(rng)),
+                                       {500 + 60 * g(rng), 60 * g(rng), 400 + 60 * g(rng)});
       // Eye-in-hand: camera on the flange sees a target fixed in the base.
       // Eye-to-hand: a fixed camera (X = T_base_camera) sees a target on the flange.
       Eigen::Isometry3d T_camera_target =
