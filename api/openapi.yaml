@@ -8,6 +8,14 @@ info:
     viewer < planner < operator < admin. Every 4xx/5xx response has the Error shape.
     A test (tests/unit/openapi_test.cc) checks that every route craniod serves is listed here
     and that nothing listed here is missing from craniod.
+
+    Limits (docs/security.md): the route, the token and the declared Content-Length are judged
+    on the header, before any body byte is read (401/403/404/405/413 then). Upload routes
+    (POST /models, POST /blobs) take up to max_body_bytes (256 MiB), every other route up to
+    max_json_body_bytes (8 MiB). JSON bodies nest at most 64 deep and hold only finite numbers
+    (400 invalid_json with details.pointer). Every connection may be answered 503 busy (with
+    Retry-After) when the in-flight body budget or the connection cap is reached, 408
+    body_too_slow when a body arrives slower than the minimum rate.
 servers:
   - url: http://127.0.0.1:8080
 security:
@@ -153,11 +161,15 @@ paths:
         "404": { $ref: "#/components/responses/NotFound" }
   /api/v1/events:
     get:
-      summary: "WebSocket (role viewer): a hello message, then {type: audit, entry} per audit entry"
+      summary: "WebSocket (role viewer): a hello message, then one message per audit entry"
       description: |
         Upgrade with the usual WebSocket headers. Messages are JSON text frames:
-        `{"type":"hello","server":"craniod","version":…,"api_version":1,"actor":…}` first, then
-        `{"type":"audit","entry":AuditEntry}`. Send `{"type":"ping"}` to get `{"type":"pong"}`.
+        `{"type":"hello","server":"craniod","version":…,"api_version":1,"actor":…,"audit":bool}`
+        first. Admin tokens (the role GET /audit needs; `audit` true) then get
+        `{"type":"audit","entry":AuditEntry}` per entry; every other role gets
+        `{"type":"change","action":…,"target":…,"at":…}` per successful change, without actor
+        or details. Revoking the token closes the socket (close code 1008).
+        Send `{"type":"ping"}` to get `{"type":"pong"}`.
         A slow client loses the oldest queued messages (512 per client), never blocks the server.
       parameters:
         - { name: access_token, in: query, required: false, schema: { type: string } }
@@ -192,7 +204,7 @@ paths:
         "400": { $ref: "#/components/responses/BadRequest" }
         "403": { $ref: "#/components/responses/Forbidden" }
         "413": { $ref: "#/components/responses/TooLarge" }
-        "422": { description: "unsupported_format, parse_failed, unknown_unit, bad_unit or no_surface; details.supported lists the formats", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+        "422": { description: "unsupported_format, parse_failed, unknown_unit, bad_unit, no_surface, or too_large (a .zip over its budget of entries, inflated bytes or ratio; a CT header declaring more than 512³ voxels); details.supported lists the formats", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
   /api/v1/models/{id}:
     get:
       summary: One model with its mesh statistics (role viewer)
@@ -495,12 +507,12 @@ components:
   securitySchemes:
     bearer: { type: http, scheme: bearer }
   responses:
-    Busy: { description: "The workers are saturated (busy); retry after the Retry-After seconds. Never for POST /api/v1/estop", headers: { Retry-After: { schema: { type: integer } } }, content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
-    BadRequest: { description: "Malformed request (invalid_json, bad_parameter, bad_path, bad_target, bad_request)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+    Busy: { description: "The workers are saturated, the in-flight body budget or the connection cap is reached (busy); retry after the Retry-After seconds. The e-stop is never queued behind the workers", headers: { Retry-After: { schema: { type: integer } } }, content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+    BadRequest: { description: "Malformed request (invalid_json, bad_parameter, bad_path, bad_target, bad_request). invalid_json: details.byte for a syntax error, details.pointer (a JSON pointer) for a document nested deeper than details.max_depth (64) or a number out of range", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
     Unauthorized: { description: "No token, or an unknown or revoked one (unauthorized)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
     Forbidden: { description: "The token's role is too low (forbidden); details has required_role and role", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
     NotFound: { description: "No such route or resource (not_found)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
-    TooLarge: { description: "Body over the limit (payload_too_large); details.limit_bytes", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+    TooLarge: { description: "Body over the route's limit (payload_too_large), refused on its declared length before it is read; details.limit_bytes", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
     UnsupportedMediaType: { description: "A JSON route got another content type (unsupported_media_type)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
     Invalid: { description: "Well-formed but invalid (validation_failed, empty_body); details.field names the field", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
   schemas:
