@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <assimp/Importer.hpp>
 #include <cstring>
+#include <sstream>
 
 namespace cranio::geometry {
 namespace {
@@ -62,8 +63,56 @@ std::string_view mesh_format_name(MeshFormat format) {
   return "stl";
 }
 
+namespace {
+
+// Bytes one value of a PLY property type takes in a binary file.
+int ply_type_bytes(const std::string& type) {
+  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
+  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
+  if (type == "int" || type == "uint" || type == "float" || type == "int32" || type == "uint32" ||
+      type == "float32")
+    return 4;
+  if (type == "double" || type == "float64") return 8;
+  return 0;
+}
+
+// assimp sizes its arrays by the counts a PLY header declares: a 1 KB file declaring 10⁹
+// vertices took 70 s and 11.7 GB before it failed. Each element needs at least its smallest
+// encoding (binary: its properties' sizes, a list's count; ASCII: two characters a
+// property), so the declared counts must fit the bytes after the header.
+void check_ply_counts(std::string_view bytes) {
+  const size_t end = bytes.substr(0, 64 * 1024).find("end_header");
+  if (end == std::string_view::npos) return;  // assimp refuses it
+  std::istringstream lines{std::string(bytes.substr(0, end))};
+  bool ascii = false;
+  double need = 0, count = 0, per_element = 0;
+  std::string line;
+  while (std::getline(lines, line)) {
+    std::istringstream words(line);
+    std::string key, a, b;
+    words >> key >> a;
+    if (key == "format") ascii = a == "ascii";
+    if (key == "element") {
+      need += count * per_element;
+      words >> count;
+      per_element = 0;
+    }
+    if (key == "property")
+      per_element += ascii ? 2 : std::max(1, ply_type_bytes(a == "list" ? (words >> b, b) : a));
+  }
+  need += count * per_element;
+  const double have = static_cast<double>(bytes.size() - end);
+  if (need > have)
+    throw MeshIoError("the PLY header declares elements that need at least " +
+                      std::to_string(static_cast<uint64_t>(need)) + " bytes; the file has " +
+                      std::to_string(static_cast<uint64_t>(have)) + " after its header");
+}
+
+}  // namespace
+
 TriangleMesh read_mesh(std::string_view bytes, MeshFormat format) {
   if (bytes.empty()) throw MeshIoError("the file is empty");
+  if (bytes.substr(0, 3) == "ply") check_ply_counts(bytes);
   Assimp::Importer importer;
   // Only geometry matters; skipping normals, UVs and materials keeps big CT meshes cheap.
   importer.SetPropertyInteger(AI_CONFIG_PP_RVC_FLAGS,

@@ -94,5 +94,21 @@ TEST(ImportBudget, ACtHeaderDeclaring1024CubedFloatsIsRefusedBeforeReading) {
   EXPECT_LT(peak_rss_mib() - rss_before, 64);
 }
 
+TEST(ImportBudget, APlyHeaderDeclaringABillionVerticesIsRefusedBeforeAssimpAllocates) {
+  // 1 KB that took assimp 70 s and 11.7 GB to refuse.
+  const std::string ply =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1000000000\n"
+      "property list uchar int vertex_indices\nend_header\n" +
+      std::string(1000, '\0');
+  const long rss_before = peak_rss_mib();
+  const std::string err = import_error_code(ply, "big.ply");
+  EXPECT_EQ(err.rfind("parse_failed", 0), 0u) << err;
+  EXPECT_NE(err.find("PLY header declares"), std::string::npos) << err;
+  EXPECT_LT(peak_rss_mib() - rss_before, 64);
+  // Named as an STL, the bytes are still a PLY to assimp: checked all the same.
+  EXPECT_NE(import_error_code(ply, "big.stl").find("PLY header declares"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace cranio::geometry
