@@ -135,6 +135,8 @@ void check_pcd_header(const std::string& head) {
 // past its buffer (found by fuzz_point_cloud). Checked here before any point is copied.
 void check_blob(const pcl::PCLPointCloud2& blob) {
   const uint64_t points = uint64_t{blob.width} * blob.height;
+  // (PCL's conversion takes &cloud[0] even of an empty cloud: UBSan, found by fuzzing.)
+  if (points == 0) throw RegistrationError("bad_cloud", "the cloud holds no points");
   if (uint64_t{blob.point_step} * points > blob.data.size() ||
       (points > 0 && blob.row_step < uint64_t{blob.point_step} * blob.width))
     throw RegistrationError("bad_cloud", "the cloud's header and its data disagree in size");

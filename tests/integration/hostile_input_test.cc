@@ -2,6 +2,9 @@
 // case is a request that once crashed it, answered 500, or cost it memory or a thread.
 #include <chrono>
 #include <fstream>
+#include <functional>
+#include <map>
+#include <random>
 #include <thread>
 
 #include "../unit/zero_zip.h"
@@ -96,6 +99,120 @@ TEST_F(HostileInput, ACloudThatCrashedPclsReaderIs422AndCraniodLives) {
   ASSERT_TRUE(is_error(r, 422, "bad_cloud")) << r.body;
   EXPECT_NE(r.body.find("PCD header is malformed"), std::string::npos) << r.body;
   EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
+}
+
+// A JSON value changed into something a buggy script might send instead.
+json mutate(const json& value, std::mt19937_64& rng) {
+  std::uniform_int_distribution<int> pick(0, 11);
+  switch (pick(rng)) {
+    case 0:
+      return nullptr;
+    case 1:
+      return true;
+    case 2:
+      return -1;
+    case 3:
+      return 1e308;
+    case 4:
+      return "";
+    case 5:
+      return json::array();
+    case 6:
+      return json::object();
+    case 7:
+      return std::string(10000, 'z');
+    case 8:
+      return json::array({value, value});
+    case 9:
+      return -9223372036854775807LL;
+    case 10:
+      return 3.5;
+    default: {
+      json deep = 0;
+      for (int i = 0; i < 60; ++i) deep = json::array({deep});
+      return deep;
+    }
+  }
+}
+
+// Every leaf or member replaced, removed, or joined by an unknown key, one change at a time.
+json mutated_body(json body, std::mt19937_64& rng) {
+  std::vector<json::json_pointer> places;
+  std::function<void(const json&, const json::json_pointer&)> walk =
+      [&](const json& j, const json::json_pointer& at) {
+        places.push_back(at);
+        if (j.is_object())
+          for (const auto& [k, v] : j.items()) walk(v, at / k);
+        if (j.is_array())
+          for (size_t i = 0; i < j.size(); ++i) walk(j[i], at / i);
+      };
+  walk(body, json::json_pointer());
+  const auto& at = places[std::uniform_int_distribution<size_t>(0, places.size() - 1)(rng)];
+  const int how = std::uniform_int_distribution<int>(0, 3)(rng);
+  if (how == 0 && !at.empty() && body[at.parent_pointer()].is_object())
+    body[at.parent_pointer()].erase(at.back());
+  else if (how == 1 && body[at].is_object())
+    body[at]["unknown_key"] = mutate(nullptr, rng);
+  else if (at.empty())
+    body = mutate(body, rng);
+  else
+    body[at] = mutate(body[at], rng);
+  return body;
+}
+
+TEST_F(HostileInput, MutatedBodiesOnEveryJsonRouteNeverAnswer500) {
+  // Each route's own validation, through the real router and handlers: whatever a script
+  // sends instead of the documented body is a 4xx naming what is wrong, never a 500.
+  const std::string op = token_with_role("operator");
+  const std::string admin_token = admin();
+  const std::string identity = "[[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]";
+  struct Route {
+    std::string target, token;
+    json body;
+  };
+  const std::vector<Route> routes = {
+      {"/api/v1/tokens", admin_token, {{"name", "n"}, {"role", "viewer"}}},
+      {"/api/v1/plans", op,
+       json::parse(R"({"model_id":1,"center_mm":[0,0,71.3],"use_outer_normal":true,)"
+                   R"("radius_mm":4,"depth_per_turn_mm":0.5})")},
+      {"/api/v1/hand-eye",
+       op,
+       {{"pairs", json::array({{{"T_base_flange", json::parse(identity)},
+                                {"T_camera_marker", json::parse(identity)}}})},
+        {"method", "park"}}},
+      {"/api/v1/registrations",
+       op,
+       {{"model_id", 1},
+        {"cloud_hash", std::string(64, 'a')},
+        {"unit", "mm"},
+        {"options", {{"icp_iterations", 5}}}}},
+      {"/api/v1/sessions",
+       op,
+       {{"plan_id", 1},
+        {"realtime", false},
+        {"hardware", "sim"},
+        {"hardware_config", {{"skull_shift_mm", {0, 0, 0}}}}}},
+  };
+  std::mt19937_64 rng(16);
+  std::map<int, int> statuses;
+  for (const auto& route : routes) {
+    // A session that passes validation arms a simulated cell (~1.5 s): fewer of those.
+    const int tries = route.target == "/api/v1/sessions" ? 8 : 60;
+    for (int i = 0; i < tries; ++i) {
+      const json body = mutated_body(route.body, rng);
+      auto r = request(port(), http::verb::post, route.target, route.token, body.dump());
+      ++statuses[r.status];
+      ASSERT_GT(r.status, 0) << route.target << " dropped the connection for " << body.dump();
+      ASSERT_LT(r.status, 500) << route.target << " " << r.body << "\nfor "
+                               << body.dump().substr(0, 400);
+      if (r.status == 201 && route.target == "/api/v1/sessions") {
+        const std::string id = std::to_string(r.body_json()["id"].get<int64_t>());
+        request(port(), http::verb::post, "/api/v1/sessions/" + id + "/abort", op);
+      }
+    }
+  }
+  EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
+  EXPECT_GT(statuses[400] + statuses[422], 80) << "the mutations were not refused";
 }
 
 // The child that reads clouds is the real craniod binary; its limits are lowered here so

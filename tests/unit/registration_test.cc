@@ -202,6 +202,19 @@ TEST(Registration, APcdHeaderOutsideTheGrammarNeverReachesPcl) {
   }
 }
 
+TEST(Registration, AnEmptyCloudIsRefusedBeforeConversion) {
+  // fuzz_point_cloud: PCL's fromPCLPointCloud2 indexes an empty cloud (UBSan).
+  const std::string ply =
+      "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+      "property float z\nend_header\n";
+  try {
+    read_cloud(ply, CloudUnit::kMillimetre, std::filesystem::temp_directory_path());
+    FAIL();
+  } catch (const RegistrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("holds no points"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Registration, ACloudHeaderDeclaringABillionPointsIsRefusedBeforePclAllocates) {
   const std::string pcd =
       "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1000000000\n"
