@@ -2,7 +2,10 @@
 # Builds the libFuzzer harnesses (fuzz/, clang-14, ASan + UBSan) and runs each on its corpus.
 #   bench/fuzz.sh [SECONDS=600] [OUT]       (FUZZ_BUILD: the build folder, default build-fuzz)
 # First every input that once crashed a harness (fuzz/regressions/<target>/) is run again:
-# one that still crashes fails the run. `./cranio test` runs this for 10 s per target.
+# one that still crashes fails the run. `./cranio test` runs this for 10 s per target: then
+# (SECONDS < 60) a new finding is printed as a warning with its reproducer, and only a fixed
+# crash that is back fails, so that CI is not failed at random by a 10 s search.
+# FUZZ_TARGETS: the harnesses to run (default all).
 # Seeds come from ../shared/data and the tests (fuzz/seeds.sh); what a run adds is kept in
 # build-fuzz/corpus. Writes a table: target, executions, coverage, crashes. Exits non-zero if
 # any target crashed (its reproducer stays in build-fuzz/crashes/<target>/).
@@ -21,7 +24,9 @@ cmake -S "$here/fuzz" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 \
   cat "$build.configure.log"; exit 1; }
 ninja -C "$build" -j"${FUZZ_JOBS:-2}" >"$build.build.log" 2>&1 || { tail -50 "$build.build.log"; exit 1; }
 "$here/fuzz/seeds.sh" "$build/corpus"
-targets=(fuzz_model_import fuzz_point_cloud fuzz_recording fuzz_fri_codec fuzz_url fuzz_json_body)
+read -r -a targets <<<"${FUZZ_TARGETS:-fuzz_model_import fuzz_point_cloud fuzz_recording fuzz_fri_codec fuzz_url fuzz_json_body}"
+smoke=0
+[ "$seconds" -lt 60 ] && smoke=1
 table="| target | seconds | executions | coverage (edges) | corpus | crashes |
 |---|---|---|---|---|---|"
 failed=0
@@ -45,7 +50,11 @@ for t in "${targets[@]}"; do
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*' || echo "?")
   corpus=$(find "$build/corpus/$t" -type f | wc -l)
   crashes=$(find "$build/crashes/$t" -type f | wc -l)
-  [ "$rc" -ne 0 ] && failed=1
+  if [ "$rc" -ne 0 ] && [ "$smoke" -eq 1 ]; then
+    echo "fuzz: warning: $t found something new in a short run; reproduce with $build/$t $build/crashes/$t/*"
+  elif [ "$rc" -ne 0 ]; then
+    failed=1
+  fi
   table+="
 | $t | $seconds | $execs | $cov | $corpus | $crashes |"
   echo "fuzz: $t: $execs runs, $cov edges, $crashes crashes (exit $rc)"

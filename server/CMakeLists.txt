@@ -4,7 +4,9 @@ configure_file(version.h.in ${CMAKE_BINARY_DIR}/generated/cranio/version.h @ONLY
 add_library(cranio_server STATIC
   app.cc
   cell_description.cc
+  child_process.cc
   cloud_reader.cc
+  model_import_child.cc
   config.cc
   data_dir_lock.cc
   json_transform.cc

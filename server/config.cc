@@ -40,6 +40,8 @@ void validate(const Config& c) {
                                  std::pair{"--body-idle-timeout-ms", c.body_idle_timeout_ms}})
     if (ms < 100 || ms > 3600000)
       throw ConfigError(std::string(name) + " must be in [100, 3600000]");
+  if (c.import_timeout_s < 1 || c.import_timeout_s > 3600)
+    throw ConfigError("--import-timeout-s must be in [1, 3600]");
   if (c.body_grace_ms < 0 || c.body_grace_ms > 3600000)
     throw ConfigError("--body-grace-ms must be in [0, 3600000]");
   if (c.max_connections < 8 || c.max_connections > 1000000)
@@ -88,6 +90,8 @@ void apply_config_file(const std::filesystem::path& file, Config& c) {
       c.max_connections = get_number<int>(value, key, file, 8, 1000000);
     else if (key == "max_inflight_body_bytes")
       c.max_inflight_body_bytes = get_number<uint64_t>(value, key, file, 1024, 1ull << 40);
+    else if (key == "import_timeout_s")
+      c.import_timeout_s = get_number<int>(value, key, file, 1, 3600);
     else if (key == "header_timeout_ms")
       c.header_timeout_ms = get_number<int>(value, key, file, 100, 3600000);
     else if (key == "body_idle_timeout_ms")
@@ -138,6 +142,7 @@ ParsedArgs parse_args(int argc, char** argv) {
       ("body-idle-timeout-ms", po::value<int>(), "longest pause inside a request body (default 15000)")
       ("body-grace-ms", po::value<int>(), "after this, a body must keep the minimum rate (default 10000)")
       ("min-body-bytes-per-s", po::value<uint64_t>(), "least average body rate (default 16384)")
+      ("import-timeout-s", po::value<int>(), "an upload's parser is stopped after this (default 60)")
       ("threads", po::value<int>(), "I/O threads (default 2)")
       ("workers", po::value<int>(), "request worker threads (default 4)")
       ("max-queued-requests", po::value<int>(), "requests waiting for a worker before 503 (default 64)")
@@ -186,6 +191,7 @@ ParsedArgs parse_args(int argc, char** argv) {
   if (vm.count("max-json-body-bytes"))
     c.max_json_body_bytes = vm["max-json-body-bytes"].as<uint32_t>();
   if (vm.count("max-header-bytes")) c.max_header_bytes = vm["max-header-bytes"].as<uint32_t>();
+  if (vm.count("import-timeout-s")) c.import_timeout_s = vm["import-timeout-s"].as<int>();
   if (vm.count("header-timeout-ms")) c.header_timeout_ms = vm["header-timeout-ms"].as<int>();
   if (vm.count("body-idle-timeout-ms"))
     c.body_idle_timeout_ms = vm["body-idle-timeout-ms"].as<int>();

@@ -28,6 +28,9 @@ struct Config {
   int body_idle_timeout_ms = 15000;
   int body_grace_ms = 10000;
   uint64_t min_body_bytes_per_s = 16u << 10;
+  // Uploaded models and clouds are parsed in a child craniod; it is killed after this long
+  // (and may use 60 s of CPU and 4 GiB of address space). See docs/security.md.
+  int import_timeout_s = 60;
   int threads = 2;  // I/O threads: sockets and the e-stop only, never a handler's work
   // Worker threads for request handlers (imports, planning, registration, …) and how many
   // requests may wait for one; beyond that a request is refused with 503 at once.

@@ -18,6 +18,7 @@
 #include "cranio/version.h"
 #include "http/http_server.h"
 #include "log.h"
+#include "model_import_child.h"
 
 namespace {
 
@@ -139,9 +140,11 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // A child started by craniod itself to read a point cloud (see cloud_reader.h).
+  // Children started by craniod itself to parse untrusted files (see child_process.h).
   if (argc > 1 && std::strcmp(argv[1], cranio::server::kCloudReaderFlag) == 0)
     return cranio::server::cloud_reader_child_main(argc, argv);
+  if (argc > 1 && std::strcmp(argv[1], cranio::server::kModelImportFlag) == 0)
+    return cranio::server::model_import_child_main(argc, argv);
   // A full disk or a file-size limit must fail a write (EFBIG), not kill the process mid-cut.
   std::signal(SIGXFSZ, SIG_IGN);
   std::signal(SIGPIPE, SIG_IGN);

@@ -83,6 +83,13 @@ int ply_type_bytes(const std::string& type) {
 void check_ply_counts(std::string_view bytes) {
   const size_t end = bytes.substr(0, 64 * 1024).find("end_header");
   if (end == std::string_view::npos) return;  // assimp refuses it
+  // assimp's header reader never returned on a header with bytes outside printable ASCII
+  // before an "end_header" that does not start a line (183 bytes, fuzz_model_import).
+  if (end == 0 || bytes[end - 1] != '\n')
+    throw MeshIoError("the PLY header's end_header is not on a line of its own");
+  for (const char c : bytes.substr(0, end))
+    if (!(c == '\n' || c == '\r' || c == '\t' || (c >= 0x20 && c < 0x7f)))
+      throw MeshIoError("the PLY header holds a byte that is not printable ASCII");
   std::istringstream lines{std::string(bytes.substr(0, end))};
   bool ascii = false;
   double need = 0, count = 0, per_element = 0;

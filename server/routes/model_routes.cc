@@ -5,6 +5,7 @@
 #include "geometry/mesh_io.h"
 #include "geometry/model_import.h"
 #include "model_cache.h"
+#include "model_import_child.h"
 #include "services.h"
 #include "store/catalog_store.h"
 #include "util/clock.h"
@@ -69,7 +70,8 @@ json create_model(Services& s, std::optional<int64_t> token_id, const std::strin
 
   geometry::ImportedModel model;
   try {
-    model = geometry::import_model(upload.bytes, upload.file_name, upload.media_type, options);
+    model = import_model_in_child(upload.bytes, upload.file_name, upload.media_type, options,
+                                  import_limits(s.config.import_timeout_s));
   } catch (const geometry::ImportError& e) {
     json details = e.details();
     details["supported"] = geometry::supported_formats();

@@ -114,7 +114,8 @@ void register_registration_routes(Router& router, Services& s) {
         try {
           const auto unit = registration::parse_unit(body["unit"].get<std::string>());
           const auto cloud =
-              read_cloud_in_child(s.blobs.read(cloud_hash), unit, s.config.data_dir / "tmp");
+              read_cloud_in_child(s.blobs.read(cloud_hash), unit, s.config.data_dir / "tmp",
+                                  import_limits(s.config.import_timeout_s));
           const auto flat = s.models.get(mesh_hash);
           geometry::TriangleMesh mesh;
           for (size_t i = 0; i + 2 < flat->vertices_mm.size(); i += 3)

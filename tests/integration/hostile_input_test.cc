@@ -9,6 +9,9 @@
 
 #include "../unit/zero_zip.h"
 #include "cloud_reader.h"
+#include "geometry/mesh_io.h"
+#include "model_import_child.h"
+#include "phantom/phantom_skull.h"
 #include "server_fixture.h"
 
 namespace cranio::testing {
@@ -22,7 +25,7 @@ class HostileInput : public ServerTest {
     dir_ = std::make_unique<TempDir>();
     make_web_root(dir_->path() / "web");
     auto args = standard_args(dir_->path() / "web");
-    args.push_back("--seed-phantom");
+    for (const char* a : {"--seed-phantom", "--import-timeout-s", "5"}) args.push_back(a);
     for (const char* flag : {"--max-json-body-bytes", "--max-body-bytes"}) {
       const auto it = std::find(args.begin(), args.end(), flag);
       args.erase(it, it + 2);
@@ -217,10 +220,34 @@ TEST_F(HostileInput, MutatedBodiesOnEveryJsonRouteNeverAnswer500) {
 
 // The child that reads clouds is the real craniod binary; its limits are lowered here so
 // that each way out of it happens.
-TEST(CloudReaderChild, AReadThatNeedsMoreMemoryThanItsLimitIsRefusedByName) {
+TEST(ChildParsers, AnImportThatOutlivesItsTimeIsKilledAndRefusedByName) {
+  const std::string stl = geometry::write_binary_stl(phantom::PhantomSkull({}).mesh());
+  server::ChildLimits limits;
+  limits.executable = CRANIOD_PATH;
+  const auto ok =
+      server::import_model_in_child(stl, "p.stl", "", geometry::ImportOptions{}, limits);
+  EXPECT_GT(ok.mesh.triangle_count(), 1000u);
+  EXPECT_EQ(ok.kind, "mesh");
+  try {
+    server::import_model_in_child("solid x\nendsolid x\n", "x.stl", "", {}, limits);
+    FAIL();
+  } catch (const geometry::ImportError& e) {
+    EXPECT_EQ(e.code(), "parse_failed") << e.what();  // the child's own refusal, passed on
+  }
+  limits.timeout_s = 0.001;
+  try {
+    server::import_model_in_child(stl, "p.stl", "", geometry::ImportOptions{}, limits);
+    FAIL();
+  } catch (const geometry::ImportError& e) {
+    EXPECT_EQ(e.code(), "import_failed");
+    EXPECT_NE(std::string(e.what()).find("took longer"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ChildParsers, ACloudReadThatNeedsMoreMemoryThanItsLimitIsRefusedByName) {
   std::ifstream in(CRANIO_SHARED_DATA "/pointclouds/person.pcd", std::ios::binary);
   const std::string cloud((std::istreambuf_iterator<char>(in)), {});
-  server::CloudReaderLimits limits;
+  server::ChildLimits limits;
   limits.executable = CRANIOD_PATH;
   const auto ok = server::read_cloud_in_child(cloud, registration::CloudUnit::kMetre,
                                               std::filesystem::temp_directory_path(), limits);
@@ -242,6 +269,29 @@ TEST(CloudReaderChild, AReadThatNeedsMoreMemoryThanItsLimitIsRefusedByName) {
   } catch (const registration::RegistrationError& e) {
     EXPECT_NE(std::string(e.what()).find("took longer"), std::string::npos) << e.what();
   }
+}
+
+TEST_F(HostileInput, APlyThatHungAssimpIs422AndTheWorkerIsFree) {
+  // Found by fuzz_model_import: 183 bytes on which assimp's PLY reader never returns (a
+  // worker lost for good). The header is checked first now; the import runs in a child
+  // craniod anyway, killed at --import-timeout-s (5 s here).
+  std::ifstream in(CRANIO_FUZZ_REGRESSIONS "/fuzz_model_import/ply-assimp-hang", std::ios::binary);
+  std::string ply((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_GT(ply.size(), 100u);
+  ply.erase(0, 1);  // the harness's first byte picks the file name
+  const std::string token = token_with_role("planner");
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = request(port(), http::verb::post, "/api/v1/models?name=hang.ply", token, ply,
+                   "application/octet-stream");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(r.status, 422) << r.body;
+  EXPECT_LT(s, 8.0);
+  // The worker is free again: an ordinary upload is imported.
+  const std::string stl = geometry::write_binary_stl(phantom::PhantomSkull({}).mesh());
+  const int status = request(port(), http::verb::post, "/api/v1/models?name=ok.stl", token, stl,
+                             "application/octet-stream")
+                         .status;
+  EXPECT_TRUE(status == 200 || status == 201) << status;
 }
 
 TEST_F(HostileInput, AViewerOnTheEventStreamHearsOfChangesButNotTheAuditTrail) {

@@ -110,5 +110,16 @@ TEST(ImportBudget, APlyHeaderDeclaringABillionVerticesIsRefusedBeforeAssimpAlloc
   EXPECT_NE(import_error_code(ply, "big.stl").find("PLY header declares"), std::string::npos);
 }
 
+TEST(ImportBudget, APlyHeaderThatHungAssimpIsRefusedBeforeIt) {
+  // fuzz_model_import (minimised by hand): a property name with bytes above 0x7f run into
+  // end_header; assimp's PLY reader never returned.
+  const std::string ply =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_\x91\x91\xf5"
+      "end_header\n0 0 0\n30 0 0\n0 30 0\n3 0 1 2\n";
+  const std::string err = import_error_code(ply, "hang.ply");
+  EXPECT_NE(err.find("end_header is not on a line of its own"), std::string::npos) << err;
+}
+
 }  // namespace
 }  // namespace cranio::geometry
