@@ -238,6 +238,21 @@ TEST_F(Abuse, WhenEveryConnectionIsMidRequestNewOnesGet503AndStalledOnesAreCut) 
   EXPECT_LT(seconds_since(t0), 4.5) << "the stalled bodies were not cut at their deadline";
 }
 
+TEST_F(Abuse, AWebSocketFloodOfPingsAndGarbageIsAnsweredWithoutHoldingAnythingUp) {
+  // 5000 messages without reading a reply, on 20 sockets at once: the replies queue (512 a
+  // client, the oldest dropped), nothing waits for the flooding clients.
+  const std::string viewer = token_with_role("viewer");
+  std::vector<std::unique_ptr<WsClient>> sockets;
+  for (int i = 0; i < 20; ++i)
+    sockets.push_back(std::make_unique<WsClient>(port(), "/api/v1/events", viewer));
+  for (int i = 0; i < 250; ++i)
+    for (auto& ws : sockets) ws->write(i % 2 ? R"({"type":"ping"})" : std::string(1000, '['));
+  const auto t0 = Clock::now();
+  EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
+  EXPECT_LT(seconds_since(t0), 0.1);
+  EXPECT_EQ(sockets.front()->read()["type"], "hello");  // still served, in order
+}
+
 TEST_F(Abuse, AfterAllOfItAWholeSimulatedCraniotomyStillCompletes) {
   const std::string op = token_with_role("operator");
   auto plan = request(
