@@ -25,7 +25,8 @@ target_compile_definitions(integration_tests PRIVATE
   CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}"
   CRANIO_SHARED_DATA="${CRANIO_SHARED_DATA}"
   CRANIO_MODEL_DIR="${CRANIO_MODEL_DIR}"
-  CRANIO_FUZZ_REGRESSIONS="${PROJECT_SOURCE_DIR}/fuzz/regressions")
+  CRANIO_FUZZ_REGRESSIONS="${PROJECT_SOURCE_DIR}/fuzz/regressions"
+  CRANIO_FUZZ_CONTAINED="${PROJECT_SOURCE_DIR}/fuzz/contained")
 add_dependencies(integration_tests craniod cranio-phantom planner_spiral hardware_sim hardware_fri perception_cma perception_threshold
   executor_projection executor_stop executor_open_loop ${CRANIO_FIXTURES})
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)

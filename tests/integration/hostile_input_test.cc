@@ -294,6 +294,42 @@ TEST_F(HostileInput, APlyThatHungAssimpIs422AndTheWorkerIsFree) {
   EXPECT_TRUE(status == 200 || status == 201) << status;
 }
 
+TEST_F(HostileInput, FilesThatCrashThirdPartyParsersAre422AndCraniodLives) {
+  // fuzz/contained/: inputs on which assimp (an ai_assert abort) or PCL (heap corruption in
+  // its ASCII PCD reader) fail inside the library. No check of ours stops them; the child
+  // process does.
+  namespace fs = std::filesystem;
+  static const char* kNames[] = {"m.stl", "m.obj",    "m.ply", "v.mha",
+                                 "v.nii", "v.nii.gz", "s.zip", ""};
+  const std::string planner = token_with_role("planner");
+  const std::string op = token_with_role("operator");
+  int tried = 0;
+  for (const auto& f : fs::directory_iterator(CRANIO_FUZZ_CONTAINED "/fuzz_model_import")) {
+    std::ifstream in(f.path(), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    const std::string name = kNames[static_cast<unsigned char>(bytes[0]) % 8];
+    bytes.erase(0, 1);
+    auto r = request(port(), http::verb::post, "/api/v1/models?name=" + name, planner, bytes,
+                     "application/octet-stream");
+    EXPECT_EQ(r.status, 422) << f.path() << ": " << r.body;
+    ++tried;
+  }
+  for (const auto& f : fs::directory_iterator(CRANIO_FUZZ_CONTAINED "/fuzz_point_cloud")) {
+    std::ifstream in(f.path(), std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    auto blob =
+        request(port(), http::verb::post, "/api/v1/blobs", op, bytes, "application/octet-stream");
+    ASSERT_TRUE(blob.status == 200 || blob.status == 201) << blob.body;
+    auto r = request(
+        port(), http::verb::post, "/api/v1/registrations", op,
+        json{{"model_id", 1}, {"cloud_hash", blob.body_json()["hash"]}, {"unit", "m"}}.dump());
+    EXPECT_LT(r.status, 500) << f.path() << ": " << r.body;
+    ++tried;
+  }
+  EXPECT_GE(tried, 2);
+  EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
+}
+
 TEST_F(HostileInput, AViewerOnTheEventStreamHearsOfChangesButNotTheAuditTrail) {
   // GET /audit is admin-only; the event stream used to send viewers every entry in full.
   auto viewer = request(port(), http::verb::post, "/api/v1/tokens", admin(),
