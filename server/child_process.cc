@@ -97,6 +97,9 @@ ChildOutcome run_child(const std::vector<std::string>& args, const ChildLimits& 
 }
 
 void apply_child_limits(int argc, char** argv) {
+  // posix_spawn hands down every descriptor without close-on-exec (asio's sockets, the data
+  // folder's lock): a child must not keep a client's connection or the lock alive.
+  close_range(3, ~0U, 0);
   const rlim_t as = std::stoull(argv[argc - 2]);
   const rlim_t cpu = std::stoull(argv[argc - 1]);
   const rlimit as_limit{as, as};
