@@ -33,6 +33,23 @@ std::string ChildOutcome::describe() const {
   return "exited with " + std::to_string(code);
 }
 
+ChildFiles::ChildFiles(const std::filesystem::path& dir, const std::string& stem)
+    : in(dir / (stem + ".in")), out(dir / (stem + ".out")) {
+  std::filesystem::create_directories(dir);
+}
+
+ChildFiles::~ChildFiles() {
+  std::error_code ec;
+  std::filesystem::remove(in, ec);
+  std::filesystem::remove(out, ec);
+}
+
+bool ChildFiles::write_input(std::string_view bytes) const {
+  std::ofstream file(in, std::ios::binary);
+  file.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  return static_cast<bool>(file);
+}
+
 ChildLimits import_limits(int timeout_s) {
   ChildLimits limits;
   limits.timeout_s = timeout_s;

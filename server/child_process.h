@@ -4,7 +4,9 @@
 // limits (address space, CPU) on start; the parent kills it at the timeout.
 #pragma once
 
+#include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace cranio::server {
@@ -15,6 +17,18 @@ struct ChildLimits {
   double timeout_s = 90.0;
   // The craniod binary to run: this process, unless a test says otherwise.
   std::string executable = "/proc/self/exe";
+};
+
+// The file a child reads and the one it writes, `<dir>/<stem>.in|.out`; both removed when this
+// goes out of scope.
+struct ChildFiles {
+  ChildFiles(const std::filesystem::path& dir, const std::string& stem);
+  ~ChildFiles();
+  ChildFiles(const ChildFiles&) = delete;
+  ChildFiles& operator=(const ChildFiles&) = delete;
+  // Writes the input; false if it cannot be written (the caller says why, in its own terms).
+  bool write_input(std::string_view bytes) const;
+  std::filesystem::path in, out;
 };
 
 struct ChildOutcome {

@@ -14,27 +14,13 @@ namespace {
 namespace fs = std::filesystem;
 using registration::RegistrationError;
 
-struct ScratchFiles {
-  fs::path in, out;
-  ~ScratchFiles() {
-    std::error_code ec;
-    fs::remove(in, ec);
-    fs::remove(out, ec);
-  }
-};
-
 }  // namespace
 
 registration::Cloud read_cloud_in_child(std::string_view bytes, registration::CloudUnit unit,
                                         const fs::path& scratch_dir, const ChildLimits& limits) {
-  fs::create_directories(scratch_dir);
-  const std::string stem = "cloud-" + random_hex(8);
-  ScratchFiles files{scratch_dir / (stem + ".in"), scratch_dir / (stem + ".out")};
-  {
-    std::ofstream out(files.in, std::ios::binary);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!out) throw RegistrationError("io_error", "cannot write a scratch file for the cloud");
-  }
+  const ChildFiles files(scratch_dir, "cloud-" + random_hex(8));
+  if (!files.write_input(bytes))
+    throw RegistrationError("io_error", "cannot write a scratch file for the cloud");
   const ChildOutcome child =
       run_child({kCloudReaderFlag, files.in.string(),
                  unit == registration::CloudUnit::kMetre ? "m" : "mm", files.out.string()},

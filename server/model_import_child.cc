@@ -30,29 +30,15 @@ void write_result(const fs::path& file, const json& meta, const geometry::Triang
     for (const auto& t : mesh->triangles) out.write(reinterpret_cast<const char*>(t.data()), 12);
 }
 
-struct ScratchFiles {
-  fs::path in, out;
-  ~ScratchFiles() {
-    std::error_code ec;
-    fs::remove(in, ec);
-    fs::remove(out, ec);
-  }
-};
-
 }  // namespace
 
 geometry::ImportedModel import_model_in_child(std::string_view bytes, const std::string& file_name,
                                               const std::string& media_type,
                                               const geometry::ImportOptions& options,
                                               const ChildLimits& limits) {
-  const fs::path dir = fs::temp_directory_path();
-  const std::string stem = "craniod-import-" + random_hex(8);
-  ScratchFiles files{dir / (stem + ".in"), dir / (stem + ".out")};
-  {
-    std::ofstream out(files.in, std::ios::binary);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!out) throw ImportError("parse_failed", "cannot write a scratch file for the import");
-  }
+  const ChildFiles files(fs::temp_directory_path(), "craniod-import-" + random_hex(8));
+  if (!files.write_input(bytes))
+    throw ImportError("parse_failed", "cannot write a scratch file for the import");
   std::ostringstream iso;
   iso.precision(17);
   iso << options.iso_hu;

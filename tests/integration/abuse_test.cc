@@ -78,14 +78,6 @@ std::string upload_header(const std::string& token, uint64_t length,
   return h + "Content-Length: " + std::to_string(length) + "\r\n\r\n";
 }
 
-long rss_mib(pid_t pid) {
-  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(status, line))
-    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6)) / 1024;
-  return -1;
-}
-
 // CPU seconds craniod has used (user + system), from /proc.
 double cpu_seconds(pid_t pid) {
   std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
@@ -129,7 +121,7 @@ TEST_F(Abuse, FortyUnauthenticatedUploadsOf200MibAreRefusedBeforeTheirBodies) {
   }
   for (auto& c : clients) EXPECT_EQ(c->read_status(), 401);
   EXPECT_LT(seconds_since(t0), 2.0) << "the refusals waited for bodies that never came";
-  EXPECT_LT(rss_mib(server_->pid()), 400);
+  EXPECT_LT(proc_status_mib(server_->pid(), "VmRSS"), 400);
 }
 
 TEST_F(Abuse, AViewersUploadIs403BeforeItsBody) {

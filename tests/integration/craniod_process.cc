@@ -27,6 +27,15 @@ std::string read_all(const fs::path& p) {
 
 }  // namespace
 
+long proc_status_mib(pid_t pid, const std::string& field) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  const std::string key = field + ":";
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind(key, 0) == 0) return std::stol(line.substr(key.size())) / 1024;
+  return -1;
+}
+
 std::vector<std::string> standard_args(const fs::path& web_root) {
   return {"--plugin-dir",
           CRANIO_FIXTURE_DIR,

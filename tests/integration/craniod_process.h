@@ -42,6 +42,10 @@ class Craniod {
   std::string admin_token_;
 };
 
+// A memory figure of a process from /proc/<pid>/status ("VmRSS", "VmHWM"), in MiB; -1 if
+// absent.
+long proc_status_mib(pid_t pid, const std::string& field);
+
 // Default flags used by most tests: the contract fixtures and real plugins, a small UI root,
 // and limits small enough to test cheaply.
 std::vector<std::string> standard_args(const std::filesystem::path& web_root);

@@ -61,15 +61,6 @@ TEST_F(HostileInput, AnOutOfRangeNumberIs400NamingTheField) {
             std::string::npos);
 }
 
-// The high-water mark of craniod's resident memory, from /proc.
-long peak_rss_mib(pid_t pid) {
-  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(status, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6)) / 1024;
-  return -1;
-}
-
 TEST_F(HostileInput, AZipOfTwoGibOfZerosIsRefusedWithinThreeSecondsUnderOneGib) {
   // Was 422 after 9.4 s at 2.2 GB resident: the importer allocated what the zip declared.
   const std::string bomb = zero_zip(2048ull << 20);
@@ -80,7 +71,7 @@ TEST_F(HostileInput, AZipOfTwoGibOfZerosIsRefusedWithinThreeSecondsUnderOneGib) 
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(is_error(r, 422, "too_large")) << r.body;
   EXPECT_LT(s, 3.0);
-  const long rss = peak_rss_mib(server_->pid());
+  const long rss = proc_status_mib(server_->pid(), "VmHWM");  // the high-water mark
   ASSERT_GT(rss, 0);
   EXPECT_LT(rss, 1024);
   EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
