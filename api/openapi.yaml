@@ -386,6 +386,7 @@ paths:
                     stale_cycles: { type: integer, default: 3 }
                     depth_margin_mm: { type: number, default: 0.5, description: "depth floor = deepest planned point − extra_depth_mm − this, along n; it follows δ after breakthrough" }
                     max_delta_mm: { type: number, default: 3 }
+                    plugin_budget_ms: { type: number, minimum: 5, maximum: 5000, description: "one plugin call longer than this faults the session. Default on real hardware 50 ms of wall time; on a simulator 1000 ms of the control thread's CPU time (10 s of wall time for a call that blocks). Given explicitly it is wall time on either" }
                 realtime: { type: boolean, default: true, description: "false: cycles back to back (simulation only)" }
                 speed: { type: number, default: 1, minimum: 0.1, maximum: 50, description: "cycles per 10 ms (simulation only)" }
       responses:

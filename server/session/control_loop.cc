@@ -74,6 +74,8 @@ ControlLoop::ControlLoop(plugins::PluginInstance& hardware, plugins::PluginInsta
   if (!executor.executor())
     throw std::invalid_argument(executor.plugin().name + " is not an executor plugin");
   if (!(limits.plugin_budget_ms > 0)) throw std::invalid_argument("plugin_budget_ms must be > 0");
+  if (limits.budget_on_thread_cpu && !(limits.hang_wall_ms > 0))
+    throw std::invalid_argument("hang_wall_ms must be > 0");
 }
 
 ControlLoop::~ControlLoop() {
@@ -85,6 +87,8 @@ void ControlLoop::start() {
   if (thread_.joinable()) throw std::logic_error("control loop already started");
   state_.store(LoopState::kRunning, std::memory_order_release);
   thread_ = std::thread([this] {
+    if (limits_.budget_on_thread_cpu && pthread_getcpuclockid(pthread_self(), &cpu_clock_) == 0)
+      cpu_clock_ready_.store(true, std::memory_order_release);
     try {
       run();
     } catch (const std::exception& e) {
@@ -157,33 +161,61 @@ void ControlLoop::end(LoopState final_state, const char* what, const char* detai
 
 void ControlLoop::enter(Call c) {
   call_started_ns_.store(now_ns(), std::memory_order_relaxed);
+  call_started_cpu_ns_.store(cpu_now_ns(), std::memory_order_relaxed);
   in_call_.store(static_cast<int>(c), std::memory_order_release);
 }
 
+int64_t ControlLoop::cpu_now_ns() const {
+  if (!cpu_clock_ready_.load(std::memory_order_acquire)) return 0;
+  timespec ts{};
+  if (clock_gettime(cpu_clock_, &ts) != 0) return 0;  // the thread has exited
+  return int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
+}
+
+bool ControlLoop::overran(int call, const char* verb, std::array<char, 160>* detail) const {
+  const double wall_ms = 1e-6 * static_cast<double>(now_ns() - call_started_ns_.load());
+  if (!cpu_clock_ready_.load(std::memory_order_acquire)) {
+    if (wall_ms <= limits_.plugin_budget_ms) return false;
+    std::snprintf(detail->data(), detail->size(), "%s %s %.0f ms (budget %.1f ms)", call_name(call),
+                  verb, wall_ms, limits_.plugin_budget_ms);
+    return true;
+  }
+  const double cpu_ms = 1e-6 * static_cast<double>(cpu_now_ns() - call_started_cpu_ns_.load());
+  if (cpu_ms > limits_.plugin_budget_ms) {
+    std::snprintf(detail->data(), detail->size(), "%s %s %.0f ms of CPU (budget %.1f ms)",
+                  call_name(call), verb, cpu_ms, limits_.plugin_budget_ms);
+    return true;
+  }
+  if (wall_ms <= limits_.hang_wall_ms) return false;
+  std::snprintf(detail->data(), detail->size(), "%s %s %.0f ms, blocked (hang limit %.0f ms)",
+                call_name(call), verb, wall_ms, limits_.hang_wall_ms);
+  return true;
+}
+
 bool ControlLoop::leave(Trip* trip) {
-  const int c = in_call_.exchange(0, std::memory_order_acq_rel);
-  const double took_ms = 1e-6 * static_cast<double>(now_ns() - call_started_ns_.load());
-  if (took_ms <= limits_.plugin_budget_ms) return true;
+  const int c = in_call_.load(std::memory_order_acquire);
+  const bool over = overran(c, "took", &trip->detail);
+  in_call_.store(0, std::memory_order_release);
+  if (!over) return true;
   trip->what = "plugin call overran its budget";
-  std::snprintf(trip->detail.data(), trip->detail.size(), "%s took %.1f ms (budget %.1f ms)",
-                call_name(c), took_ms, limits_.plugin_budget_ms);
   return false;
 }
 
 // A call that never returns cannot be caught by the control thread itself.
 void ControlLoop::watchdog() {
+  const double tightest_ms = limits_.budget_on_thread_cpu
+                                 ? std::min(limits_.plugin_budget_ms, limits_.hang_wall_ms)
+                                 : limits_.plugin_budget_ms;
   const auto poll = std::chrono::microseconds(
-      std::clamp<int64_t>(static_cast<int64_t>(limits_.plugin_budget_ms * 250), 1000, 20'000));
+      std::clamp<int64_t>(static_cast<int64_t>(tightest_ms * 250), 1000, 20'000));
+  std::array<char, 160> detail{};
   while (!watchdog_stop_.load(std::memory_order_acquire) && !ended()) {
     std::this_thread::sleep_for(poll);
     const int c = in_call_.load(std::memory_order_acquire);
     if (c == 0) continue;
-    const double in_ms = 1e-6 * static_cast<double>(now_ns() - call_started_ns_.load());
-    if (in_ms > limits_.plugin_budget_ms && in_call_.load(std::memory_order_acquire) == c) {
-      char d[128];
-      std::snprintf(d, sizeof d, "%s has not returned after %.0f ms (budget %.1f ms)", call_name(c),
-                    in_ms, limits_.plugin_budget_ms);
-      end(LoopState::kFault, "watchdog", d);
+    if (overran(c, "has not returned after", &detail) &&
+        in_call_.load(std::memory_order_acquire) == c) {
+      end(LoopState::kFault, "watchdog", detail.data());
       return;
     }
   }

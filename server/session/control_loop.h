@@ -13,6 +13,7 @@
 #include <atomic>
 #include <boost/lockfree/spsc_queue.hpp>
 #include <chrono>
+#include <ctime>
 #include <limits>
 #include <string>
 #include <thread>
@@ -123,6 +124,10 @@ class ControlLoop {
   bool ended() const { return ended_.load(std::memory_order_acquire); }
   void enter(Call c);
   bool leave(Trip* trip);  // false: the call overran its budget
+  int64_t cpu_now_ns() const;
+  // The current call's overrun against the budget's clock (null: within it); `verb` names
+  // "took" (returned) or "has not returned after" (watchdog).
+  bool overran(int call, const char* verb, std::array<char, 160>* detail) const;
   void watchdog();
 
   plugins::PluginInstance& hardware_;
@@ -136,7 +141,10 @@ class ControlLoop {
   std::atomic<uint64_t> cycle_now_{0}, stopped_at_{0};
   std::atomic<bool> ended_{false}, exited_{false}, watchdog_stop_{false};
   std::atomic<int> in_call_{0};
-  std::atomic<int64_t> call_started_ns_{0};
+  std::atomic<int64_t> call_started_ns_{0}, call_started_cpu_ns_{0};
+  // The control thread's CPU clock, readable from the watchdog once set.
+  clockid_t cpu_clock_{};
+  std::atomic<bool> cpu_clock_ready_{false};
   std::array<char, 600> reason_{};
   boost::lockfree::spsc_queue<TelemetryFrame, boost::lockfree::capacity<1024>> ring_;
   std::thread thread_, watchdog_thread_;

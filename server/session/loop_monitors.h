@@ -39,6 +39,12 @@ struct LoopLimits {
   // One plugin call (hardware cycle, perception step, executor step) longer than this trips;
   // a call that never returns is caught by the loop's watchdog thread.
   double plugin_budget_ms = 50;
+  // Which clock the budget runs on. A real robot does not wait: the wall clock. A simulation
+  // waits for the machine: a loaded machine that stalls the whole process for a second is not
+  // a plugin that hangs, so there the budget runs on the control thread's CPU time (a call
+  // that spins), with the wall clock only as a backstop (hang_wall_ms) for a call that blocks.
+  bool budget_on_thread_cpu = false;
+  double hang_wall_ms = 10'000;
 };
 
 // Why a monitor stopped the loop: a static description and a formatted detail.

@@ -238,8 +238,14 @@ SessionSetup build_setup(const SessionRequest& request, const SessionSources& so
   setup.limits = request.limits;
   setup.limits.joint_limit_rad = joint_limit_rad;
   // A simulation shares the CPU with everything else on the machine; a real robot does not
-  // wait: its budget is the request's or 50 ms (5 cycles), a simulator's 1 s unless asked.
-  if (hardware.simulated && !request.budget_given) setup.limits.plugin_budget_ms = 1000;
+  // wait: its budget is the request's or 50 ms (5 cycles) of wall time. A simulator's is 1 s of
+  // the control thread's CPU time unless asked (a loaded machine stalls the whole simulation,
+  // which is no fault of a plugin), with 10 s of wall time for a call that blocks.
+  if (hardware.simulated && !request.budget_given) {
+    setup.limits.plugin_budget_ms = 1000;
+    setup.limits.budget_on_thread_cpu = true;
+    setup.limits.hang_wall_ms = 10'000;
+  }
   setup.limits.depth_axis = (placement.T_base_model.linear() * window.axis).normalized();
   setup.depth_margin_mm = request.depth_margin_mm;
   setup.options.realtime = request.realtime;

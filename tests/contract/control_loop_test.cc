@@ -20,10 +20,12 @@ using plugins::PluginHost;
 using plugins::PluginInstance;
 
 // A simulation shares the CPU with whatever else runs (parallel tests on a 2-core CI machine):
-// its plugin budget is a simulator's 1 s, as sessions give it (50 ms is a real robot's).
+// its plugin budget is a simulator's 1 s of CPU time, as sessions give it (50 ms of wall time
+// is a real robot's).
 LoopLimits sim_limits() {
   LoopLimits l;
   l.plugin_budget_ms = 1000;
+  l.budget_on_thread_cpu = true;
   return l;
 }
 

@@ -177,6 +177,37 @@ TEST_F(FaultInjection, TheWatchdogStopsTheHardwareWhileACallIsStillBlocked) {
   EXPECT_EQ(loop.state(), LoopState::kFault) << "the end the watchdog wrote is kept";
 }
 
+// A simulation's budget runs on the control thread's CPU time: a call that spins trips, a
+// machine that stalls the process does not; a call that blocks trips at the hang limit.
+LoopLimits simulation_budget(double budget_ms, double hang_ms) {
+  LoopLimits l;
+  l.plugin_budget_ms = budget_ms;
+  l.budget_on_thread_cpu = true;
+  l.hang_wall_ms = hang_ms;
+  return l;
+}
+
+TEST_F(FaultInjection, OnTheCpuClockACallThatSpinsPastItsBudgetTrips) {
+  const auto o = run(nlohmann::json::object(), {{"busy_after", 5}, {"busy_ms", 120}},
+                     simulation_budget(40, 10'000));
+  EXPECT_TRUE(faulted(o, "executor step")) << o.reason;
+  EXPECT_NE(o.reason.find("of CPU"), std::string::npos) << o.reason;
+}
+
+TEST_F(FaultInjection, OnTheCpuClockACallThatSleepsIsNotAnOverrunButABlockedOneIs) {
+  // 150 ms asleep costs no CPU: within a 40 ms CPU budget (a stalled machine looks like this).
+  const auto slept =
+      run(nlohmann::json::object(), {{"block_after", 5}, {"block_ms", 150}, {"done_after", 20}},
+          simulation_budget(40, 10'000));
+  EXPECT_EQ(slept.state, LoopState::kDone) << slept.reason;
+  // Asleep past the hang limit: tripped as blocked, by the watchdog before the call returns.
+  const auto blocked = run(nlohmann::json::object(), {{"block_after", 5}, {"block_ms", 3000}},
+                           simulation_budget(40, 200));
+  EXPECT_TRUE(faulted(blocked, "watchdog")) << blocked.reason;
+  EXPECT_NE(blocked.reason.find("blocked"), std::string::npos) << blocked.reason;
+  EXPECT_GE(blocked.safe_stops, 1);
+}
+
 TEST_F(FaultInjection, ALatchedEstopRaisedBeforeTheLoopStartsStopsItsFirstCycle) {
   auto hw = hardware(nlohmann::json::object());
   auto ex = executor(nlohmann::json::object());

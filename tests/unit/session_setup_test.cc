@@ -185,6 +185,8 @@ TEST_F(SessionSetupTest, TheSetupCarriesThePlanTheLimitsAndOnlyASimulatorHurries
   EXPECT_EQ(setup.limits.joint_limit_rad.size(), 7u);
   EXPECT_DOUBLE_EQ(setup.options.speed, 10);
   EXPECT_DOUBLE_EQ(setup.limits.plugin_budget_ms, 1000) << "a simulator's default budget";
+  EXPECT_TRUE(setup.limits.budget_on_thread_cpu) << "a simulator's budget is CPU time";
+  EXPECT_DOUBLE_EQ(setup.limits.hang_wall_ms, 10'000);
   EXPECT_EQ(
       refused_field([&] { build_setup(req, src, placement, HardwareInfo{}, *host_, joints); }),
       "speed");
