@@ -70,6 +70,7 @@ target_include_directories(cranio_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cranio_core PUBLIC cranio::api Eigen3::Eigen nlohmann_json::nlohmann_json
   SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PkgConfig::FFTW PRIVATE PkgConfig::SNDFILE ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES})
 target_compile_options(cranio_core PRIVATE ${CRANIO_WARNINGS})
+cranio_precompile(cranio_core)
 
 # Training needs libtorch; nothing on the control path links it (the engine runs the weights
 # with Eigen), so craniod and the plugins stay free of it.
@@ -79,6 +80,7 @@ add_library(cranio_perception_train STATIC
 add_library(cranio::perception_train ALIAS cranio_perception_train)
 target_link_libraries(cranio_perception_train PUBLIC cranio::core ${TORCH_LIBRARIES})
 target_compile_options(cranio_perception_train PRIVATE ${CRANIO_WARNINGS})
+cranio_precompile(cranio_perception_train HEADERS <torch/torch.h>)
 
 # Registration (PCL + OpenCV) for craniod's /registrations and /hand-eye routes and the tools.
 add_library(cranio_registration STATIC

@@ -47,6 +47,7 @@ target_compile_definitions(cranio_server PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW
 target_link_libraries(cranio_server PUBLIC cranio::core cranio::registration Boost::headers Boost::program_options
   nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS} Threads::Threads)
 target_compile_options(cranio_server PRIVATE ${CRANIO_WARNINGS})
+cranio_precompile(cranio_server BEAST)
 
 add_executable(craniod main.cc)
 target_link_libraries(craniod PRIVATE cranio_server)

@@ -127,7 +127,11 @@ int64_t SessionStore::add_event(int64_t id, const SessionEvent& e) {
 
 std::optional<json> SessionStore::get(int64_t id) const {
   return db_.with([&](storage::Database& db) -> std::optional<json> {
-    auto st = db.prepare(std::string("SELECT ") + kColumns + " FROM sessions WHERE id = ?");
+    // (Built with append: g++ 12 misreads the operator+ chain with precompiled headers as
+    // an out-of-bounds memcpy, -Warray-bounds.)
+    std::string sql = "SELECT ";
+    sql.append(kColumns).append(" FROM sessions WHERE id = ?");
+    auto st = db.prepare(sql);
     st.bind(1, id);
     if (!st.step()) return std::nullopt;
     return row_json(st);

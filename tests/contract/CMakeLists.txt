@@ -31,6 +31,7 @@ file(WRITE ${FIXTURE_DIR}/not_elf.so "this is not an ELF file\n")
 add_executable(contract_tests control_loop_test.cc fault_injection_test.cc host_refusals_test.cc
   plugin_contract_test.cc sim_plugin_test.cc)
 target_link_libraries(contract_tests PRIVATE cranio_server GTest::gtest_main)
+cranio_precompile(contract_tests GTEST)
 target_compile_options(contract_tests PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(contract_tests PRIVATE
   CRANIO_FIXTURE_DIR="${FIXTURE_DIR}"

@@ -7,6 +7,7 @@ gtest_discover_tests(fri_tests TEST_PREFIX "fri." DISCOVERY_TIMEOUT 30 PROPERTIE
 
 add_executable(fri_plugin_tests fri_emulator.cc fri_plugin_test.cc fri_plugin_safety_test.cc)
 target_link_libraries(fri_plugin_tests PRIVATE cranio_server cranio_fri GTest::gtest_main)
+cranio_precompile(fri_plugin_tests GTEST)
 target_compile_options(fri_plugin_tests PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(fri_plugin_tests PRIVATE
   CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}"

@@ -7,6 +7,7 @@ add_executable(perception_tests
   shipped_model_test.cc
   training_test.cc)
 target_link_libraries(perception_tests PRIVATE cranio::perception_train GTest::gtest_main)
+cranio_precompile(perception_tests GTEST HEADERS <torch/torch.h>)
 target_compile_options(perception_tests PRIVATE ${CRANIO_WARNINGS})
 # One OpenMP thread: ctest runs suites side by side, and spin-waiting threads starve each other.
 gtest_discover_tests(perception_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT OMP_NUM_THREADS=1)

@@ -30,6 +30,7 @@ add_executable(unit_tests
 find_package(CGAL 5 REQUIRED)
 find_package(ZLIB REQUIRED)
 target_link_libraries(unit_tests PRIVATE CGAL::CGAL ZLIB::ZLIB cranio_server cranio::registration GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES})
+cranio_precompile(unit_tests GTEST)
 target_compile_options(unit_tests PRIVATE ${CRANIO_WARNINGS})
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 30)
 target_compile_definitions(unit_tests PRIVATE CRANIO_OPENAPI_PATH="${PROJECT_SOURCE_DIR}/api/openapi.yaml")

@@ -28,7 +28,7 @@ inline std::string zero_zip(uint64_t inflated_bytes, std::optional<uint32_t> dec
     z.next_out = reinterpret_cast<Bytef*>(out.data());
     z.avail_out = static_cast<uInt>(out.size());
     deflate(&z, flush);
-    out.resize(out.size() - z.avail_out);
+    out.erase(out.size() - z.avail_out);  // (resize: a g++ 12 -Wstringop-overflow false positive)
     return out;
   };
   const std::string first = block(Z_SYNC_FLUSH);
