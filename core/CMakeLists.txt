@@ -10,6 +10,7 @@ add_library(cranio_core STATIC
   geometry/ct_import.cc
   geometry/mesh_io.cc
   geometry/model_import.cc
+  geometry/ply_header.cc
   geometry/triangle_mesh.cc
   perception/abf.cc
   perception/cma_engine.cc

@@ -36,11 +36,13 @@ endfunction()
 cranio_fuzzer(fuzz_model_import
   SOURCES ${ROOT}/core/geometry/model_import.cc ${ROOT}/core/geometry/mesh_io.cc
           ${ROOT}/core/geometry/ct_import.cc ${ROOT}/core/geometry/triangle_mesh.cc
+          ${ROOT}/core/geometry/ply_header.cc
           ${ROOT}/core/util/hash.cc
   LIBS assimp::assimp PkgConfig::LIBZIP OpenSSL::Crypto ${VTK_LIBRARIES})
 
 cranio_fuzzer(fuzz_point_cloud
   SOURCES ${ROOT}/core/registration/point_cloud.cc ${ROOT}/core/geometry/triangle_mesh.cc
+          ${ROOT}/core/geometry/ply_header.cc
   LIBS ${PCL_LIBRARIES})
 target_include_directories(fuzz_point_cloud PRIVATE ${PCL_INCLUDE_DIRS})
 

@@ -1,5 +1,8 @@
 #include "geometry/mesh_io.h"
 
+#include "geometry/ply_header.h"
+
+#include <assimp/BaseImporter.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
@@ -65,74 +68,70 @@ std::string_view mesh_format_name(MeshFormat format) {
 
 namespace {
 
-// Bytes one value of a PLY property type takes in a binary file.
-int ply_type_bytes(const std::string& type) {
-  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
-  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
-  if (type == "int" || type == "uint" || type == "float" || type == "int32" || type == "uint32" ||
-      type == "float32")
-    return 4;
-  if (type == "double" || type == "float64") return 8;
-  return 0;
+// assimp picks its importer by content, not by the name it is given: the first of its ~60
+// importers whose signature check passes reads the file (a PLY file holding "v " can go to
+// the OBJ reader). Only the importer of the format the upload is named as stays registered,
+// so no other reader ever sees the bytes.
+void keep_only_importer(Assimp::Importer& importer, const std::string& extension) {
+  Assimp::BaseImporter* keep = importer.GetImporter(extension.c_str());
+  if (keep == nullptr) throw MeshIoError("assimp has no reader for ." + extension);
+  for (size_t i = importer.GetImporterCount(); i-- > 0;) {
+    Assimp::BaseImporter* other = importer.GetImporter(i);
+    if (other == keep) continue;
+    importer.UnregisterLoader(other);
+    delete other;  // UnregisterLoader hands ownership back (assimp deletes only what it holds)
+  }
 }
 
-// assimp sizes its arrays by the counts a PLY header declares: a 1 KB file declaring 10⁹
-// vertices took 70 s and 11.7 GB before it failed. Each element needs at least its smallest
-// encoding (binary: its properties' sizes, a list's count; ASCII: two characters a
-// property), so the declared counts must fit the bytes after the header.
-void check_ply_counts(std::string_view bytes) {
-  const size_t end = bytes.substr(0, 64 * 1024).find("end_header");
-  if (end == std::string_view::npos) return;  // assimp refuses it
-  // assimp's header reader never returned on a header with bytes outside printable ASCII
-  // before an "end_header" that does not start a line (183 bytes, fuzz_model_import).
-  if (end == 0 || bytes[end - 1] != '\n')
-    throw MeshIoError("the PLY header's end_header is not on a line of its own");
-  for (const char c : bytes.substr(0, end))
-    if (!(c == '\n' || c == '\r' || c == '\t' || (c >= 0x20 && c < 0x7f)))
-      throw MeshIoError("the PLY header holds a byte that is not printable ASCII");
-  std::istringstream lines{std::string(bytes.substr(0, end))};
-  bool ascii = false;
-  double need = 0, count = 0, per_element = 0;
-  std::string line;
-  while (std::getline(lines, line)) {
-    std::istringstream words(line);
-    std::string key, a, b;
-    words >> key >> a;
-    if (key == "format") ascii = a == "ascii";
-    if (key == "element") {
-      need += count * per_element;
-      words >> count;
-      per_element = 0;
+// Every face has at least one index and each names a vertex of its mesh.
+void check_faces(const aiScene& scene) {
+  for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
+    const aiMesh& am = *scene.mMeshes[m];
+    for (unsigned f = 0; f < am.mNumFaces; ++f) {
+      const aiFace& face = am.mFaces[f];
+      if (face.mNumIndices == 0 || face.mIndices == nullptr)
+        throw MeshIoError("face " + std::to_string(f) + " has no vertex indices");
+      for (unsigned k = 0; k < face.mNumIndices; ++k)
+        if (face.mIndices[k] >= am.mNumVertices)
+          throw MeshIoError("face " + std::to_string(f) + " names vertex " +
+                            std::to_string(face.mIndices[k]) + " of " +
+                            std::to_string(am.mNumVertices));
     }
-    if (key == "property")
-      per_element += ascii ? 2 : std::max(1, ply_type_bytes(a == "list" ? (words >> b, b) : a));
   }
-  need += count * per_element;
-  const double have = static_cast<double>(bytes.size() - end);
-  if (need > have)
-    throw MeshIoError("the PLY header declares elements that need at least " +
-                      std::to_string(static_cast<uint64_t>(need)) + " bytes; the file has " +
-                      std::to_string(static_cast<uint64_t>(have)) + " after its header");
 }
 
 }  // namespace
 
 TriangleMesh read_mesh(std::string_view bytes, MeshFormat format) {
   if (bytes.empty()) throw MeshIoError("the file is empty");
-  if (bytes.substr(0, 3) == "ply") check_ply_counts(bytes);
+  if (format == MeshFormat::kPly || bytes.substr(0, 3) == "ply") try {
+      // assimp trusts the header: it sized arrays by counts a 1 KB file declared (10⁹
+      // vertices: 70 s, 11.7 GB) and never returned on a header that was not PLY.
+      parse_ply_header(bytes);
+    } catch (const PlyHeaderError& e) {
+      throw MeshIoError(e.what());
+    }
   Assimp::Importer importer;
+  keep_only_importer(importer, std::string(mesh_format_name(format)));
   // Only geometry matters; skipping normals, UVs and materials keeps big CT meshes cheap.
   importer.SetPropertyInteger(AI_CONFIG_PP_RVC_FLAGS,
                               aiComponent_NORMALS | aiComponent_TANGENTS_AND_BITANGENTS |
                                   aiComponent_COLORS | aiComponent_TEXCOORDS |
                                   aiComponent_MATERIALS | aiComponent_TEXTURES);
-  const unsigned flags = aiProcess_RemoveComponent | aiProcess_Triangulate |
-                         aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices;
+  // Read first, check every face, then post-process: a face with no indices passed assimp's
+  // own ValidateDataStructure and aborted the process in Triangulate's assert (found by
+  // fuzz_model_import; fuzz/regressions).
   const std::string hint(mesh_format_name(format));
-  const aiScene* scene =
-      importer.ReadFileFromMemory(bytes.data(), bytes.size(), flags, hint.c_str());
+  const aiScene* scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(),
+                                                     aiProcess_ValidateDataStructure, hint.c_str());
   if (scene == nullptr)
     throw MeshIoError("cannot parse the file as " + hint + ": " + importer.GetErrorString());
+  check_faces(*scene);
+  scene = importer.ApplyPostProcessing(aiProcess_RemoveComponent | aiProcess_Triangulate |
+                                       aiProcess_JoinIdenticalVertices |
+                                       aiProcess_PreTransformVertices);
+  if (scene == nullptr)
+    throw MeshIoError("cannot process the file as " + hint + ": " + importer.GetErrorString());
   TriangleMesh mesh;
   for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
     const aiMesh* am = scene->mMeshes[m];

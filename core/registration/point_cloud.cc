@@ -1,5 +1,7 @@
 #include "registration/point_cloud.h"
 
+#include "geometry/ply_header.h"
+
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
@@ -7,9 +9,11 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <random>
 #include <sstream>
 
@@ -74,7 +78,15 @@ void check_declared_points(const std::string& head, uint64_t file_bytes, CloudFo
 // enough: found by fuzz_point_cloud). Only a header that follows the format's grammar
 // reaches it: comments, then KEY value lines in the order VERSION, FIELDS, SIZE, TYPE,
 // COUNT, WIDTH, HEIGHT, VIEWPOINT, POINTS, DATA, with one SIZE, TYPE and COUNT per field.
-void check_pcd_header(const std::string& head) {
+struct PcdLayout {
+  bool ascii = false;
+  uint64_t points = 0;
+  size_t values_per_point = 0;  // Σ COUNT
+  std::vector<char> types;      // per value: F, I or U
+  size_t body_offset = 0;       // the first byte after the DATA line
+};
+
+PcdLayout check_pcd_header(const std::string& head) {
   auto refuse = [](const std::string& why) {
     throw RegistrationError("bad_cloud", "the PCD header is malformed: " + why);
   };
@@ -85,7 +97,9 @@ void check_pcd_header(const std::string& head) {
   std::string line;
   size_t next = 0;
   std::map<std::string, std::vector<std::string>> seen;
+  size_t consumed = 0;
   while (std::getline(lines, line)) {
+    consumed += line.size() + 1;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     std::istringstream words(line);
@@ -128,6 +142,90 @@ void check_pcd_header(const std::string& head) {
   const std::string& data = seen["DATA"][0];
   if (data != "ascii" && data != "binary" && data != "binary_compressed")
     refuse("DATA '" + data + "' is not ascii, binary or binary_compressed");
+  PcdLayout layout;
+  layout.ascii = data == "ascii";
+  layout.points = number("POINTS");
+  layout.body_offset = std::min(consumed, head.size());
+  for (size_t f = 0; f < fields; ++f) {
+    const size_t count = seen.count("COUNT") ? std::stoul(seen["COUNT"][f]) : 1;
+    // (Padding fields, "_", take their COUNT of values on an ASCII line too: PCL's own
+    // writer puts them there, as in the PCL face templates.)
+    layout.values_per_point += count;
+    layout.types.insert(layout.types.end(), count, seen["TYPE"][f][0]);
+  }
+  return layout;
+}
+
+// PCL 1.13's ASCII PCD reader crashed (SEGV in readBodyASCII) on bodies whose lines did not
+// match the header (fuzz_point_cloud). Only a body of exactly POINTS lines, each of Σ COUNT
+// numbers of the declared types, reaches it.
+void check_pcd_ascii_body(std::string_view body, const PcdLayout& layout) {
+  uint64_t point = 0;
+  size_t at = 0;
+  while (at < body.size()) {
+    size_t end = body.find('\n', at);
+    if (end == std::string_view::npos) end = body.size();
+    std::string_view line = body.substr(at, end - at);
+    at = end + 1;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (line.empty()) continue;
+    if (++point > layout.points)
+      throw RegistrationError("bad_cloud", "the PCD body holds more than the " +
+                                               std::to_string(layout.points) + " points declared");
+    size_t value = 0, p = 0;
+    while (p < line.size()) {
+      while (p < line.size() && (line[p] == ' ' || line[p] == '\t')) ++p;
+      if (p == line.size()) break;
+      size_t q = p;
+      while (q < line.size() && line[q] != ' ' && line[q] != '\t') ++q;
+      const std::string_view token = line.substr(p, q - p);
+      p = q;
+      if (value == layout.values_per_point) {
+        value = layout.values_per_point + 1;  // one too many: refused below
+        break;
+      }
+      const char* first = token.data();
+      const char* last = token.data() + token.size();
+      std::from_chars_result r{};
+      if (layout.types[value] == 'F') {
+        double v = 0;
+        r = std::from_chars(first, last, v);
+      } else {
+        long long v = 0;
+        r = std::from_chars(first, last, v);
+      }
+      if (r.ec != std::errc() || r.ptr != last)
+        throw RegistrationError("bad_cloud", "PCD point " + std::to_string(point) + ": '" +
+                                                 std::string(token.substr(0, 20)) +
+                                                 "' is not a number of its field's type");
+      ++value;
+    }
+    if (value != layout.values_per_point)
+      throw RegistrationError("bad_cloud",
+                              "PCD point " + std::to_string(point) + " does not have the " +
+                                  std::to_string(layout.values_per_point) + " values declared");
+  }
+  if (point != layout.points)
+    throw RegistrationError("bad_cloud", "the PCD body holds " + std::to_string(point) +
+                                             " points; the header declares " +
+                                             std::to_string(layout.points));
+}
+
+// PCL 1.13's PLY parser corrupted its heap on a header that was not PLY ("ply" and then a
+// PCD header: fuzz/contained). Only a header that follows PLY's grammar, with a vertex
+// element of scalar properties, reaches it.
+void check_ply_cloud_header(const std::string& head, uint64_t file_bytes) {
+  geometry::PlyHeader h;
+  try {
+    h = geometry::parse_ply_header(head, file_bytes);
+  } catch (const geometry::PlyHeaderError& e) {
+    throw RegistrationError("bad_cloud", e.what());
+  }
+  const geometry::PlyElement* vertex = h.element("vertex");
+  if (vertex == nullptr) throw RegistrationError("bad_cloud", "the PLY file has no vertex element");
+  for (const auto& p : vertex->properties)
+    if (!p.count_type.empty())
+      throw RegistrationError("bad_cloud", "the PLY vertex property '" + p.name + "' is a list");
 }
 
 // PCL's readers build a generic cloud from the header; a header whose fields, sizes and
@@ -171,11 +269,25 @@ Cloud read_cloud_file(const std::filesystem::path& file, CloudUnit unit) {
   const CloudFormat format = sniff_format(head);
   {
     std::string header(64 * 1024, '\0');
+    in.clear();  // a file under 512 bytes left eof set, and seekg would fail: no header read
     in.seekg(0);
     in.read(header.data(), static_cast<std::streamsize>(header.size()));
     header.resize(static_cast<size_t>(in.gcount()));
-    if (format == CloudFormat::kPcd) check_pcd_header(header);
-    check_declared_points(header, std::filesystem::file_size(file), format);
+    const uint64_t file_bytes = std::filesystem::file_size(file);
+    std::optional<PcdLayout> pcd;
+    if (format == CloudFormat::kPcd) pcd = check_pcd_header(header);
+    if (format == CloudFormat::kPly) check_ply_cloud_header(header, file_bytes);
+    check_declared_points(header, file_bytes, format);
+    if (pcd && pcd->ascii) {
+      // (check_declared_points bounds the file by its point count: at most 2 bytes a point
+      // is assumed, so this read is at most the file, which the route's limit bounds.)
+      std::string body(file_bytes - std::min<uint64_t>(file_bytes, pcd->body_offset), '\0');
+      in.clear();
+      in.seekg(static_cast<std::streamoff>(pcd->body_offset));
+      in.read(body.data(), static_cast<std::streamsize>(body.size()));
+      body.resize(static_cast<size_t>(in.gcount()));
+      check_pcd_ascii_body(body, *pcd);
+    }
   }
   pcl::PCLPointCloud2 blob;
   // PCL prints its own complaints to stderr; the caller gets ours.

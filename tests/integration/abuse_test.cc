@@ -10,6 +10,7 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/write.hpp>
 #include <chrono>
+#include <cstring>
 #include <fstream>
 #include <thread>
 
@@ -209,6 +210,44 @@ TEST_F(Abuse, ThousandsOfIdleSocketsDoNotLockOutTheEstop) {
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const double cpu = cpu_seconds(server_->pid()) - cpu0;
   EXPECT_LT(cpu, 0.5 * seconds_since(t0)) << "craniod used " << cpu << " s of CPU";
+}
+
+size_t count_of(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+TEST_F(Abuse, OutOfFileDescriptorsTheAcceptorBacksOffLogsOnceAndRecovers) {
+  // The cap sits below the file limit, so the API alone cannot run craniod out of
+  // descriptors; here its limit is cut to what it holds plus 4 while it runs (prlimit), so
+  // accept() fails with EMFILE. It used to re-arm at once: 100 % CPU and a log line each time.
+  const pid_t pid = server_->pid();
+  const auto fd_dir = std::filesystem::path("/proc") / std::to_string(pid) / "fd";
+  const auto open_fds = std::distance(std::filesystem::directory_iterator(fd_dir), {});
+  rlimit tight{}, old{};
+  ASSERT_EQ(prlimit(pid, RLIMIT_NOFILE, nullptr, &old), 0);
+  tight.rlim_cur = static_cast<rlim_t>(open_fds + 4);
+  tight.rlim_max = old.rlim_max;
+  ASSERT_EQ(prlimit(pid, RLIMIT_NOFILE, &tight, nullptr), 0) << std::strerror(errno);
+  const size_t logged_before = count_of(server_->stderr_text(), "accept failed");
+  std::vector<std::unique_ptr<RawConnection>> clients;
+  for (int i = 0; i < 24; ++i) clients.push_back(std::make_unique<RawConnection>(port()));
+  const double cpu0 = cpu_seconds(pid);
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  const double cpu = cpu_seconds(pid) - cpu0;
+  EXPECT_LT(cpu, 0.3) << "craniod used " << cpu << " s of CPU in 2 s out of descriptors";
+  const size_t logged = count_of(server_->stderr_text(), "accept failed") - logged_before;
+  EXPECT_GE(logged, 1u) << "accept never failed: the limit did not bite";
+  EXPECT_LE(logged, 1u) << "one line per streak of failures, not one per failure";
+  // Descriptors back: the connections waiting in the backlog are served within the longest
+  // back-off (1 s), an e-stop among them.
+  ASSERT_EQ(prlimit(pid, RLIMIT_NOFILE, &old, nullptr), 0);
+  clients.clear();
+  const auto t0 = Clock::now();
+  auto estop = request(port(), http::verb::post, "/api/v1/estop", token_with_role("viewer"));
+  EXPECT_EQ(estop.status, 200) << estop.body;
+  EXPECT_LT(seconds_since(t0), 1.5);
 }
 
 TEST_F(Abuse, WhenEveryConnectionIsMidRequestNewOnesGet503AndStalledOnesAreCut) {

@@ -285,28 +285,37 @@ TEST_F(HostileInput, APlyThatHungAssimpIs422AndTheWorkerIsFree) {
   EXPECT_TRUE(status == 200 || status == 201) << status;
 }
 
-TEST_F(HostileInput, FilesThatCrashThirdPartyParsersAre422AndCraniodLives) {
-  // fuzz/contained/: inputs on which assimp (an ai_assert abort) or PCL (heap corruption in
-  // its ASCII PCD reader) fail inside the library. No check of ours stops them; the child
-  // process does.
-  namespace fs = std::filesystem;
+// Every input fuzzing found (fuzz/regressions: refused by a check of ours; fuzz/contained:
+// failing inside a library with only the child process between it and craniod) goes
+// through the real API: 422 for models, < 500 for clouds, and craniod lives.
+std::vector<std::filesystem::path> fuzz_findings(const std::string& target) {
+  std::vector<std::filesystem::path> out;
+  for (const char* root : {CRANIO_FUZZ_REGRESSIONS, CRANIO_FUZZ_CONTAINED}) {
+    const std::filesystem::path dir = std::filesystem::path(root) / target;
+    if (std::filesystem::is_directory(dir))
+      for (const auto& f : std::filesystem::directory_iterator(dir)) out.push_back(f.path());
+  }
+  return out;
+}
+
+TEST_F(HostileInput, EveryFuzzFindingIsRefusedThroughTheApiAndCraniodLives) {
   static const char* kNames[] = {"m.stl", "m.obj",    "m.ply", "v.mha",
                                  "v.nii", "v.nii.gz", "s.zip", ""};
   const std::string planner = token_with_role("planner");
   const std::string op = token_with_role("operator");
-  int tried = 0;
-  for (const auto& f : fs::directory_iterator(CRANIO_FUZZ_CONTAINED "/fuzz_model_import")) {
-    std::ifstream in(f.path(), std::ios::binary);
+  int models = 0, clouds = 0;
+  for (const auto& f : fuzz_findings("fuzz_model_import")) {
+    std::ifstream in(f, std::ios::binary);
     std::string bytes((std::istreambuf_iterator<char>(in)), {});
     const std::string name = kNames[static_cast<unsigned char>(bytes[0]) % 8];
     bytes.erase(0, 1);
     auto r = request(port(), http::verb::post, "/api/v1/models?name=" + name, planner, bytes,
                      "application/octet-stream");
-    EXPECT_EQ(r.status, 422) << f.path() << ": " << r.body;
-    ++tried;
+    EXPECT_EQ(r.status, 422) << f << ": " << r.body;
+    ++models;
   }
-  for (const auto& f : fs::directory_iterator(CRANIO_FUZZ_CONTAINED "/fuzz_point_cloud")) {
-    std::ifstream in(f.path(), std::ios::binary);
+  for (const auto& f : fuzz_findings("fuzz_point_cloud")) {
+    std::ifstream in(f, std::ios::binary);
     const std::string bytes((std::istreambuf_iterator<char>(in)), {});
     auto blob =
         request(port(), http::verb::post, "/api/v1/blobs", op, bytes, "application/octet-stream");
@@ -314,10 +323,11 @@ TEST_F(HostileInput, FilesThatCrashThirdPartyParsersAre422AndCraniodLives) {
     auto r = request(
         port(), http::verb::post, "/api/v1/registrations", op,
         json{{"model_id", 1}, {"cloud_hash", blob.body_json()["hash"]}, {"unit", "m"}}.dump());
-    EXPECT_LT(r.status, 500) << f.path() << ": " << r.body;
-    ++tried;
+    EXPECT_LT(r.status, 500) << f << ": " << r.body;
+    ++clouds;
   }
-  EXPECT_GE(tried, 2);
+  EXPECT_GE(models, 2);
+  EXPECT_GE(clouds, 5);
   EXPECT_EQ(request(port(), http::verb::get, "/api/v1/health").status, 200);
 }
 

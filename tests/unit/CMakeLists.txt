@@ -18,6 +18,7 @@ add_executable(unit_tests
   synthetic_skull.cc
   plate_trial_test.cc
   recording_test.cc
+  ply_header_test.cc
   registration_test.cc
   sim_cell_test.cc
   spiral_trial_test.cc
@@ -35,5 +36,7 @@ target_compile_options(unit_tests PRIVATE ${CRANIO_WARNINGS})
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 30)
 target_compile_definitions(unit_tests PRIVATE CRANIO_OPENAPI_PATH="${PROJECT_SOURCE_DIR}/api/openapi.yaml")
 target_compile_definitions(unit_tests PRIVATE CRANIO_SHARED_DATA="${CRANIO_SHARED_DATA}")
+target_compile_definitions(unit_tests PRIVATE
+  CRANIO_FUZZ_REGRESSIONS="${PROJECT_SOURCE_DIR}/fuzz/regressions")
 target_compile_definitions(unit_tests PRIVATE CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
 add_dependencies(unit_tests hardware_sim perception_cma executor_projection executor_open_loop)

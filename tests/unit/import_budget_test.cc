@@ -96,11 +96,11 @@ TEST(ImportBudget, ACtHeaderDeclaring1024CubedFloatsIsRefusedBeforeReading) {
 
 TEST(ImportBudget, APlyHeaderDeclaringABillionVerticesIsRefusedBeforeAssimpAllocates) {
   // 1 KB that took assimp 70 s and 11.7 GB to refuse.
-  const std::string ply =
+  std::string ply =
       "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\n"
       "property float y\nproperty float z\nelement face 1000000000\n"
-      "property list uchar int vertex_indices\nend_header\n" +
-      std::string(1000, '\0');
+      "property list uchar int vertex_indices\nend_header\n";
+  ply.append(1000, '\0');
   const long rss_before = peak_rss_mib();
   const std::string err = import_error_code(ply, "big.ply");
   EXPECT_EQ(err.rfind("parse_failed", 0), 0u) << err;
@@ -118,7 +118,7 @@ TEST(ImportBudget, APlyHeaderThatHungAssimpIsRefusedBeforeIt) {
       "property float z\nelement face 1\nproperty list uchar int vertex_\x91\x91\xf5"
       "end_header\n0 0 0\n30 0 0\n0 30 0\n3 0 1 2\n";
   const std::string err = import_error_code(ply, "hang.ply");
-  EXPECT_NE(err.find("end_header is not on a line of its own"), std::string::npos) << err;
+  EXPECT_NE(err.find("not printable ASCII"), std::string::npos) << err;
 }
 
 }  // namespace

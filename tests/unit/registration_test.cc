@@ -180,12 +180,10 @@ TEST(Registration, APlyWhoseHeaderAndDataDisagreeIsRefusedNotReadPastItsBuffer) 
     FAIL();
   } catch (const RegistrationError& e) {
     EXPECT_EQ(e.code(), "bad_cloud") << e.what();
-    // Refused by the check on the header, before a point was copied (not later, for having
-    // too few points).
+    // Refused by the PLY grammar before PCL parses it (it once got as far as the converted
+    // cloud's check), not later for having too few points.
     const std::string what = e.what();
-    EXPECT_TRUE(what.find("fields named") != std::string::npos ||
-                what.find("holds no points") != std::string::npos)
-        << what;
+    EXPECT_NE(what.find("the PLY header"), std::string::npos) << what;
   }
 }
 
@@ -203,6 +201,38 @@ TEST(Registration, APcdHeaderOutsideTheGrammarNeverReachesPcl) {
           << e.what();
     }
   }
+}
+
+TEST(Registration, AnAsciiPcdBodyThatDisagreesWithItsHeaderNeverReachesPcl) {
+  // fuzz_point_cloud: PCL 1.13's readBodyASCII segfaulted on a face template whose body had
+  // more lines than POINTS, a word for a number and lines run together.
+  const std::string head =
+      "# .PCD v.7\nVERSION .7\nFIELDS x y z _\nSIZE 4 4 4 1\nTYPE F F F U\nCOUNT 1 1 1 4\n"
+      "WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n";
+  const std::string line = "-0.08 0.04 0.71 0 0 128 63\n";
+  auto refusal = [&](const std::string& body) {
+    try {
+      read_cloud(head + body, CloudUnit::kMetre, std::filesystem::temp_directory_path());
+    } catch (const RegistrationError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(refusal(line + line + line).find("more than the 2 points"), std::string::npos);
+  EXPECT_NE(refusal(line).find("holds 1 points; the header declares 2"), std::string::npos);
+  EXPECT_NE(refusal("COLUMNS4276 0.04 0.71 0 0 128 63\n" + line).find("'COLUMNS4276' is not"),
+            std::string::npos);
+  EXPECT_NE(refusal("-0.08 0.04 0.71 0 0 1\xf5\xff 63\n" + line).find("is not a number"),
+            std::string::npos);
+  EXPECT_NE(refusal("-0.08 0.04 0.71 0 0 128\n" + line).find("does not have the 7 values"),
+            std::string::npos);
+  EXPECT_NE(refusal(line + "-0.08 0.04 0.71 0 0 128 63 1\n").find("does not have the 7"),
+            std::string::npos);
+  EXPECT_NE(refusal("-0.08 0.04 0.71 0 0 1.5 63\n" + line).find("is not a number"),
+            std::string::npos)
+      << "an integer field holds a fraction";
+  // Blank lines and CRLF are PCD (PCL skips empty lines); then only the point count counts.
+  EXPECT_NE(refusal(line + "\r\n\n" + line).find("finite points"), std::string::npos);
 }
 
 TEST(Registration, AnEmptyCloudIsRefusedBeforeConversion) {
