@@ -29,3 +29,4 @@ target_compile_definitions(control_loop_bench PRIVATE CRANIO_PLUGIN_DIR="${CRANI
 add_executable(registration_bench registration_bench.cc)
 target_link_libraries(registration_bench PRIVATE cranio::registration benchmark::benchmark)
 target_compile_options(registration_bench PRIVATE ${CRANIO_WARNINGS})
+target_compile_definitions(registration_bench PRIVATE CRANIO_SHARED_DATA="${CRANIO_SHARED_DATA}")

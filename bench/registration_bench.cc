@@ -5,7 +5,13 @@
 // the error at the window (mm), so speed is not bought with accuracy.
 #include <benchmark/benchmark.h>
 
+#include <fstream>
+
+#include "geometry/mesh_io.h"
 #include "phantom/phantom_skull.h"
+#include "phantom/skull_template.h"
+#include "phantom/sphere_grid.h"
+#include "registration/robust_icp.h"
 #include "registration/simulated_view.h"
 #include "registration/surface_registration.h"
 
@@ -57,7 +63,12 @@ void BM_CranioFineStage(benchmark::State& state) {
   state.counters["error_mm"] = err;
 }
 // Args: TRE restarts, fine voxel in 0.1 mm.
-BENCHMARK(BM_CranioFineStage)->Args({0, 10})->Args({0, 20})->Args({4, 20})->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_CranioFineStage)
+    ->Args({0, 10})
+    ->Args({0, 20})
+    ->Args({4, 20})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 
 void BM_PlainPclIcpBaseline(benchmark::State& state) {
   const auto& s = scene();
@@ -71,6 +82,97 @@ void BM_PlainPclIcpBaseline(benchmark::State& state) {
   state.counters["error_mm"] = err;
 }
 BENCHMARK(BM_PlainPclIcpBaseline)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// The real skull's outer surface (meshes/skull-outer.obj in the template frame, face in
+// view) from a guess 12 mm / 12° off about the window: Cranio's robust ICP against a cached
+// SurfaceModel, PCL point-to-plane ICP and PCL GICP (the existing fine stage with each), and
+// plain PCL ICP. error_mm is at the window.
+struct RealScene {
+  registration::Cloud cloud, model_points;
+  std::shared_ptr<const registration::SurfaceModel> model;
+  Eigen::Isometry3d truth, guess;
+  Eigen::Vector3d window;
+  RealScene() {
+    const char* file = CRANIO_SHARED_DATA "/meshes/skull-outer.obj";
+    const auto t = phantom::SkullTemplate::load(file);
+    std::ifstream in(file, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    geometry::TriangleMesh mesh = geometry::read_mesh(bytes, geometry::MeshFormat::kObj);
+    for (auto& v : mesh.vertices_mm) v = t->A_template_mesh() * (v - t->mesh_frame().centre);
+    const Eigen::Vector3d d = Eigen::Vector3d(0.25, -0.35, 1).normalized();
+    window = t->outer_radius().bilinear(phantom::plane_of(d)) * d;
+    const Eigen::Isometry3d T_camera_model =
+        registration::look_at(window, Eigen::Vector3d(0.2, -0.6, 1), 600);
+    registration::DepthCamera cam;
+    cam.width = 1280, cam.height = 960, cam.fx = cam.fy = 1050, cam.cx = 639.5, cam.cy = 479.5;
+    cloud = registration::simulate_depth_view(mesh, T_camera_model, cam, 3);
+    model = registration::SurfaceModel::from_mesh(mesh, 1.0);
+    model_points = registration::sample_surface(mesh, 1.0, 1);
+    truth = T_camera_model.inverse();
+    guess = Eigen::Translation3d(window + Eigen::Vector3d(7, -7, 7)) *
+            Eigen::AngleAxisd(12 * M_PI / 180, Eigen::Vector3d(1, -1, 0.5).normalized()) *
+            Eigen::Translation3d(-window) * truth;
+  }
+  double error_mm(const Eigen::Isometry3d& T) const {
+    return (T * (truth.inverse() * window) - window).norm();
+  }
+};
+
+const RealScene& real_scene() {
+  static const RealScene s;
+  return s;
+}
+
+void BM_RealSkull_SurfaceModelBuild(benchmark::State& state) {
+  const auto& s = real_scene();
+  for (auto _ : state)
+    benchmark::DoNotOptimize(registration::SurfaceModel::from_points(s.model_points));
+  state.counters["model_points"] = double(s.model_points.size());
+}
+BENCHMARK(BM_RealSkull_SurfaceModelBuild)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+void BM_RealSkull_RobustIcp(benchmark::State& state) {
+  const auto& s = real_scene();
+  registration::RobustIcpOptions o;
+  o.restart_deg = double(state.range(0));
+  double err = 0;
+  for (auto _ : state) {
+    const auto r = registration::robust_icp(*s.model, s.cloud, s.guess, o);
+    err = s.error_mm(r.T_target_source);
+  }
+  state.counters["cloud_points"] = double(s.cloud.size());
+  state.counters["error_mm"] = err;
+}
+// Arg: restart_deg (0: one start).
+BENCHMARK(BM_RealSkull_RobustIcp)->Arg(0)->Arg(8)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+void BM_RealSkull_PclFineStage(benchmark::State& state) {
+  const auto& s = real_scene();
+  registration::RegistrationOptions o;
+  o.initial = s.guess;
+  o.tre_restarts = 0;
+  o.tre_point_mm = s.window;
+  o.fine_method = state.range(0) ? "gicp" : "point_to_plane";
+  double err = 0;
+  for (auto _ : state) {
+    const auto r = registration::register_surface(s.cloud, s.model_points, o);
+    err = s.error_mm(r.T_target_source);
+  }
+  state.counters["error_mm"] = err;
+}
+// Arg: 0 PCL point-to-plane ICP, 1 PCL GICP.
+BENCHMARK(BM_RealSkull_PclFineStage)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+void BM_RealSkull_PlainPclIcp(benchmark::State& state) {
+  const auto& s = real_scene();
+  double err = 0;
+  for (auto _ : state) {
+    const auto r = registration::plain_pcl_icp(s.cloud, s.model_points, s.guess, 50, 10.0);
+    err = s.error_mm(r.T_target_source);
+  }
+  state.counters["error_mm"] = err;
+}
+BENCHMARK(BM_RealSkull_PlainPclIcp)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace
 

@@ -87,7 +87,9 @@ cranio_precompile(cranio_perception_train HEADERS <torch/torch.h>)
 add_library(cranio_registration STATIC
   registration/hand_eye.cc
   registration/point_cloud.cc
+  registration/robust_icp.cc
   registration/simulated_view.cc
+  registration/surface_model.cc
   registration/surface_registration.cc)
 add_library(cranio::registration ALIAS cranio_registration)
 target_include_directories(cranio_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OPENCV_INCLUDE_DIR})

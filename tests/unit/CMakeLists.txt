@@ -20,6 +20,7 @@ add_executable(unit_tests
   recording_test.cc
   ply_header_test.cc
   registration_test.cc
+  robust_icp_test.cc
   sim_cell_test.cc
   spiral_trial_test.cc
   router_test.cc

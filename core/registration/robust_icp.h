@@ -1,0 +1,48 @@
+// The fine stage: point-to-plane ICP against a SurfaceModel, coarse to fine, with a robust
+// kernel. Each stage halves the correspondence distance (from start_distance_mm down to
+// final_distance_mm) and takes the source on a grid a third as fine (between the two voxel
+// sizes): the first stages see the whole shape through wide, heavily down-weighted pairs, the
+// last ones only close pairs on a dense grid. Residuals are weighted by Geman-McClure with its
+// scale tied to the stage's distance (graduated non-convexity, as in Zhou, Park & Koltun,
+// "Fast Global Registration", ECCV 2016), so far pairs pull without dominating.
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include "registration/point_cloud.h"
+#include "registration/surface_model.h"
+
+namespace cranio::registration {
+
+struct RobustIcpOptions {
+  double start_distance_mm = 24;  // pairs up to this far at the first stage
+  double final_distance_mm = 1.5;
+  double coarse_voxel_mm = 6;  // the source grid of the first stages
+  double fine_voxel_mm = 2.5;  // … and of the last
+  int max_iterations_per_stage = 25;
+  // Besides the guess, start the wide stages from it turned ±this about three axes through
+  // the cloud (a dome's self-similar rotations are the local minima a single start falls
+  // into); the start whose cloud lies closest to the model after them goes on. 0: one start.
+  double restart_deg = 8;
+  double wide_until_mm = 6;         // the stages at or above this distance run from every start
+  double step_converged_mm = 0.01;  // a step that moves the source less than this ends a stage
+};
+
+struct RobustIcpResult {
+  Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();
+  int stages = 0, iterations = 0;
+  size_t pairs = 0;        // correspondences in the last iteration
+  bool converged = false;  // the last stage ended on a small step, not its iteration cap
+  int starts = 1, chosen_start = 0;
+};
+
+// `source_mm` in the camera frame, `initial` T_model_camera. Throws RegistrationError
+// ("registration_failed") if fewer than 6 pairs remain at some stage.
+RobustIcpResult robust_icp(const SurfaceModel& model, const Cloud& source_mm,
+                           const Eigen::Isometry3d& initial, const RobustIcpOptions& options);
+
+// Grid down-sampling (one point per occupied cell, the cell's mean), without PCL: cells are
+// hashed, so the extent of the cloud does not matter.
+Cloud voxel_grid(const Cloud& cloud_mm, double voxel_mm);
+
+}  // namespace cranio::registration

@@ -1,0 +1,45 @@
+// The model side of registration, built once per model and reused by every request: surface
+// points about `spacing_mm` apart with the normal of the triangle each lies on, and a k-d tree
+// over them (nanoflann). The route used to resample the mesh, estimate normals by PCA and
+// build PCL's tree on every request (and twice more per TRE restart).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "geometry/triangle_mesh.h"
+#include "registration/point_cloud.h"
+
+namespace cranio::registration {
+
+class SurfaceModel {
+ public:
+  // Area-weighted samples of the mesh (seeded), each with its triangle's unit normal.
+  static std::shared_ptr<const SurfaceModel> from_mesh(const geometry::TriangleMesh& mesh,
+                                                       double spacing_mm, uint64_t seed = 1);
+  // Points without a mesh: normals by PCA over the `k` nearest neighbours.
+  static std::shared_ptr<const SurfaceModel> from_points(const Cloud& points_mm, int k = 12);
+  ~SurfaceModel();
+  SurfaceModel(const SurfaceModel&) = delete;
+  SurfaceModel& operator=(const SurfaceModel&) = delete;
+
+  size_t size() const { return points_.size(); }
+  const Eigen::Vector3f& point(size_t i) const { return points_[i]; }
+  const Eigen::Vector3f& normal(size_t i) const { return normals_[i]; }
+  const std::vector<Eigen::Vector3f>& points() const { return points_; }
+  // The nearest model point to `q_mm` within `max_mm`; false if there is none.
+  bool nearest(const Eigen::Vector3f& q_mm, float max_mm, uint32_t* index, float* d2_mm2) const;
+  // Indices of the `k` nearest model points (fewer if the model is smaller).
+  size_t knn(const Eigen::Vector3f& q_mm, size_t k, uint32_t* indices, float* d2_mm2) const;
+  size_t memory_bytes() const;
+
+ private:
+  SurfaceModel(std::vector<Eigen::Vector3f> points, std::vector<Eigen::Vector3f> normals);
+  struct Tree;
+  std::vector<Eigen::Vector3f> points_, normals_;
+  std::unique_ptr<Tree> tree_;
+};
+
+}  // namespace cranio::registration
