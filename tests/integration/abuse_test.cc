@@ -239,7 +239,10 @@ TEST_F(Abuse, OutOfFileDescriptorsTheAcceptorBacksOffLogsOnceAndRecovers) {
   EXPECT_LT(cpu, 0.3) << "craniod used " << cpu << " s of CPU in 2 s out of descriptors";
   const size_t logged = count_of(server_->stderr_text(), "accept failed") - logged_before;
   EXPECT_GE(logged, 1u) << "accept never failed: the limit did not bite";
-  EXPECT_LE(logged, 1u) << "one line per streak of failures, not one per failure";
+  // One line per streak, not per failure (the back-off retries ~8 times in 2 s): a streak
+  // ends when an accepted idle connection reaches the header deadline (1 s here) and frees
+  // its descriptor, so two or three streaks fit in the 2 s.
+  EXPECT_LE(logged, 3u) << "one line per streak of failures, not one per failure";
   // Descriptors back: the connections waiting in the backlog are served within the longest
   // back-off (1 s), an e-stop among them.
   ASSERT_EQ(prlimit(pid, RLIMIT_NOFILE, &old, nullptr), 0);
