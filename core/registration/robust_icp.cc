@@ -115,7 +115,18 @@ void run_stages(const SurfaceModel& model, const Cloud& source_mm,
   for (const double d : distances) {
     const double voxel = std::clamp(d / 3, o.fine_voxel_mm, o.coarse_voxel_mm);
     auto it = grids->find(voxel);
-    if (it == grids->end()) it = grids->emplace(voxel, voxel_grid(source_mm, voxel)).first;
+    if (it == grids->end()) {
+      Cloud grid = voxel_grid(source_mm, voxel);
+      if (grid.size() > o.max_points_per_stage && o.max_points_per_stage > 0) {
+        Cloud thin;
+        thin.reserve(o.max_points_per_stage);
+        const double stride = double(grid.size()) / double(o.max_points_per_stage);
+        for (size_t k = 0; k < o.max_points_per_stage; ++k)
+          thin.push_back(grid[size_t(double(k) * stride)]);
+        grid.swap(thin);
+      }
+      it = grids->emplace(voxel, std::move(grid)).first;
+    }
     const Cloud& source = it->second;
     ++r->stages;
     r->converged = false;
@@ -205,6 +216,10 @@ RobustIcpResult robust_icp(const SurfaceModel& model, const Cloud& source_mm,
         closeness(model, grids.begin()->second, t.T_target_source, 0.5 * o.wide_until_mm);
     r.iterations += t.iterations;
     if (score > best) best = score, chosen = t, r.chosen_start = int(i);
+    if (i == 0 && score >= o.accept_share * double(grids.begin()->second.size())) {
+      r.starts = 1;
+      break;
+    }
   }
   if (best < 0)
     throw RegistrationError("registration_failed",

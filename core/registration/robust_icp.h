@@ -24,7 +24,13 @@ struct RobustIcpOptions {
   // the cloud (a dome's self-similar rotations are the local minima a single start falls
   // into); the start whose cloud lies closest to the model after them goes on. 0: one start.
   double restart_deg = 8;
-  double wide_until_mm = 6;         // the stages at or above this distance run from every start
+  double wide_until_mm = 6;  // the stages at or above this distance run from every start
+  // The guess alone when, after the wide stages, this share of its grid lies on the model
+  // (Geman-McClure weights at 3 mm): the other starts are for fits that are visibly poor.
+  double accept_share = 0.75;
+  // A stage's grid thinned to at most this many points (an even stride): the step's accuracy
+  // comes from thousands of pairs, its cost from every one of them.
+  size_t max_points_per_stage = 4000;
   double step_converged_mm = 0.01;  // a step that moves the source less than this ends a stage
 };
 
