@@ -78,6 +78,29 @@ double error_at(const Eigen::Isometry3d& T, const Eigen::Isometry3d& truth,
   return (T * (truth.inverse() * window) - window).norm();
 }
 
+TEST(SurfaceModel, NearestHonoursItsRadiusAndPointsGetPlaneNormals) {
+  Cloud plane;
+  for (int i = 0; i < 20; ++i)
+    for (int j = 0; j < 20; ++j) plane.emplace_back(i, j, 5);
+  const auto m = SurfaceModel::from_points(plane);
+  ASSERT_EQ(m->size(), 400u);
+  for (size_t i = 0; i < m->size(); ++i) ASSERT_NEAR(std::abs(m->normal(i).z()), 1.0, 1e-4) << i;
+  uint32_t idx = 0;
+  float d2 = 0;
+  EXPECT_TRUE(m->nearest(Eigen::Vector3f(3.2f, 4.1f, 6.0f), 1.5f, &idx, &d2));
+  EXPECT_TRUE(m->point(idx).isApprox(Eigen::Vector3f(3, 4, 5)));
+  EXPECT_NEAR(d2, 0.04f + 0.01f + 1.0f, 1e-4);
+  EXPECT_FALSE(m->nearest(Eigen::Vector3f(3.2f, 4.1f, 7.0f), 1.5f, &idx, &d2))
+      << "2 mm away is beyond a 1.5 mm radius";
+  // A mesh's samples carry their triangle's normal.
+  geometry::TriangleMesh tri;
+  tri.vertices_mm = {{0, 0, 0}, {10, 0, 0}, {0, 10, 0}};
+  tri.triangles = {{0, 1, 2}};
+  const auto t = SurfaceModel::from_mesh(tri, 1.0);
+  EXPECT_NEAR(double(t->size()), 50, 2);
+  EXPECT_TRUE(t->normal(0).isApprox(Eigen::Vector3f::UnitZ()));
+}
+
 TEST(RobustIcp, VoxelGridKeepsOnePointPerCellAtItsMean) {
   const Cloud c = {{0.1, 0.1, 0.1}, {0.3, 0.3, 0.3}, {5.1, 0, 0}, {-0.5, 0, 0}};
   const Cloud g = voxel_grid(c, 1.0);
