@@ -104,7 +104,9 @@ void check_faces(const aiScene& scene) {
 
 TriangleMesh read_mesh(std::string_view bytes, MeshFormat format) {
   if (bytes.empty()) throw MeshIoError("the file is empty");
-  if (format == MeshFormat::kPly || bytes.substr(0, 3) == "ply") try {
+  // (Only the named format's reader runs, so a binary STL whose free-text header starts
+  // with "ply" is an STL.)
+  if (format == MeshFormat::kPly) try {
       // assimp trusts the header: it sized arrays by counts a 1 KB file declared (10⁹
       // vertices: 70 s, 11.7 GB) and never returned on a header that was not PLY.
       parse_ply_header(bytes);

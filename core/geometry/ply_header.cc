@@ -113,6 +113,12 @@ PlyHeader parse_ply_header(std::string_view bytes, uint64_t file_bytes) {
     }
   }
   if (number == 0) refuse("the first line is not 'ply'", 1);
+  // An element of no properties takes no bytes, so its count would escape the size check
+  // below while the readers still loop over it.
+  for (const auto& e : h.elements)
+    if (e.count > 0 && e.properties.empty())
+      throw PlyHeaderError("the PLY header's element '" + e.name + "' declares " +
+                           std::to_string(e.count) + " items but no properties");
   if (h.format.empty()) throw PlyHeaderError("the PLY header has no format line");
   // end_header on a line of its own, then its line ending.
   if (end == 0 || bytes[end - 1] != '\n')

@@ -86,6 +86,8 @@ struct PcdLayout {
   size_t body_offset = 0;       // the first byte after the DATA line
 };
 
+constexpr uint64_t kMaxValuesPerPoint = 4096;
+
 PcdLayout check_pcd_header(const std::string& head) {
   auto refuse = [](const std::string& why) {
     throw RegistrationError("bad_cloud", "the PCD header is malformed: " + why);
@@ -137,8 +139,9 @@ PcdLayout check_pcd_header(const std::string& head) {
       if (v.empty() || v.size() > 6 || v.find_first_not_of("0123456789") != std::string::npos ||
           v == "0")
         refuse("COUNT '" + v + "' is not a positive count");
-  if (number("WIDTH") * number("HEIGHT") != number("POINTS"))
-    refuse("WIDTH × HEIGHT is not POINTS");
+  const uint64_t width = number("WIDTH"), height = number("HEIGHT");
+  if (height != 0 && width > number("POINTS") / height) refuse("WIDTH × HEIGHT is not POINTS");
+  if (width * height != number("POINTS")) refuse("WIDTH × HEIGHT is not POINTS");
   const std::string& data = seen["DATA"][0];
   if (data != "ascii" && data != "binary" && data != "binary_compressed")
     refuse("DATA '" + data + "' is not ascii, binary or binary_compressed");
@@ -146,6 +149,14 @@ PcdLayout check_pcd_header(const std::string& head) {
   layout.ascii = data == "ascii";
   layout.points = number("POINTS");
   layout.body_offset = std::min(consumed, head.size());
+  // Values a point holds, before anything is sized by them: 5000 fields of COUNT 999999 in a
+  // 64 KiB header would have built a 5 GB table here.
+  uint64_t values = 0;
+  for (size_t f = 0; f < fields; ++f)
+    values += seen.count("COUNT") ? std::stoull(seen["COUNT"][f]) : 1;
+  if (values > kMaxValuesPerPoint)
+    refuse("a point holds " + std::to_string(values) + " values; at most " +
+           std::to_string(kMaxValuesPerPoint) + " are read");
   for (size_t f = 0; f < fields; ++f) {
     const size_t count = seen.count("COUNT") ? std::stoul(seen["COUNT"][f]) : 1;
     // (Padding fields, "_", take their COUNT of values on an ASCII line too: PCL's own
@@ -189,6 +200,9 @@ void check_pcd_ascii_body(std::string_view body, const PcdLayout& layout) {
       std::from_chars_result r{};
       if (layout.types[value] == 'F') {
         double v = 0;
+        r = std::from_chars(first, last, v);
+      } else if (layout.types[value] == 'U') {
+        unsigned long long v = 0;  // a U 8 value may exceed a long long
         r = std::from_chars(first, last, v);
       } else {
         long long v = 0;

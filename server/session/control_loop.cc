@@ -175,28 +175,32 @@ int64_t ControlLoop::cpu_now_ns() const {
 bool ControlLoop::overran(int call, const char* verb, std::array<char, 160>* detail) const {
   const double wall_ms = 1e-6 * static_cast<double>(now_ns() - call_started_ns_.load());
   if (!cpu_clock_ready_.load(std::memory_order_acquire)) {
-    if (wall_ms <= limits_.plugin_budget_ms) return false;
-    std::snprintf(detail->data(), detail->size(), "%s %s %.0f ms (budget %.1f ms)", call_name(call),
-                  verb, wall_ms, limits_.plugin_budget_ms);
+    // Real hardware: the wall clock. A simulation whose CPU clock could not be had: only its
+    // hang limit (the 1 s budget on the wall clock is what faulted CI's simulations).
+    const double limit_ms =
+        limits_.budget_on_thread_cpu ? limits_.hang_wall_ms : limits_.plugin_budget_ms;
+    if (wall_ms <= limit_ms) return false;
+    std::snprintf(detail->data(), detail->size(), "%s %s %.1f ms (budget %.1f ms)", call_name(call),
+                  verb, wall_ms, limit_ms);
     return true;
   }
   const double cpu_ms = 1e-6 * static_cast<double>(cpu_now_ns() - call_started_cpu_ns_.load());
   if (cpu_ms > limits_.plugin_budget_ms) {
-    std::snprintf(detail->data(), detail->size(), "%s %s %.0f ms of CPU (budget %.1f ms)",
+    std::snprintf(detail->data(), detail->size(), "%s %s %.1f ms of CPU (budget %.1f ms)",
                   call_name(call), verb, cpu_ms, limits_.plugin_budget_ms);
     return true;
   }
   if (wall_ms <= limits_.hang_wall_ms) return false;
-  std::snprintf(detail->data(), detail->size(), "%s %s %.0f ms, blocked (hang limit %.0f ms)",
+  std::snprintf(detail->data(), detail->size(), "%s %s %.1f ms, blocked (hang limit %.0f ms)",
                 call_name(call), verb, wall_ms, limits_.hang_wall_ms);
   return true;
 }
 
 bool ControlLoop::leave(Trip* trip) {
-  const int c = in_call_.load(std::memory_order_acquire);
-  const bool over = overran(c, "took", &trip->detail);
-  in_call_.store(0, std::memory_order_release);
-  if (!over) return true;
+  // Out of the call first, so the watchdog never trips one that has returned in time; the
+  // start times stay until the next enter().
+  const int c = in_call_.exchange(0, std::memory_order_acq_rel);
+  if (!overran(c, "took", &trip->detail)) return true;
   trip->what = "plugin call overran its budget";
   return false;
 }

@@ -106,8 +106,10 @@ TEST(ImportBudget, APlyHeaderDeclaringABillionVerticesIsRefusedBeforeAssimpAlloc
   EXPECT_EQ(err.rfind("parse_failed", 0), 0u) << err;
   EXPECT_NE(err.find("PLY header declares"), std::string::npos) << err;
   EXPECT_LT(peak_rss_mib() - rss_before, 64);
-  // Named as an STL, the bytes are still a PLY to assimp: checked all the same.
-  EXPECT_NE(import_error_code(ply, "big.stl").find("PLY header declares"), std::string::npos);
+  // Named as an STL, only assimp's STL reader sees the bytes (it refuses them as too short
+  // for the facets they would declare), not the PLY reader.
+  EXPECT_EQ(import_error_code(ply, "big.stl").rfind("parse_failed", 0), 0u);
+  EXPECT_LT(peak_rss_mib() - rss_before, 64);
 }
 
 TEST(ImportBudget, APlyHeaderThatHungAssimpIsRefusedBeforeIt) {

@@ -75,6 +75,11 @@ TEST(PlyHeader, EachBreachOfTheGrammarIsNamed) {
         << "expected '" << why << "', got '" << got << "' for\n"
         << bytes.substr(0, 200);
   }
+  // An element of no properties takes no bytes: its count escaped the size check.
+  EXPECT_NE(
+      refusal(with(kTriangle, "element face 1\n", "element junk 999999999999\nelement face 1\n"))
+          .find("'junk' declares 999999999999 items but no properties"),
+      std::string::npos);
   // A property with no element to belong to.
   EXPECT_NE(refusal("ply\nformat ascii 1.0\nproperty float x\nend_header\n").find("before any"),
             std::string::npos);

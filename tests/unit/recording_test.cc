@@ -114,7 +114,8 @@ TEST(SensorReplay, PlaysARecordingBackCycleByCycleAndLoops) {
   testing::TempDir dir;
   Recording r;
   r.metadata = {{"force_rate_hz", 1000}, {"audio_rate_hz", 44100}};
-  for (int i = 0; i < 50; ++i) r.wrench.push_back({double(i), 0, 0, 0, 0, 0}), r.labels.push_back(0);
+  for (int i = 0; i < 50; ++i)
+    r.wrench.push_back({double(i), 0, 0, 0, 0, 0}), r.labels.push_back(0);
   for (int i = 0; i < 2205; ++i) r.audio.push_back(float(i));
   write(dir.path() / "r.crec", r);
   ReplaySensorSource src(dir.path() / "r.crec", true);

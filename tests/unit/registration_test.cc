@@ -235,6 +235,36 @@ TEST(Registration, AnAsciiPcdBodyThatDisagreesWithItsHeaderNeverReachesPcl) {
   EXPECT_NE(refusal(line + "\r\n\n" + line).find("finite points"), std::string::npos);
 }
 
+TEST(Registration, APcdHeaderCannotSizeTablesOrOverflowItsCounts) {
+  auto refusal = [](const std::string& pcd) {
+    try {
+      read_cloud(pcd, CloudUnit::kMetre, std::filesystem::temp_directory_path());
+    } catch (const RegistrationError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  // 20 fields of COUNT 999999 in the 512 bytes sniffed: a 20 M-entry table before (review of
+  // 6f28f71; the grammar's 64 KiB would have allowed 5000 such fields had the sniff not).
+  std::string fields = "FIELDS", sizes = "SIZE", types = "TYPE", counts = "COUNT";
+  for (int f = 0; f < 20; ++f)
+    fields += " f" + std::to_string(f), sizes += " 1", types += " F", counts += " 999999";
+  const std::string many = fields + "\n" + sizes + "\n" + types + "\n" + counts +
+                           "\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n0\n";
+  EXPECT_NE(refusal(many).find("values; at most 4096"), std::string::npos) << refusal(many);
+  // WIDTH × HEIGHT wrapping round to POINTS.
+  const std::string wrap =
+      "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4294967296\nHEIGHT 4294967296\nPOINTS "
+      "0\nDATA ascii\n";
+  EXPECT_NE(refusal(wrap).find("WIDTH × HEIGHT is not POINTS"), std::string::npos) << refusal(wrap);
+  // An unsigned 8-byte value above a long long's range is a number (PCL writes them).
+  std::string big =
+      "FIELDS x y z id\nSIZE 4 4 4 8\nTYPE F F F U\nWIDTH 120\nHEIGHT 1\nPOINTS 120\nDATA "
+      "ascii\n";
+  for (int i = 0; i < 120; ++i) big += std::to_string(i) + " 1 2 18446744073709551615\n";
+  EXPECT_EQ(refusal(big), "accepted");
+}
+
 TEST(Registration, AnEmptyCloudIsRefusedBeforeConversion) {
   // fuzz_point_cloud: PCL's fromPCLPointCloud2 indexes an empty cloud (UBSan).
   const std::string ply =
