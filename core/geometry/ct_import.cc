@@ -19,6 +19,9 @@
 #include <vtkPolyData.h>
 #include <vtkSmartPointer.h>
 #include <vtkStreamingDemandDrivenPipeline.h>
+#include <fstream>
+#include <sstream>
+#include <vector>
 
 namespace cranio::geometry {
 
@@ -27,6 +30,48 @@ namespace {
 // 512³: a head CT at 0.5 mm is 512×512×≤ 500. Above this the reader alone would take > 256 MiB
 // at 2 bytes a voxel, and our float copy twice that.
 constexpr int64_t kMaxVolumeVoxels = int64_t{512} * 512 * 512;
+
+// VTK's MetaIO never returned on "NDims = -2" (fuzz_model_import, a 30 s timeout). Its
+// header's NDims and DimSize are checked first: NDims 2 to 4, and as many positive sizes.
+void check_metaimage_header(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(64 * 1024, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<size_t>(in.gcount()));
+  std::istringstream lines(head);
+  std::string line;
+  long ndims = -1;
+  std::vector<std::string> sizes;
+  while (std::getline(lines, line)) {
+    const size_t eq = line.find('=');
+    if (eq == std::string::npos) continue;
+    std::istringstream key_in(line.substr(0, eq)), value_in(line.substr(eq + 1));
+    std::string key;
+    key_in >> key;
+    if (key == "NDims") {
+      std::string v;
+      value_in >> v;
+      if (v.empty() || v.size() > 2 || v.find_first_not_of("0123456789") != std::string::npos)
+        throw MeshIoError("the MetaImage header's NDims '" + v.substr(0, 12) +
+                          "' is not 2, 3 or 4");
+      ndims = std::stol(v);
+      if (ndims < 2 || ndims > 4)
+        throw MeshIoError("the MetaImage header's NDims " + v + " is not 2, 3 or 4");
+    } else if (key == "DimSize") {
+      for (std::string v; value_in >> v;) sizes.push_back(v);
+    }
+    if (key == "ElementDataFile") break;  // the header ends here
+  }
+  if (ndims < 0) return;  // no NDims: VTK refuses the file itself
+  if (sizes.size() != static_cast<size_t>(ndims))
+    throw MeshIoError("the MetaImage header's DimSize gives " + std::to_string(sizes.size()) +
+                      " sizes for NDims " + std::to_string(ndims));
+  for (const auto& v : sizes)
+    if (v.empty() || v.size() > 6 || v.find_first_not_of("0123456789") != std::string::npos ||
+        v == "0")
+      throw MeshIoError("the MetaImage header's DimSize '" + v.substr(0, 12) +
+                        "' is not a positive size");
+}
 
 // The reader for `format`, run: the image, or MeshIoError.
 vtkSmartPointer<vtkImageData> read_image(const std::filesystem::path& path, VolumeFormat format) {
@@ -46,6 +91,7 @@ vtkSmartPointer<vtkImageData> read_image(const std::filesystem::path& path, Volu
       break;
     }
   }
+  if (format == VolumeFormat::kMetaImage) check_metaimage_header(path);
   if (format != VolumeFormat::kDicomFolder) {
     if (!reader->CanReadFile(path.c_str()))
       throw MeshIoError("the volume file is not readable as " +

@@ -112,6 +112,23 @@ TEST(ImportBudget, APlyHeaderDeclaringABillionVerticesIsRefusedBeforeAssimpAlloc
   EXPECT_LT(peak_rss_mib() - rss_before, 64);
 }
 
+TEST(ImportBudget, AMetaImageHeaderThatHungVtkIsRefusedBeforeIt) {
+  // fuzz_model_import, 2026-12-17: "NDims = -2" and VTK's MetaIO never returned (30 s).
+  std::string mha =
+      "ObjectType = Image\nNDims = -2\nDimSize = 4 4 4\nElementType = MET_SHORT\n"
+      "ElementSpacing = 1 1 1\nElementDataFile = LOCAL\n";
+  mha.append(128, '\0');  // (append: g++ 12 misreads "+ std::string(n, c)" here)
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string err = import_error_code(mha, "hang.mha");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 2.0);
+  EXPECT_NE(err.find("NDims '-2' is not 2, 3 or 4"), std::string::npos) << err;
+  std::string two = mha;
+  two.replace(two.find("NDims = -2"), 10, "NDims = 3\n");
+  two.replace(two.find("DimSize = 4 4 4"), 15, "DimSize = 4 4");
+  EXPECT_NE(import_error_code(two, "short.mha").find("gives 2 sizes for NDims 3"),
+            std::string::npos);
+}
+
 TEST(ImportBudget, APlyHeaderThatHungAssimpIsRefusedBeforeIt) {
   // fuzz_model_import (minimised by hand): a property name with bytes above 0x7f run into
   // end_header; assimp's PLY reader never returned.
