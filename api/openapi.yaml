@@ -300,7 +300,7 @@ paths:
                     normal_radius_mm: { type: number, default: 4 }
                     feature_radius_mm: { type: number, default: 15 }
                     icp_iterations: { type: integer, default: 60 }
-                    fine_method: { type: string, enum: [point_to_plane, gicp], default: point_to_plane }
+                    fine_method: { type: string, enum: [robust, point_to_plane, gicp], default: robust, description: "robust: coarse-to-fine point-to-plane ICP with a Geman-McClure kernel on the model's cached surface (docs/registration.md); point_to_plane / gicp: PCL's, on the same cached samples" }
       responses:
         "201": { description: Stored, content: { application/json: { schema: { $ref: "#/components/schemas/Registration" } } } }
         "401": { $ref: "#/components/responses/Unauthorized" }
@@ -533,9 +533,13 @@ components:
         tre_mm: { type: number, description: "estimated target registration error at tre_point_mm" }
         tre_point_mm: { $ref: "#/components/schemas/Vec3" }
         coarse_method: { type: string, enum: [initial, landmarks, fpfh_ransac] }
-        fine_method: { type: string }
+        fine_method: { type: string, enum: [robust, point_to_plane, gicp] }
         converged: { type: boolean }
-        acceptable: { type: boolean }
+        fine_stage: { type: object, description: "robust only: iterations (Gauss-Newton steps), starts (1, or 7 when the guess fit poorly), basin_probes (far restarts run because the observability was low)" }
+        tre_parts_mm: { type: object, description: "covariance (σ²H⁻¹ over the last stage's points, ×1.25 calibrated) and restarts (RMS of where the restarts and probes put the point)" }
+        observability: { type: number, description: "λmin/λmax of the point-to-plane normal matrix; below 1e-4 the result is degenerate" }
+        degenerate: { type: boolean }
+        acceptable: { type: boolean, description: "fitness ≥ 0.9, not degenerate, tre_mm ≤ 2" }
         warnings: { type: array, items: { type: string } }
         time_ms: { type: object }
     Session:

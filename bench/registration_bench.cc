@@ -5,14 +5,11 @@
 // the error at the window (mm), so speed is not bought with accuracy.
 #include <benchmark/benchmark.h>
 
-#include <fstream>
-
-#include "geometry/mesh_io.h"
 #include "phantom/phantom_skull.h"
-#include "phantom/skull_template.h"
-#include "phantom/sphere_grid.h"
+#include "registration/model_registration.h"
 #include "registration/robust_icp.h"
 #include "registration/simulated_view.h"
+#include "registration/skull_views.h"
 #include "registration/surface_registration.h"
 
 namespace {
@@ -87,34 +84,29 @@ BENCHMARK(BM_PlainPclIcpBaseline)->Unit(benchmark::kMillisecond)->Iterations(3);
 // view) from a guess 12 mm / 12° off about the window: Cranio's robust ICP against a cached
 // SurfaceModel, PCL point-to-plane ICP and PCL GICP (the existing fine stage with each), and
 // plain PCL ICP. error_mm is at the window.
+// The real skull's outer surface (face included), a 1280×960 camera 600 mm above the
+// forehead, a guess 12 mm / 12° off about the window (the view of tests/unit/robust_icp_test).
 struct RealScene {
   registration::Cloud cloud, model_points;
   std::shared_ptr<const registration::SurfaceModel> model;
   Eigen::Isometry3d truth, guess;
   Eigen::Vector3d window;
   RealScene() {
-    const char* file = CRANIO_SHARED_DATA "/meshes/skull-outer.obj";
-    const auto t = phantom::SkullTemplate::load(file);
-    std::ifstream in(file, std::ios::binary);
-    const std::string bytes((std::istreambuf_iterator<char>(in)), {});
-    geometry::TriangleMesh mesh = geometry::read_mesh(bytes, geometry::MeshFormat::kObj);
-    for (auto& v : mesh.vertices_mm) v = t->A_template_mesh() * (v - t->mesh_frame().centre);
-    const Eigen::Vector3d d = Eigen::Vector3d(0.25, -0.35, 1).normalized();
-    window = t->outer_radius().bilinear(phantom::plane_of(d)) * d;
+    const auto scene = registration::real_skull_scene(CRANIO_SHARED_DATA "/meshes/skull-outer.obj");
+    window = scene.outer_point_mm(Eigen::Vector3d(0.25, -0.35, 1));
     const Eigen::Isometry3d T_camera_model =
         registration::look_at(window, Eigen::Vector3d(0.2, -0.6, 1), 600);
-    registration::DepthCamera cam;
-    cam.width = 1280, cam.height = 960, cam.fx = cam.fy = 1050, cam.cx = 639.5, cam.cy = 479.5;
-    cloud = registration::simulate_depth_view(mesh, T_camera_model, cam, 3);
-    model = registration::SurfaceModel::from_mesh(mesh, 1.0);
-    model_points = registration::sample_surface(mesh, 1.0, 1);
+    cloud = registration::simulate_depth_view(*scene.mesh, T_camera_model,
+                                              registration::hd_depth_camera(), 3);
+    model = registration::SurfaceModel::from_mesh(*scene.mesh, 1.0);
+    model_points = registration::sample_surface(*scene.mesh, 1.0, 1);
     truth = T_camera_model.inverse();
     guess = Eigen::Translation3d(window + Eigen::Vector3d(7, -7, 7)) *
             Eigen::AngleAxisd(12 * M_PI / 180, Eigen::Vector3d(1, -1, 0.5).normalized()) *
             Eigen::Translation3d(-window) * truth;
   }
   double error_mm(const Eigen::Isometry3d& T) const {
-    return (T * (truth.inverse() * window) - window).norm();
+    return registration::error_at_mm(T, truth, window);
   }
 };
 
@@ -145,6 +137,34 @@ void BM_RealSkull_RobustIcp(benchmark::State& state) {
 }
 // Arg: restart_deg (0: one start).
 BENCHMARK(BM_RealSkull_RobustIcp)->Arg(0)->Arg(8)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// The route's whole robust path from the guess: fine stage, quality, covariance, restarts.
+void BM_RealSkull_RegisterToModel(benchmark::State& state) {
+  const auto& s = real_scene();
+  registration::ModelRegistrationOptions o;
+  o.base.fine_method = "robust";
+  o.base.initial = s.guess;
+  o.base.tre_point_mm = s.window;
+  double err = 0, fine_ms = 0, tre = 0;
+  for (auto _ : state) {
+    const auto r = registration::register_to_model(*s.model, s.cloud, o);
+    err = s.error_mm(r.T_target_source);
+    fine_ms = r.fine_ms;
+    tre = r.tre_mm;
+  }
+  state.counters["error_mm"] = err;
+  state.counters["fine_ms"] = fine_ms;
+  state.counters["tre_mm"] = tre;
+}
+BENCHMARK(BM_RealSkull_RegisterToModel)->Unit(benchmark::kMillisecond)->Iterations(5);
+
+void BM_RealSkull_SurfaceModelFromMesh(benchmark::State& state) {
+  const auto scene = registration::real_skull_scene(CRANIO_SHARED_DATA "/meshes/skull-outer.obj");
+  size_t n = 0;
+  for (auto _ : state) n = registration::SurfaceModel::from_mesh(*scene.mesh, 1.0)->size();
+  state.counters["model_points"] = double(n);
+}
+BENCHMARK(BM_RealSkull_SurfaceModelFromMesh)->Unit(benchmark::kMillisecond)->Iterations(2);
 
 void BM_RealSkull_PclFineStage(benchmark::State& state) {
   const auto& s = real_scene();

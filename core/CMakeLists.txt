@@ -86,9 +86,11 @@ cranio_precompile(cranio_perception_train HEADERS <torch/torch.h>)
 # Registration (PCL + OpenCV) for craniod's /registrations and /hand-eye routes and the tools.
 add_library(cranio_registration STATIC
   registration/hand_eye.cc
+  registration/model_registration.cc
   registration/point_cloud.cc
   registration/robust_icp.cc
   registration/simulated_view.cc
+  registration/skull_views.cc
   registration/surface_model.cc
   registration/surface_registration.cc)
 add_library(cranio::registration ALIAS cranio_registration)

@@ -29,6 +29,36 @@ std::shared_ptr<const FlatMesh> ModelCache::get(const std::string& mesh_hash) {
   return flat;
 }
 
+std::shared_ptr<const registration::SurfaceModel> ModelCache::surface(
+    const std::string& mesh_hash) {
+  {
+    std::lock_guard lock(mutex_);
+    for (auto it = surfaces_.begin(); it != surfaces_.end(); ++it)
+      if (it->first == mesh_hash) {
+        surfaces_.splice(surfaces_.begin(), surfaces_, it);
+        return it->second;
+      }
+  }
+  const auto flat = get(mesh_hash);
+  geometry::TriangleMesh mesh;
+  mesh.vertices_mm.reserve(flat->vertices_mm.size() / 3);
+  for (size_t i = 0; i + 2 < flat->vertices_mm.size(); i += 3)
+    mesh.vertices_mm.emplace_back(flat->vertices_mm[i], flat->vertices_mm[i + 1],
+                                  flat->vertices_mm[i + 2]);
+  mesh.triangles.reserve(flat->triangles.size() / 3);
+  for (size_t i = 0; i + 2 < flat->triangles.size(); i += 3)
+    mesh.triangles.push_back({flat->triangles[i], flat->triangles[i + 1], flat->triangles[i + 2]});
+  // Two requests for a new model may both build it; the second's is dropped. Building under
+  // the lock would stall every other model's requests for the build's second.
+  auto model = registration::SurfaceModel::from_mesh(mesh, 1.0, 1);
+  std::lock_guard lock(mutex_);
+  for (const auto& [hash, m] : surfaces_)
+    if (hash == mesh_hash) return m;
+  surfaces_.emplace_front(mesh_hash, model);
+  while (surfaces_.size() > capacity_) surfaces_.pop_back();
+  return model;
+}
+
 std::shared_ptr<const geometry::ScalarVolume> ModelCache::volume(const std::string& source_hash,
                                                                  const std::string& file_name) {
   {

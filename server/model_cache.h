@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "geometry/ct_import.h"
+#include "registration/surface_model.h"
 #include "storage/blob_store.h"
 
 namespace cranio::server {
@@ -24,6 +25,10 @@ class ModelCache {
   ModelCache(storage::BlobStore& blobs, size_t capacity) : blobs_(blobs), capacity_(capacity) {}
   // The mesh stored (as binary STL) under `mesh_hash`. Throws on a missing or corrupt blob.
   std::shared_ptr<const FlatMesh> get(const std::string& mesh_hash);
+  // The model's surface for registration (samples 1 mm apart with their triangles' normals and
+  // a k-d tree), built on first use and kept as long as the mesh is: a registration used to
+  // resample the mesh and rebuild PCL's tree and normals on every request.
+  std::shared_ptr<const registration::SurfaceModel> surface(const std::string& mesh_hash);
   // The voxels of a CT model's source file (stored under `source_hash`, uploaded as
   // `file_name`): what a simulator mills. The last two stay in memory (a head CT is tens of MB).
   // Throws geometry::ImportError or storage::StorageError.
@@ -35,6 +40,7 @@ class ModelCache {
   size_t capacity_;
   std::mutex mutex_;
   std::list<std::pair<std::string, std::shared_ptr<const FlatMesh>>> entries_;  // newest first
+  std::list<std::pair<std::string, std::shared_ptr<const registration::SurfaceModel>>> surfaces_;
   std::list<std::pair<std::string, std::shared_ptr<const geometry::ScalarVolume>>> volumes_;
 };
 

@@ -8,7 +8,7 @@
 
 namespace cranio::registration {
 
-Cloud voxel_grid(const Cloud& cloud_mm, double voxel_mm) {
+Cloud voxel_grid(const Cloud& cloud_mm, double voxel_mm, std::vector<int>* counts) {
   struct Cell {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     int n = 0;
@@ -31,9 +31,11 @@ Cloud voxel_grid(const Cloud& cloud_mm, double voxel_mm) {
   }
   Cloud out;
   out.reserve(order.size());
+  if (counts) counts->clear(), counts->reserve(order.size());
   for (const uint64_t k : order) {
     const Cell& c = cells[k];
     out.push_back(c.sum / c.n);
+    if (counts) counts->push_back(c.n);
   }
   return out;
 }
@@ -51,10 +53,8 @@ struct Step {
   bool ok = false;
 };
 
-constexpr double kPointWeight = 0.05;
-
 Step solve_step(const SurfaceModel& model, const Cloud& source, const Eigen::Isometry3d& T,
-                double max_mm) {
+                double max_mm, double point_weight, float eps) {
   const double mu = 0.25 * max_mm * max_mm;  // Geman-McClure scale: half the stage's distance
   Matrix6d H = Matrix6d::Zero();
   Vector6d g = Vector6d::Zero();
@@ -63,7 +63,7 @@ Step solve_step(const SurfaceModel& model, const Cloud& source, const Eigen::Iso
   float d2 = 0;
   for (const auto& ps : source) {
     const Eigen::Vector3d p = T * ps;
-    if (!model.nearest(p.cast<float>(), float(max_mm), &idx, &d2)) continue;
+    if (!model.nearest(p.cast<float>(), float(max_mm), &idx, &d2, eps)) continue;
     const Eigen::Vector3d q = model.point(idx).cast<double>();
     const Eigen::Vector3d n = model.normal(idx).cast<double>();
     const double r = n.dot(p - q);
@@ -79,8 +79,8 @@ Step solve_step(const SurfaceModel& model, const Cloud& source, const Eigen::Iso
     Jp << 0, p.z(), -p.y(), 1, 0, 0,  //
         -p.z(), 0, p.x(), 0, 1, 0,    //
         p.y(), -p.x(), 0, 0, 0, 1;
-    H.noalias() += kPointWeight * w * Jp.transpose() * Jp;
-    g.noalias() += kPointWeight * w * Jp.transpose() * (p - q);
+    H.noalias() += point_weight * w * Jp.transpose() * Jp;
+    g.noalias() += point_weight * w * Jp.transpose() * (p - q);
     ++s.pairs;
   }
   if (s.pairs < 6) return s;
@@ -114,24 +114,40 @@ void run_stages(const SurfaceModel& model, const Cloud& source_mm,
                 std::map<double, Cloud>* grids, RobustIcpResult* r) {
   for (const double d : distances) {
     const double voxel = std::clamp(d / 3, o.fine_voxel_mm, o.coarse_voxel_mm);
-    auto it = grids->find(voxel);
+    const bool last = d <= o.final_distance_mm * 1.0001;
+    const bool fine = d <= o.dense_below_mm;
+    const size_t cap = fine ? o.max_points_per_stage : o.max_points_wide;
+    // Grids are cached by voxel and cap (the sign tells the two caps apart).
+    const double grid_key = fine ? voxel : -voxel;
+    auto it = grids->find(grid_key);
     if (it == grids->end()) {
       Cloud grid = voxel_grid(source_mm, voxel);
-      if (grid.size() > o.max_points_per_stage && o.max_points_per_stage > 0) {
+      // Too many cells: a coarser grid, so every point of the cloud still counts (a stride
+      // over the cells would drop most of the measurements, and the fit's noise with them).
+      for (double v = voxel; cap > 0 && grid.size() > cap && v < 4 * voxel;) {
+        v *= 1.05 * std::sqrt(double(grid.size()) / double(cap));
+        grid = voxel_grid(source_mm, v);
+      }
+      if (grid.size() > cap && cap > 0) {
         Cloud thin;
-        thin.reserve(o.max_points_per_stage);
-        const double stride = double(grid.size()) / double(o.max_points_per_stage);
-        for (size_t k = 0; k < o.max_points_per_stage; ++k)
-          thin.push_back(grid[size_t(double(k) * stride)]);
+        thin.reserve(cap);
+        const double stride = double(grid.size()) / double(cap);
+        for (size_t k = 0; k < cap; ++k) thin.push_back(grid[size_t(double(k) * stride)]);
         grid.swap(thin);
       }
-      it = grids->emplace(voxel, std::move(grid)).first;
+      it = grids->emplace(grid_key, std::move(grid)).first;
     }
     const Cloud& source = it->second;
+    if (last) r->final_points = source;
+    // A stage before the last only has to hand the next one a pose inside its reach.
+    const double converged_mm =
+        last ? o.step_converged_mm : std::max(o.stage_converged_mm, 0.01 * d);
     ++r->stages;
     r->converged = false;
     for (int k = 0; k < o.max_iterations_per_stage; ++k) {
-      const Step s = solve_step(model, source, r->T_target_source, d);
+      const Step s = solve_step(model, source, r->T_target_source, d,
+                                fine ? o.point_weight_dense : o.point_weight_wide,
+                                fine ? 0.0f : float(o.wide_search_eps));
       ++r->iterations;
       r->pairs = s.pairs;
       if (!s.ok)
@@ -142,7 +158,7 @@ void run_stages(const SurfaceModel& model, const Cloud& source_mm,
       r->T_target_source = exp_se3(s.xi) * r->T_target_source;
       // How far the step moved the cloud, at its typical radius from the rotation axis.
       const double moved_mm = s.xi.tail<3>().norm() + 100.0 * s.xi.head<3>().norm();
-      if (moved_mm < o.step_converged_mm) {
+      if (moved_mm < converged_mm) {
         r->converged = true;
         break;
       }
@@ -165,6 +181,12 @@ double closeness(const SurfaceModel& model, const Cloud& grid, const Eigen::Isom
 }
 
 }  // namespace
+
+double surface_closeness(const SurfaceModel& model, const Cloud& source_mm,
+                         const Eigen::Isometry3d& T, double scale_mm) {
+  return source_mm.empty() ? 0
+                           : closeness(model, source_mm, T, scale_mm) / double(source_mm.size());
+}
 
 RobustIcpResult robust_icp(const SurfaceModel& model, const Cloud& source_mm,
                            const Eigen::Isometry3d& initial, const RobustIcpOptions& o) {

@@ -30,8 +30,20 @@ struct RobustIcpOptions {
   double accept_share = 0.75;
   // A stage's grid thinned to at most this many points (an even stride): the step's accuracy
   // comes from thousands of pairs, its cost from every one of them.
-  size_t max_points_per_stage = 4000;
-  double step_converged_mm = 0.01;  // a step that moves the source less than this ends a stage
+  size_t max_points_per_stage = 3000;  // at and below dense_below_mm
+  size_t max_points_wide = 1200;       // above it: the wide stages only find the basin
+  double dense_below_mm = 3.0;
+  // Point-to-point's share beside point-to-plane. On a dome the planes leave a slide along the
+  // surface free, and a free direction lets the wide stages' steps run off; near the solution
+  // the same term pulls towards the model's samples (a bias, and the slow convergence of
+  // point-to-point ICP along a slide), so the dense stages use the planes alone.
+  double point_weight_wide = 0.05, point_weight_dense = 0.0;
+  // The wide stages' pairs may be up to (1 + eps) times the nearest distance: they only pull
+  // the cloud into the basin, and the approximate search is faster.
+  double wide_search_eps = 0.5;
+  double step_converged_mm =
+      0.01;  // a step that moves the source less than this ends the last stage
+  double stage_converged_mm = 0.05;  // … and the stages before it (or 1 % of their distance)
 };
 
 struct RobustIcpResult {
@@ -40,6 +52,7 @@ struct RobustIcpResult {
   size_t pairs = 0;        // correspondences in the last iteration
   bool converged = false;  // the last stage ended on a small step, not its iteration cap
   int starts = 1, chosen_start = 0;
+  Cloud final_points;  // the last stage's grid (camera frame): the points the pose rests on
 };
 
 // `source_mm` in the camera frame, `initial` T_model_camera. Throws RegistrationError
@@ -47,8 +60,14 @@ struct RobustIcpResult {
 RobustIcpResult robust_icp(const SurfaceModel& model, const Cloud& source_mm,
                            const Eigen::Isometry3d& initial, const RobustIcpOptions& options);
 
+// The mean over the cloud's points of a Geman-McClure weight of their distance to the model
+// at `scale_mm` (1 on the model, → 0 far off): how well a pose explains the cloud.
+double surface_closeness(const SurfaceModel& model, const Cloud& source_mm,
+                         const Eigen::Isometry3d& T, double scale_mm);
+
 // Grid down-sampling (one point per occupied cell, the cell's mean), without PCL: cells are
 // hashed, so the extent of the cloud does not matter.
-Cloud voxel_grid(const Cloud& cloud_mm, double voxel_mm);
+// `counts`, if given, receives how many of the cloud's points each cell holds.
+Cloud voxel_grid(const Cloud& cloud_mm, double voxel_mm, std::vector<int>* counts = nullptr);
 
 }  // namespace cranio::registration

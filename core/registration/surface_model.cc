@@ -88,11 +88,11 @@ std::shared_ptr<const SurfaceModel> SurfaceModel::from_points(const Cloud& point
 }
 
 bool SurfaceModel::nearest(const Eigen::Vector3f& q_mm, float max_mm, uint32_t* index,
-                           float* d2_mm2) const {
+                           float* d2_mm2, float eps) const {
   nanoflann::KNNResultSet<float, uint32_t> result(1);
   result.init(index, d2_mm2);
   *d2_mm2 = max_mm * max_mm;  // after init: the search prunes beyond it (worstDist)
-  tree_->index.findNeighbors(result, q_mm.data(), nanoflann::SearchParams());
+  tree_->index.findNeighbors(result, q_mm.data(), nanoflann::SearchParams(32, eps));
   return result.size() == 1 && *d2_mm2 <= max_mm * max_mm;
 }
 

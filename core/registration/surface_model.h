@@ -29,8 +29,10 @@ class SurfaceModel {
   const Eigen::Vector3f& point(size_t i) const { return points_[i]; }
   const Eigen::Vector3f& normal(size_t i) const { return normals_[i]; }
   const std::vector<Eigen::Vector3f>& points() const { return points_; }
-  // The nearest model point to `q_mm` within `max_mm`; false if there is none.
-  bool nearest(const Eigen::Vector3f& q_mm, float max_mm, uint32_t* index, float* d2_mm2) const;
+  // The nearest model point to `q_mm` within `max_mm`; false if there is none. With eps > 0
+  // a point at most (1 + eps) times as far as the nearest (a faster search).
+  bool nearest(const Eigen::Vector3f& q_mm, float max_mm, uint32_t* index, float* d2_mm2,
+               float eps = 0) const;
   // Indices of the `k` nearest model points (fewer if the model is smaller).
   size_t knn(const Eigen::Vector3f& q_mm, size_t k, uint32_t* indices, float* d2_mm2) const;
   size_t memory_bytes() const;

@@ -180,6 +180,129 @@ FineResult refine_icp(const Cloud& source_mm, const Cloud& target_mm,
               with_normals(target_mm, o.normal_radius_mm, false), initial, o);
 }
 
+Eigen::Isometry3d restart_pose(const Eigen::Isometry3d& T, const Eigen::Vector3d& point_mm,
+                               double mm, double deg, std::mt19937_64& rng) {
+  std::normal_distribution<double> g(0, 1);
+  const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+  Eigen::Isometry3d P = Eigen::Isometry3d::Identity();
+  P.linear() = Eigen::AngleAxisd(deg * M_PI / 180, axis).toRotationMatrix();
+  P.translation() = mm * Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+  return Eigen::Translation3d(point_mm) * P * Eigen::Translation3d(-point_mm) * T;
+}
+
+PoseUncertainty pose_uncertainty(const std::vector<PlanePair>& pairs,
+                                 const Eigen::Vector3d& point_mm) {
+  PoseUncertainty u;
+  if (pairs.size() < 7) {
+    u.tre_covariance_mm = 1e3;
+    return u;
+  }
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  // Observability: the same normal matrix about the pairs' centroid, rotations scaled by
+  // their spread so both halves are in mm. A direction it cannot see (a plane's slide, a
+  // sphere's spin) shows as an eigenvalue near zero against the largest.
+  Eigen::Matrix<double, 6, 6> Hc = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& pp : pairs) centroid += pp.q_mm;
+  centroid /= double(pairs.size());
+  double spread_mm2 = 0;
+  for (const auto& pp : pairs) spread_mm2 += (pp.q_mm - centroid).squaredNorm();
+  const double size_mm = std::sqrt(std::max(1e-12, spread_mm2 / double(pairs.size())));
+  double r2 = 0;
+  for (const auto& pp : pairs) {
+    Eigen::Matrix<double, 6, 1> J;
+    J << pp.p_mm.cross(pp.n), pp.n;
+    H += J * J.transpose();
+    Eigen::Matrix<double, 6, 1> Jc;
+    Jc << (pp.p_mm - centroid).cross(pp.n) / size_mm, pp.n;
+    Hc += Jc * Jc.transpose();
+    const double res = pp.n.dot(pp.p_mm - pp.q_mm);
+    r2 += res * res;
+  }
+  const double sigma2 = r2 / double(pairs.size() - 6);
+  const Eigen::Vector3d& x = point_mm;
+  Eigen::Matrix<double, 3, 6> A;
+  A.rightCols<3>() = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d skew;
+  skew << 0, -x.z(), x.y(), x.z(), 0, -x.x(), -x.y(), x.x(), 0;
+  A.leftCols<3>() = -skew;  // δx = ω × x + t
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(Hc);
+  const double lmax = eig.eigenvalues().maxCoeff();
+  u.observability = lmax > 0 ? std::max(0.0, eig.eigenvalues().minCoeff()) / lmax : 0.0;
+  u.degenerate = !(u.observability >= kMinObservability);
+  // A degenerate H has no inverse; its pseudo-inverse would call the unseen direction exact.
+  const Eigen::Matrix<double, 6, 6> cov =
+      u.degenerate ? Eigen::Matrix<double, 6, 6>(Eigen::Matrix<double, 6, 6>::Identity() * 1e6)
+                   : Eigen::Matrix<double, 6, 6>(sigma2 * H.inverse());
+  u.tre_covariance_mm = std::sqrt(std::max(0.0, (A * cov * A.transpose()).trace()));
+  return u;
+}
+
+Eigen::Isometry3d coarse_landmarks(const std::vector<LandmarkPair>& landmarks,
+                                   RegistrationResult* r) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  Eigen::Matrix3Xd s(3, landmarks.size()), t(3, landmarks.size());
+  for (size_t i = 0; i < landmarks.size(); ++i) {
+    s.col(Eigen::Index(i)) = landmarks[i].source_mm;
+    t.col(Eigen::Index(i)) = landmarks[i].target_mm;
+  }
+  T.matrix() = Eigen::umeyama(s, t, false);
+  double sum = 0;
+  for (size_t i = 0; i < landmarks.size(); ++i)
+    sum += (T * landmarks[i].source_mm - landmarks[i].target_mm).squaredNorm();
+  r->landmark_rmse_mm = std::sqrt(sum / double(landmarks.size()));
+  r->coarse_method = "landmarks";
+  return T;
+}
+
+Eigen::Isometry3d coarse_fpfh(const Cloud& source_mm, const Cloud& target_mm,
+                              const RegistrationOptions& o, RegistrationResult* result) {
+  RegistrationResult& r = *result;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  auto src = downsampled_with_normals(source_mm, o.coarse_voxel_mm, o.normal_radius_mm, true);
+  auto tgt = downsampled_with_normals(target_mm, o.coarse_voxel_mm, o.normal_radius_mm, false);
+  if (src->size() < 10 || tgt->size() < 10)
+    throw RegistrationError("registration_failed", "too few points left on the coarse grid (" +
+                                                       std::to_string(src->size()) + " / " +
+                                                       std::to_string(tgt->size()) +
+                                                       "): lower coarse_voxel_mm");
+  auto features = [&](const CloudN::Ptr& c) {
+    pcl::FPFHEstimation<PointN, PointN, pcl::FPFHSignature33> fe;
+    fe.setInputCloud(c);
+    fe.setInputNormals(c);
+    fe.setRadiusSearch(o.feature_radius_mm);
+    auto f = std::make_shared<Features>();
+    fe.compute(*f);
+    return f;
+  };
+  const auto fs = features(src), ft = features(tgt);
+  pcl::SampleConsensusPrerejective<PointN, PointN, pcl::FPFHSignature33> align;
+  align.setInputSource(src);
+  align.setSourceFeatures(fs);
+  align.setInputTarget(tgt);
+  align.setTargetFeatures(ft);
+  align.setMaximumIterations(o.ransac_iterations);
+  align.setNumberOfSamples(3);
+  align.setCorrespondenceRandomness(5);
+  align.setSimilarityThreshold(0.85f);
+  align.setMaxCorrespondenceDistance(2.0 * o.coarse_voxel_mm);
+  align.setInlierFraction(0.25f);
+  std::srand(static_cast<unsigned>(o.seed));  // PCL's RANSAC draws with rand()
+  CloudN aligned;
+  align.align(aligned);
+  if (!align.hasConverged())
+    throw RegistrationError(
+        "registration_failed",
+        "no coarse alignment found (FPFH + RANSAC): is the model in view? Give landmarks "
+        "or an initial pose");
+  T = to_iso(align.getFinalTransformation());
+  r.coarse_method = "fpfh_ransac";
+  pcl::KdTreeFLANN<PointN> tree;
+  tree.setInputCloud(tgt);
+  r.coarse_fitness = quality(*src, *tgt, tree, T, 2 * o.coarse_voxel_mm).fitness;
+  return T;
+}
+
 RegistrationResult register_surface(const Cloud& source_mm, const Cloud& target_mm,
                                     const RegistrationOptions& o) {
   check(o.coarse_voxel_mm > 0 && o.coarse_voxel_mm <= 50, "coarse_voxel_mm", "must be in (0, 50]");
@@ -202,59 +325,9 @@ RegistrationResult register_surface(const Cloud& source_mm, const Cloud& target_
     T = *o.initial;
     r.coarse_method = "initial";
   } else if (!o.landmarks.empty()) {
-    Eigen::Matrix3Xd s(3, o.landmarks.size()), t(3, o.landmarks.size());
-    for (size_t i = 0; i < o.landmarks.size(); ++i) {
-      s.col(Eigen::Index(i)) = o.landmarks[i].source_mm;
-      t.col(Eigen::Index(i)) = o.landmarks[i].target_mm;
-    }
-    T.matrix() = Eigen::umeyama(s, t, false);
-    double sum = 0;
-    for (size_t i = 0; i < o.landmarks.size(); ++i)
-      sum += (T * o.landmarks[i].source_mm - o.landmarks[i].target_mm).squaredNorm();
-    r.landmark_rmse_mm = std::sqrt(sum / double(o.landmarks.size()));
-    r.coarse_method = "landmarks";
+    T = coarse_landmarks(o.landmarks, &r);
   } else {
-    auto src = downsampled_with_normals(source_mm, o.coarse_voxel_mm, o.normal_radius_mm, true);
-    auto tgt = downsampled_with_normals(target_mm, o.coarse_voxel_mm, o.normal_radius_mm, false);
-    if (src->size() < 10 || tgt->size() < 10)
-      throw RegistrationError("registration_failed", "too few points left on the coarse grid (" +
-                                                         std::to_string(src->size()) + " / " +
-                                                         std::to_string(tgt->size()) +
-                                                         "): lower coarse_voxel_mm");
-    auto features = [&](const CloudN::Ptr& c) {
-      pcl::FPFHEstimation<PointN, PointN, pcl::FPFHSignature33> fe;
-      fe.setInputCloud(c);
-      fe.setInputNormals(c);
-      fe.setRadiusSearch(o.feature_radius_mm);
-      auto f = std::make_shared<Features>();
-      fe.compute(*f);
-      return f;
-    };
-    const auto fs = features(src), ft = features(tgt);
-    pcl::SampleConsensusPrerejective<PointN, PointN, pcl::FPFHSignature33> align;
-    align.setInputSource(src);
-    align.setSourceFeatures(fs);
-    align.setInputTarget(tgt);
-    align.setTargetFeatures(ft);
-    align.setMaximumIterations(o.ransac_iterations);
-    align.setNumberOfSamples(3);
-    align.setCorrespondenceRandomness(5);
-    align.setSimilarityThreshold(0.85f);
-    align.setMaxCorrespondenceDistance(2.0 * o.coarse_voxel_mm);
-    align.setInlierFraction(0.25f);
-    std::srand(static_cast<unsigned>(o.seed));  // PCL's RANSAC draws with rand()
-    CloudN aligned;
-    align.align(aligned);
-    if (!align.hasConverged())
-      throw RegistrationError(
-          "registration_failed",
-          "no coarse alignment found (FPFH + RANSAC): is the model in view? Give landmarks "
-          "or an initial pose");
-    T = to_iso(align.getFinalTransformation());
-    r.coarse_method = "fpfh_ransac";
-    pcl::KdTreeFLANN<PointN> tree;
-    tree.setInputCloud(tgt);
-    r.coarse_fitness = quality(*src, *tgt, tree, T, 2 * o.coarse_voxel_mm).fitness;
+    T = coarse_fpfh(source_mm, target_mm, o, &r);
   }
   r.coarse_ms = ms_since(t0);
 
@@ -293,61 +366,26 @@ RegistrationResult register_surface(const Cloud& source_mm, const Cloud& target_
 
   // TRE at the point of interest: the point-to-plane covariance σ² H⁻¹ carried to the point,
   // plus how far perturbed restarts of the fine stage move it (a flat basin shows there).
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (const auto& [si, ti] : q.inliers) c += (*tgt)[size_t(ti)].getVector3fMap().cast<double>();
-  r.tre_point_mm = o.tre_point_mm.value_or(c / double(q.inliers.size()));
-  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
-  double r2 = 0;
-  // Observability: the same normal matrix about the overlap's centroid, rotations scaled by
-  // the overlap's size so both halves are in mm. A direction it cannot see (a plane's slide,
-  // a sphere's spin) shows as an eigenvalue near zero against the largest.
-  Eigen::Matrix<double, 6, 6> Hc = Eigen::Matrix<double, 6, 6>::Zero();
-  const Eigen::Vector3d centroid = c / double(q.inliers.size());
-  double spread_mm2 = 0;
-  for (const auto& [si, ti] : q.inliers)
-    spread_mm2 += ((*tgt)[size_t(ti)].getVector3fMap().cast<double>() - centroid).squaredNorm();
-  const double size_mm = std::sqrt(std::max(1e-12, spread_mm2 / double(q.inliers.size())));
+  std::vector<PlanePair> pairs;
+  pairs.reserve(q.inliers.size());
   for (const auto& [si, ti] : q.inliers) {
-    const Eigen::Vector3d p =
-        r.T_target_source * (*src)[size_t(si)].getVector3fMap().cast<double>();
     const auto& t = (*tgt)[size_t(ti)];
-    const Eigen::Vector3d n(t.normal_x, t.normal_y, t.normal_z);
-    Eigen::Matrix<double, 6, 1> J;
-    J << p.cross(n), n;
-    H += J * J.transpose();
-    Eigen::Matrix<double, 6, 1> Jc;
-    Jc << (p - centroid).cross(n) / size_mm, n;
-    Hc += Jc * Jc.transpose();
-    const double res = n.dot(p - t.getVector3fMap().cast<double>());
-    r2 += res * res;
+    pairs.push_back({r.T_target_source * (*src)[size_t(si)].getVector3fMap().cast<double>(),
+                     t.getVector3fMap().cast<double>(),
+                     Eigen::Vector3d(t.normal_x, t.normal_y, t.normal_z)});
   }
-  const double sigma2 = r2 / double(std::max<size_t>(7, q.inliers.size()) - 6);
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& pp : pairs) c += pp.q_mm;
+  r.tre_point_mm = o.tre_point_mm.value_or(c / double(pairs.size()));
+  const PoseUncertainty u = pose_uncertainty(pairs, r.tre_point_mm);
+  r.observability = u.observability;
+  r.degenerate = u.degenerate;
+  r.tre_covariance_mm = u.tre_covariance_mm;
   const Eigen::Vector3d& x = r.tre_point_mm;
-  Eigen::Matrix<double, 3, 6> A;
-  A.rightCols<3>() = Eigen::Matrix3d::Identity();
-  Eigen::Matrix3d skew;
-  skew << 0, -x.z(), x.y(), x.z(), 0, -x.x(), -x.y(), x.x(), 0;
-  A.leftCols<3>() = -skew;  // δx = ω × x + t
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(Hc);
-  const double lmax = eig.eigenvalues().maxCoeff();
-  r.observability = lmax > 0 ? std::max(0.0, eig.eigenvalues().minCoeff()) / lmax : 0.0;
-  r.degenerate = !(r.observability >= kMinObservability);
-  // A degenerate H has no inverse; its pseudo-inverse would call the unseen direction exact.
-  const Eigen::Matrix<double, 6, 6> cov =
-      r.degenerate ? Eigen::Matrix<double, 6, 6>(Eigen::Matrix<double, 6, 6>::Identity() * 1e6)
-                   : Eigen::Matrix<double, 6, 6>(sigma2 * H.inverse());
-  r.tre_covariance_mm = std::sqrt(std::max(0.0, (A * cov * A.transpose()).trace()));
   std::mt19937_64 rng(o.seed);
-  std::normal_distribution<double> g(0, 1);
   double spread2 = 0;
   for (int k = 0; k < o.tre_restarts; ++k) {
-    const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-    Eigen::Isometry3d P = Eigen::Isometry3d::Identity();
-    P.linear() = Eigen::AngleAxisd(1.0 * M_PI / 180, axis).toRotationMatrix();
-    P.translation() = 1.0 * Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-    // Perturb about the point of interest, so the restart starts ~1 mm / 1° away there.
-    const Eigen::Isometry3d start =
-        Eigen::Translation3d(x) * P * Eigen::Translation3d(-x) * r.T_target_source;
+    const Eigen::Isometry3d start = restart_pose(r.T_target_source, x, 1.0, 1.0, rng);
     const auto again = fine(src, tgt, start, o, true);
     const Eigen::Vector3d moved = again.T_target_source * (r.T_target_source.inverse() * x) - x;
     spread2 += moved.squaredNorm();

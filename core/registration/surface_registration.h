@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -28,7 +29,9 @@ struct RegistrationOptions {
   int ransac_iterations = 20000;
   double inlier_mm = 2.0;  // counts a point as explained by the model
   int icp_iterations = 60;
-  std::string fine_method = "point_to_plane";   // or "gicp"
+  // "robust" (register_to_model's coarse-to-fine robust ICP), or PCL's "point_to_plane" or
+  // "gicp" (register_surface).
+  std::string fine_method = "point_to_plane";
   std::optional<Eigen::Isometry3d> initial;     // T_target_source guess: skips the coarse stage
   std::vector<LandmarkPair> landmarks;          // ≥ 3: the coarse stage from them
   std::optional<Eigen::Vector3d> tre_point_mm;  // target frame; default: the overlap's centroid
@@ -55,6 +58,8 @@ struct RegistrationResult {
   bool degenerate = false;
   size_t source_points = 0, target_points = 0, fine_source_points = 0, fine_target_points = 0;
   double coarse_ms = 0, fine_ms = 0, total_ms = 0;
+  int fine_iterations = 0, fine_starts = 0;  // robust ICP: Gauss-Newton steps, starts tried
+  int basin_probes = 0;                      // register_to_model's far restarts (a weak pose)
 };
 
 // Throws RegistrationError("registration_failed", …) when no alignment explains the cloud,
@@ -74,5 +79,29 @@ Cloud voxel_downsample(const Cloud& cloud_mm, double voxel_mm);
 // raw clouds, correspondences up to max_distance_mm.
 FineResult plain_pcl_icp(const Cloud& source_mm, const Cloud& target_mm,
                          const Eigen::Isometry3d& initial, int iterations, double max_distance_mm);
+
+// The stages register_surface and register_to_model share.
+Eigen::Isometry3d coarse_landmarks(const std::vector<LandmarkPair>& landmarks,
+                                   RegistrationResult* result);
+// FPFH features + RANSAC with pre-rejection on the coarse grid; sets coarse_method and
+// coarse_fitness. Throws RegistrationError("registration_failed") when nothing fits.
+Eigen::Isometry3d coarse_fpfh(const Cloud& source_mm, const Cloud& target_mm,
+                              const RegistrationOptions& options, RegistrationResult* result);
+
+// A source point after alignment, its model point and the model's normal there.
+struct PlanePair {
+  Eigen::Vector3d p_mm, q_mm, n;
+};
+struct PoseUncertainty {
+  double observability = 0;  // as RegistrationResult::observability
+  bool degenerate = true;
+  double tre_covariance_mm = 0;  // √tr of σ² H⁻¹ carried to the point
+};
+PoseUncertainty pose_uncertainty(const std::vector<PlanePair>& pairs,
+                                 const Eigen::Vector3d& point_mm);
+// T moved by `deg` about a random axis through `point_mm` and `mm` in a random direction:
+// where the TRE restarts start.
+Eigen::Isometry3d restart_pose(const Eigen::Isometry3d& T, const Eigen::Vector3d& point_mm,
+                               double mm, double deg, std::mt19937_64& rng);
 
 }  // namespace cranio::registration

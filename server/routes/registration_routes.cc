@@ -6,7 +6,7 @@
 #include "json_transform.h"
 #include "model_cache.h"
 #include "registration/hand_eye.h"
-#include "registration/surface_registration.h"
+#include "registration/model_registration.h"
 #include "services.h"
 #include "store/catalog_store.h"
 #include "util/clock.h"
@@ -23,9 +23,6 @@ Eigen::Vector3d vec3(const json& j, const std::string& field) {
     invalid(field, "must be [x, y, z] in mm");
   return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
 }
-
-// A registration a session may rely on: most of the cloud explained, a small estimated TRE.
-constexpr double kMinFitness = 0.9, kMaxTreMm = 2.0;
 
 json registration_json(const RegistrationRow& r) {
   json out = r.result;
@@ -61,7 +58,9 @@ void register_registration_routes(Router& router, Services& s) {
         const std::string mesh_hash = model->mesh_hash;
         if (!storage::BlobStore::is_valid_hash(cloud_hash) || !s.blobs.contains(cloud_hash))
           invalid("cloud_hash", "refers to no stored blob");
-        registration::RegistrationOptions o;
+        registration::ModelRegistrationOptions mo;
+        registration::RegistrationOptions& o = mo.base;
+        o.fine_method = "robust";
         Eigen::Isometry3d T_base_camera = Eigen::Isometry3d::Identity();
         if (body.contains("T_base_camera"))
           T_base_camera = rigid_from_json(body["T_base_camera"], "T_base_camera");
@@ -93,6 +92,9 @@ void register_registration_routes(Router& router, Services& s) {
           if (key == "fine_method") {
             if (!value.is_string()) invalid("options.fine_method", "must be a string");
             o.fine_method = value.get<std::string>();
+            if (o.fine_method != "robust" && o.fine_method != "point_to_plane" &&
+                o.fine_method != "gicp")
+              invalid("options.fine_method", "must be \"robust\", \"point_to_plane\" or \"gicp\"");
             continue;
           }
           double* field = key == "coarse_voxel_mm"     ? &o.coarse_voxel_mm
@@ -116,16 +118,15 @@ void register_registration_routes(Router& router, Services& s) {
           const auto cloud =
               read_cloud_in_child(s.blobs.read(cloud_hash), unit, s.config.data_dir / "tmp",
                                   import_limits(s.config.import_timeout_s));
-          const auto flat = s.models.get(mesh_hash);
-          geometry::TriangleMesh mesh;
-          for (size_t i = 0; i + 2 < flat->vertices_mm.size(); i += 3)
-            mesh.vertices_mm.emplace_back(flat->vertices_mm[i], flat->vertices_mm[i + 1],
-                                          flat->vertices_mm[i + 2]);
-          for (size_t i = 0; i + 2 < flat->triangles.size(); i += 3)
-            mesh.triangles.push_back(
-                {flat->triangles[i], flat->triangles[i + 1], flat->triangles[i + 2]});
-          const auto surface = registration::sample_surface(mesh, 1.0, 1);
-          r = registration::register_surface(cloud, surface, o);
+          const auto surface = s.models.surface(mesh_hash);
+          if (o.fine_method == "robust") {
+            r = registration::register_to_model(*surface, cloud, mo);
+          } else {
+            registration::Cloud samples;
+            samples.reserve(surface->size());
+            for (const auto& p : surface->points()) samples.push_back(p.cast<double>());
+            r = registration::register_surface(cloud, samples, o);
+          }
         } catch (const registration::RegistrationError& e) {
           json details = e.details();
           if (details.contains("field") && options.contains(details["field"].get<std::string>()))
@@ -138,17 +139,7 @@ void register_registration_routes(Router& router, Services& s) {
         }
         const Eigen::Isometry3d T_camera_model = r.T_target_source.inverse();
         json warnings = json::array();
-        if (r.fitness < kMinFitness)
-          warnings.push_back("fitness " + std::to_string(r.fitness) + " < " +
-                             std::to_string(kMinFitness) + ": the cloud is not well explained");
-        if (r.degenerate)
-          warnings.push_back(
-              "the surface seen does not constrain every direction of the pose "
-              "(observability " +
-              std::to_string(r.observability) + "): view more of the skull's curvature");
-        if (r.tre_mm > kMaxTreMm)
-          warnings.push_back("estimated TRE " + std::to_string(r.tre_mm) + " mm > " +
-                             std::to_string(kMaxTreMm) + " mm");
+        for (const auto& w : registration::acceptance_warnings(r)) warnings.push_back(w);
         const json result = {
             {"T_camera_model", rigid_to_json(T_camera_model)},
             {"T_base_camera", rigid_to_json(T_base_camera)},
@@ -164,6 +155,10 @@ void register_registration_routes(Router& router, Services& s) {
             {"landmark_rmse_mm", r.landmark_rmse_mm < 0 ? json(nullptr) : json(r.landmark_rmse_mm)},
             {"fine_method", r.fine_method},
             {"converged", r.converged},
+            {"fine_stage",
+             {{"iterations", r.fine_iterations},
+              {"starts", r.fine_starts},
+              {"basin_probes", r.basin_probes}}},
             {"observability", r.observability},
             {"degenerate", r.degenerate},
             {"acceptable", warnings.empty()},

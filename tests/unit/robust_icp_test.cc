@@ -8,75 +8,13 @@
 #include <fstream>
 #include <random>
 
-#include "geometry/mesh_io.h"
-#include "phantom/anatomical_skull.h"
-#include "registration/simulated_view.h"
-#include "registration/surface_registration.h"
+#include "registration/model_registration.h"
+#include "registration/skull_views.h"
 
 namespace cranio::registration {
 namespace {
 
 const char* kMesh = CRANIO_SHARED_DATA "/meshes/skull-outer.obj";
-
-struct Scene {
-  std::string name;
-  geometry::TriangleMesh mesh;
-  Eigen::Vector3d window_mm;
-  Eigen::Vector3d view_dir;  // towards the camera
-};
-
-std::shared_ptr<const phantom::SkullTemplate> skull_template() {
-  static const auto t = phantom::SkullTemplate::load(kMesh);
-  return t;
-}
-
-// The real skull's outer surface, face included, in the template frame (+z superior,
-// +y posterior; mm at adult size).
-Scene real_skull() {
-  const auto t = skull_template();
-  std::ifstream in(kMesh, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
-  Scene s{"real outer surface", geometry::read_mesh(bytes, geometry::MeshFormat::kObj), {}, {}};
-  for (auto& v : s.mesh.vertices_mm) v = t->A_template_mesh() * (v - t->mesh_frame().centre);
-  const Eigen::Vector3d d = Eigen::Vector3d(0.25, -0.35, 1).normalized();
-  const double r = t->outer_radius().bilinear(phantom::plane_of(d));
-  s.window_mm = r * d;
-  s.view_dir = Eigen::Vector3d(0.2, -0.6, 1).normalized();  // from above the forehead
-  return s;
-}
-
-Scene phantom_vault(uint64_t seed) {
-  phantom::AnatomicalParams p;
-  p.seed = seed;
-  const phantom::AnatomicalSkull skull(skull_template(), p);
-  const Eigen::Vector3d d = Eigen::Vector3d(-0.3, 0.2, 1).normalized();
-  return {"anatomical phantom " + std::to_string(seed), skull.mesh(),
-          skull.point_mm(phantom::Surface::kOuter, d), Eigen::Vector3d(-0.4, 0.3, 1).normalized()};
-}
-
-DepthCamera camera() {
-  DepthCamera c;
-  c.width = 1280, c.height = 960, c.fx = c.fy = 1050, c.cx = 639.5, c.cy = 479.5;
-  return c;
-}
-
-// T_model_camera a random 0..max_mm / 0..max_deg away, rotated about the window.
-Eigen::Isometry3d perturbed(const Eigen::Isometry3d& truth, const Eigen::Vector3d& window,
-                            double max_mm, double max_deg, std::mt19937_64& rng) {
-  std::normal_distribution<double> g(0, 1);
-  std::uniform_real_distribution<double> u(0, 1);
-  const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-  const Eigen::Vector3d dir = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-  Eigen::Isometry3d P = Eigen::Isometry3d::Identity();
-  P.linear() = Eigen::AngleAxisd(u(rng) * max_deg * M_PI / 180, axis).toRotationMatrix();
-  return Eigen::Translation3d(window + u(rng) * max_mm * dir) * P * Eigen::Translation3d(-window) *
-         truth;
-}
-
-double error_at(const Eigen::Isometry3d& T, const Eigen::Isometry3d& truth,
-                const Eigen::Vector3d& window) {
-  return (T * (truth.inverse() * window) - window).norm();
-}
 
 TEST(SurfaceModel, NearestHonoursItsRadiusAndPointsGetPlaneNormals) {
   Cloud plane;
@@ -109,36 +47,104 @@ TEST(RobustIcp, VoxelGridKeepsOnePointPerCellAtItsMean) {
   EXPECT_TRUE(g[2].isApprox(Eigen::Vector3d(-0.5, 0, 0)));
 }
 
-// A regression guard, not the statistics (bench/registration_bench and docs/registration.md
-// hold those): the real skull, face in view, from every guess; the anatomical vaults (a dome
-// in view, whose self-similar rotations are local minima) from most.
+// A regression guard, not the statistics (cranio-registration-eval and docs/registration.md
+// hold those): fixed views of the real skull and of two anatomical phantoms (face in view)
+// and of one phantom's vault alone, from guesses up to 15 mm / 15° about the window.
 TEST(RobustIcp, FromFifteenMillimetresAndDegreesOnAnatomicalSkulls) {
-  const std::vector<Scene> scenes = {real_skull(), phantom_vault(11), phantom_vault(12)};
+  const std::vector<SkullScene> scenes = {real_skull_scene(kMesh), anatomical_scene(kMesh, 11),
+                                          anatomical_scene(kMesh, 12), vault_scene(kMesh, 13)};
   std::mt19937_64 rng(4242);
-  int total = 0, good = 0, real_good = 0;
+  int total = 0, good = 0;
   double worst_mm = 0;
   for (const auto& s : scenes) {
-    const auto model = SurfaceModel::from_mesh(s.mesh, 1.0);
-    const Eigen::Isometry3d T_camera_model = look_at(s.window_mm, s.view_dir, 600);
-    const Cloud cloud = simulate_depth_view(s.mesh, T_camera_model, camera(), 7);
-    const Eigen::Isometry3d truth = T_camera_model.inverse();
-    for (int k = 0; k < 4; ++k) {
-      const Eigen::Isometry3d guess = perturbed(truth, s.window_mm, 15, 15, rng);
-      const auto r = robust_icp(*model, cloud, guess, {});
-      const double e = error_at(r.T_target_source, truth, s.window_mm);
+    const auto model = SurfaceModel::from_mesh(*s.mesh, 1.0);
+    for (int k = 0; k < 3; ++k) {
+      const SkullView v = draw_view(s, hd_depth_camera(), {}, rng);
+      const Eigen::Isometry3d truth = v.T_camera_model.inverse();
+      const Eigen::Isometry3d guess = perturbed_about(truth, v.window_mm, 15, 15, rng);
+      const auto r = robust_icp(*model, v.cloud_mm, guess, {});
+      const double e = error_at_mm(r.T_target_source, truth, v.window_mm);
       ++total;
       good += e <= 0.5;
-      real_good += e <= 0.5 && &s == &scenes[0];
-      worst_mm = std::max(worst_mm, e);
-      const double guess_deg =
-          Eigen::AngleAxisd((guess * truth.inverse()).linear()).angle() * 180 / M_PI;
-      std::printf("%s guess %.1f mm %.1f° → %.2f mm (%d stages, %d iterations, %zu pairs)\n",
-                  s.name.c_str(), error_at(guess, truth, s.window_mm), guess_deg, e, r.stages,
-                  r.iterations, r.pairs);
+      if (s.kind != "vault") {
+        EXPECT_LE(e, 0.5) << s.name << " view " << k;
+        worst_mm = std::max(worst_mm, e);
+      }
+      std::printf("%s guess %.1f mm → %.2f mm (%d stages, %d iterations, %zu pairs)\n",
+                  s.name.c_str(), error_at_mm(guess, truth, v.window_mm), e, r.stages, r.iterations,
+                  r.pairs);
     }
   }
-  EXPECT_EQ(real_good, 4) << "the real skull from every guess";
-  EXPECT_GE(good, 10) << good << " of " << total << "; worst " << worst_mm << " mm";
+  EXPECT_GE(good, total - 2) << "worst with the face in view " << worst_mm << " mm";
+}
+
+// The route's whole path on the real skull: the robust fine stage, the TRE estimate covering
+// the true error, acceptable; and the restarts' spread staying small where the face pins the
+// pose (no probes: the observability is high).
+TEST(ModelRegistration, TheRealSkullIsAcceptableAndItsTreCoversTheError) {
+  const auto scene = real_skull_scene(kMesh);
+  const auto model = SurfaceModel::from_mesh(*scene.mesh, 1.0);
+  std::mt19937_64 rng(960001);
+  int covered = 0;
+  for (int k = 0; k < 4; ++k) {
+    const SkullView v = draw_view(scene, hd_depth_camera(), {}, rng);
+    const Eigen::Isometry3d truth = v.T_camera_model.inverse();
+    ModelRegistrationOptions o;
+    o.base.fine_method = "robust";
+    o.base.initial = perturbed_about(truth, v.window_mm, 12, 12, rng);
+    o.base.tre_point_mm = v.window_mm;
+    const auto r = register_to_model(*model, v.cloud_mm, o);
+    const double e = error_at_mm(r.T_target_source, truth, v.window_mm);
+    EXPECT_LE(e, 0.5) << k;
+    EXPECT_FALSE(r.degenerate);
+    EXPECT_EQ(r.basin_probes, 0) << "observability " << r.observability;
+    EXPECT_LT(r.tre_mm, 1.0);
+    covered += e <= r.tre_mm;
+    EXPECT_EQ(r.fine_method, "robust");
+    EXPECT_GT(r.fine_iterations, 0);
+  }
+  EXPECT_GE(covered, 3);
+  ModelRegistrationOptions pcl;
+  pcl.base.fine_method = "gicp";
+  try {
+    register_to_model(*model, Cloud(100, Eigen::Vector3d::Zero()), pcl);
+    ADD_FAILURE() << "a PCL method is register_surface's";
+  } catch (const RegistrationError& e) {
+    EXPECT_EQ(e.details()["field"], "fine_method");
+  }
+}
+
+// The defect the calibration run found (seed 930158, before the basin probes): the vault
+// alone, a dome seen from a guess 6.8 mm / 3.6° off, slid 13.5 mm along itself with a fitness
+// of 0.97 and a TRE of 0.97 mm, and was reported acceptable. A weakly observed pose is now
+// probed from farther off, and the probes' spread makes it unacceptable.
+TEST(ModelRegistration, ADomeSlidAlongItselfIsNotAcceptable) {
+  const auto scene = vault_scene(kMesh, 930005);
+  const auto model = SurfaceModel::from_mesh(*scene.mesh, 1.0);
+  std::mt19937_64 rng(930158);  // the eval's view 158 of seed 930000: the same draws
+  const auto camera = hd_depth_camera();
+  const SkullView v = draw_view(scene, camera, {}, rng);
+  const Eigen::Isometry3d truth = v.T_camera_model.inverse();
+  ModelRegistrationOptions o;
+  o.base.fine_method = "robust";
+  o.base.initial = perturbed_about(truth, v.window_mm, 15, 15, rng);
+  o.base.tre_point_mm = v.window_mm;
+  o.base.seed = 930158;
+  const auto r = register_to_model(*model, v.cloud_mm, o);
+  const double e = error_at_mm(r.T_target_source, truth, v.window_mm);
+  std::printf("dome: %.2f mm off, fitness %.3f, observability %.4f, TRE %.2f mm, %d probes\n", e,
+              r.fitness, r.observability, r.tre_mm, r.basin_probes);
+  EXPECT_GT(r.basin_probes, 0);
+  if (e > 2.0) {
+    EXPECT_FALSE(acceptance_warnings(r).empty()) << e << " mm off and acceptable";
+  }
+  ModelRegistrationOptions unprobed = o;
+  unprobed.probes = 0;
+  const auto before = register_to_model(*model, v.cloud_mm, unprobed);
+  EXPECT_GT(error_at_mm(before.T_target_source, truth, v.window_mm), 2.0)
+      << "the view no longer reproduces the slide";
+  EXPECT_TRUE(acceptance_warnings(before).empty())
+      << "without the probes it was accepted (the defect)";
 }
 
 }  // namespace
