@@ -127,6 +127,11 @@ void BM_RealSkull_RobustIcp(benchmark::State& state) {
   const auto& s = real_scene();
   registration::RobustIcpOptions o;
   o.restart_deg = double(state.range(0));
+  o.closest_point_grid = state.range(1) != 0;
+  uint32_t i = 0;
+  float d2 = 0;
+  s.model->nearest_approx(Eigen::Vector3f::Zero(), 2, &i, &d2);  // the grids built beforehand
+  s.model->nearest_approx(Eigen::Vector3f::Zero(), 10, &i, &d2);
   double err = 0;
   for (auto _ : state) {
     const auto r = registration::robust_icp(*s.model, s.cloud, s.guess, o);
@@ -135,8 +140,28 @@ void BM_RealSkull_RobustIcp(benchmark::State& state) {
   state.counters["cloud_points"] = double(s.cloud.size());
   state.counters["error_mm"] = err;
 }
-// Arg: restart_deg (0: one start).
-BENCHMARK(BM_RealSkull_RobustIcp)->Arg(0)->Arg(8)->Unit(benchmark::kMillisecond)->Iterations(3);
+// Args: restart_deg (0: one start), pairs from the closest-point grids (1) or the k-d tree (0).
+BENCHMARK(BM_RealSkull_RobustIcp)
+    ->Args({8, 1})
+    ->Args({8, 0})
+    ->Args({0, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
+
+// Building the model's two closest-point grids (once per model, on first use).
+void BM_RealSkull_ClosestPointGrids(benchmark::State& state) {
+  const auto scene = registration::real_skull_scene(CRANIO_SHARED_DATA "/meshes/skull-outer.obj");
+  for (auto _ : state) {
+    state.PauseTiming();
+    auto model = registration::SurfaceModel::from_mesh(*scene.mesh, 1.0);
+    state.ResumeTiming();
+    uint32_t i = 0;
+    float d2 = 0;
+    model->nearest_approx(Eigen::Vector3f::Zero(), 2, &i, &d2);
+    model->nearest_approx(Eigen::Vector3f::Zero(), 10, &i, &d2);
+  }
+}
+BENCHMARK(BM_RealSkull_ClosestPointGrids)->Unit(benchmark::kMillisecond)->Iterations(2);
 
 // The route's whole robust path from the guess: fine stage, quality, covariance, restarts.
 void BM_RealSkull_RegisterToModel(benchmark::State& state) {
@@ -145,6 +170,10 @@ void BM_RealSkull_RegisterToModel(benchmark::State& state) {
   o.base.fine_method = "robust";
   o.base.initial = s.guess;
   o.base.tre_point_mm = s.window;
+  uint32_t i = 0;
+  float d2 = 0;
+  s.model->nearest_approx(Eigen::Vector3f::Zero(), 2, &i, &d2);  // the grids built beforehand
+  s.model->nearest_approx(Eigen::Vector3f::Zero(), 10, &i, &d2);
   double err = 0, fine_ms = 0, tre = 0;
   for (auto _ : state) {
     const auto r = registration::register_to_model(*s.model, s.cloud, o);

@@ -87,6 +87,7 @@ cranio_precompile(cranio_perception_train HEADERS <torch/torch.h>)
 add_library(cranio_registration STATIC
   registration/hand_eye.cc
   registration/model_registration.cc
+  registration/nearest_grid.cc
   registration/point_cloud.cc
   registration/robust_icp.cc
   registration/simulated_view.cc

@@ -51,6 +51,7 @@ std::shared_ptr<const registration::SurfaceModel> ModelCache::surface(
   // Two requests for a new model may both build it; the second's is dropped. Building under
   // the lock would stall every other model's requests for the build's second.
   auto model = registration::SurfaceModel::from_mesh(mesh, 1.0, 1);
+  model->build_grids();
   std::lock_guard lock(mutex_);
   for (const auto& [hash, m] : surfaces_)
     if (hash == mesh_hash) return m;

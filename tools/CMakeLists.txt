@@ -43,6 +43,7 @@ install(TARGETS cranio-experiment RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 add_executable(cranio-camera cranio_camera.cc)
 target_link_libraries(cranio-camera PRIVATE cranio::registration Boost::program_options)
 target_compile_options(cranio-camera PRIVATE ${CRANIO_WARNINGS})
+target_compile_definitions(cranio-camera PRIVATE CRANIO_SHARED_DATA="${CRANIO_SHARED_DATA}")
 install(TARGETS cranio-camera RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 add_executable(cranio-registration-eval cranio_registration_eval.cc)

@@ -14,6 +14,7 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -100,6 +101,9 @@ int main(int argc, char** argv) {
       ("method", po::value<std::string>()->default_value("robust"), "fine stage: robust, point_to_plane or gicp")
       ("tre-gain", po::value<double>()->default_value(-1), "TRE covariance gain (default: the server's)")
       ("tre-floor", po::value<double>()->default_value(-1), "TRE floor, mm (default: the server's)")
+      ("view", po::value<std::string>(), "a fixed camera: direction x,y,z from the vertex towards it, 600 mm (default: random views)")
+      ("kinect", "the Kinect v1's 640×480 camera instead of 1280×960")
+      ("tree", "robust ICP: pairs from the k-d tree, not the closest-point grids")
       ("noise", po::value<double>()->default_value(2.85), "depth noise σ at 1 m, mm (σ grows as z²)")
       ("fine-voxel", po::value<double>()->default_value(-1), "robust ICP: the dense stages' grid, mm")
       ("max-points", po::value<int>()->default_value(-1), "robust ICP: points per dense stage")
@@ -138,6 +142,15 @@ int main(int argc, char** argv) {
     std::cerr << "cranio-registration-eval: error: " << e.what() << " (see --help)\n";
     return 2;
   }
+  std::optional<Eigen::Vector3d> fixed_view;
+  if (vm.count("view")) {
+    const auto v = split(vm["view"].as<std::string>());
+    if (v.size() != 3) {
+      std::cerr << "cranio-registration-eval: error: --view needs x,y,z\n";
+      return 2;
+    }
+    fixed_view = Eigen::Vector3d(std::stod(v[0]), std::stod(v[1]), std::stod(v[2])).normalized();
+  }
   const int views = vm["views"].as<int>();
   const uint64_t seed = vm["seed"].as<uint64_t>();
   const std::string method = vm["method"].as<std::string>();
@@ -147,6 +160,7 @@ int main(int argc, char** argv) {
   if (vm["max-points"].as<int>() > 0)
     base.icp.max_points_per_stage = size_t(vm["max-points"].as<int>());
   if (vm["final-mm"].as<double>() > 0) base.icp.final_distance_mm = vm["final-mm"].as<double>();
+  if (vm.count("tree")) base.icp.closest_point_grid = false;
   if (vm["tre-gain"].as<double>() >= 0) base.tre_covariance_gain = vm["tre-gain"].as<double>();
   if (vm["tre-floor"].as<double>() >= 0) base.tre_floor_mm = vm["tre-floor"].as<double>();
 
@@ -163,6 +177,7 @@ int main(int argc, char** argv) {
     auto add = [&](registration::SkullScene s) {
       Prepared p{std::move(s), nullptr, {}};
       p.model = registration::SurfaceModel::from_mesh(*p.scene.mesh, 1.0);
+      p.model->build_grids();  // as craniod's model cache does: not inside a view's time
       if (method != "robust") p.samples = registration::sample_surface(*p.scene.mesh, 1.0, 1);
       by_kind[p.scene.kind].push_back(scenes.size());
       scenes.push_back(std::move(p));
@@ -193,9 +208,18 @@ int main(int argc, char** argv) {
       Outcome& o = out[size_t(i)];
       o.skull = p.scene.name;
       o.kind = p.scene.kind;
-      auto camera = registration::hd_depth_camera();
+      auto camera =
+          vm.count("kinect") ? registration::DepthCamera{} : registration::hd_depth_camera();
       camera.noise_mm_per_m2 = vm["noise"].as<double>();
-      const auto view = registration::draw_view(p.scene, camera, {}, rng);
+      registration::SkullView view;
+      if (fixed_view) {
+        view.window_mm = p.scene.outer_point_mm(Eigen::Vector3d::UnitZ());
+        view.T_camera_model = registration::look_at(view.window_mm, *fixed_view, 600);
+        view.cloud_mm =
+            registration::simulate_depth_view(*p.scene.mesh, view.T_camera_model, camera, rng());
+      } else {
+        view = registration::draw_view(p.scene, camera, {}, rng);
+      }
       const Eigen::Isometry3d truth = view.T_camera_model.inverse();
       const Eigen::Isometry3d guess =
           registration::perturbed_about(truth, view.window_mm, guess_mm, guess_deg, rng);

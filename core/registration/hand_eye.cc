@@ -9,15 +9,17 @@ namespace {
 
 int method_code(const std::string& name, const std::string& field) {
   static const std::map<std::string, int> kMethods = {
-      {"tsai", cv::CALIB_HAND_EYE_TSAI},       {"park", cv::CALIB_HAND_EYE_PARK},
-      {"horaud", cv::CALIB_HAND_EYE_HORAUD},   {"andreff", cv::CALIB_HAND_EYE_ANDREFF},
+      {"tsai", cv::CALIB_HAND_EYE_TSAI},
+      {"park", cv::CALIB_HAND_EYE_PARK},
+      {"horaud", cv::CALIB_HAND_EYE_HORAUD},
+      {"andreff", cv::CALIB_HAND_EYE_ANDREFF},
       {"daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
   auto it = kMethods.find(name);
   if (it == kMethods.end())
-    throw RegistrationError("invalid_parameter",
-                            field + ": unknown method '" + name +
-                                "' (tsai, park, horaud, andreff, daniilidis)",
-                            {{"field", field}});
+    throw RegistrationError(
+        "invalid_parameter",
+        field + ": unknown method '" + name + "' (tsai, park, horaud, andreff, daniilidis)",
+        {{"field", field}});
   return it->second;
 }
 

@@ -31,7 +31,7 @@ struct HandEyeResult {
 // Throws RegistrationError("invalid_parameter", …) for fewer than 3 pairs or an unknown method.
 HandEyeResult calibrate_hand_eye(const std::vector<HandEyePair>& pairs, bool eye_in_hand,
                                  const std::string& method = "park",
-                                 const std::string& check_method = "tsai",
-                                 double agree_deg = 0.5, double agree_mm = 2.0);
+                                 const std::string& check_method = "tsai", double agree_deg = 0.5,
+                                 double agree_mm = 2.0);
 
 }  // namespace cranio::registration

@@ -184,8 +184,14 @@ RegistrationResult register_to_model(const SurfaceModel& model, const Cloud& sou
     }
   }
   r.tre_spread_mm = runs > 0 ? std::sqrt(spread2 / runs) : 0;
-  r.tre_mm = std::sqrt(std::pow(mo.tre_covariance_gain * r.tre_covariance_mm, 2) +
-                       std::pow(r.tre_spread_mm, 2) + std::pow(mo.tre_floor_mm, 2));
+  // Below weak_observability a direction the surface barely pins magnifies what the
+  // covariance does not model (the model's and the sensor's systematic errors): the gain grows
+  // as 1/√observability there (calibrated on the ellipsoid phantom, docs/registration.md).
+  const double gain =
+      mo.tre_covariance_gain *
+      std::max(1.0, std::sqrt(mo.weak_observability / std::max(r.observability, 1e-12)));
+  r.tre_mm = std::sqrt(std::pow(gain * r.tre_covariance_mm, 2) + std::pow(r.tre_spread_mm, 2) +
+                       std::pow(mo.tre_floor_mm, 2));
   r.total_ms = ms_since(t0);
   return r;
 }

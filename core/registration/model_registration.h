@@ -34,6 +34,7 @@ struct ModelRegistrationOptions {
   // Calibrated in docs/registration.md with cranio-registration-eval on seeds it does not
   // report.
   double tre_covariance_gain = 1.25, tre_floor_mm = 0.0;
+  double weak_observability = 0.004;  // below it the gain grows as √(this / observability)
 };
 
 // What a session may rely on: most of the cloud explained, every direction of the pose seen,

@@ -54,7 +54,7 @@ struct Step {
 };
 
 Step solve_step(const SurfaceModel& model, const Cloud& source, const Eigen::Isometry3d& T,
-                double max_mm, double point_weight, float eps) {
+                double max_mm, double point_weight, float eps, bool grid) {
   const double mu = 0.25 * max_mm * max_mm;  // Geman-McClure scale: half the stage's distance
   Matrix6d H = Matrix6d::Zero();
   Vector6d g = Vector6d::Zero();
@@ -63,7 +63,9 @@ Step solve_step(const SurfaceModel& model, const Cloud& source, const Eigen::Iso
   float d2 = 0;
   for (const auto& ps : source) {
     const Eigen::Vector3d p = T * ps;
-    if (!model.nearest(p.cast<float>(), float(max_mm), &idx, &d2, eps)) continue;
+    if (!(grid ? model.nearest_approx(p.cast<float>(), float(max_mm), &idx, &d2)
+               : model.nearest(p.cast<float>(), float(max_mm), &idx, &d2, eps)))
+      continue;
     const Eigen::Vector3d q = model.point(idx).cast<double>();
     const Eigen::Vector3d n = model.normal(idx).cast<double>();
     const double r = n.dot(p - q);
@@ -147,7 +149,7 @@ void run_stages(const SurfaceModel& model, const Cloud& source_mm,
     for (int k = 0; k < o.max_iterations_per_stage; ++k) {
       const Step s = solve_step(model, source, r->T_target_source, d,
                                 fine ? o.point_weight_dense : o.point_weight_wide,
-                                fine ? 0.0f : float(o.wide_search_eps));
+                                fine ? 0.0f : float(o.wide_search_eps), o.closest_point_grid);
       ++r->iterations;
       r->pairs = s.pairs;
       if (!s.ok)

@@ -41,6 +41,9 @@ struct RobustIcpOptions {
   // The wide stages' pairs may be up to (1 + eps) times the nearest distance: they only pull
   // the cloud into the basin, and the approximate search is faster.
   double wide_search_eps = 0.5;
+  // Pairs through the model's closest-point grids (SurfaceModel::nearest_approx) instead of
+  // its k-d tree: O(1) a query; false for the tree (the benchmark's comparison).
+  bool closest_point_grid = true;
   double step_converged_mm =
       0.01;  // a step that moves the source less than this ends the last stage
   double stage_converged_mm = 0.05;  // … and the stages before it (or 1 % of their distance)

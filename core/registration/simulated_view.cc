@@ -5,8 +5,9 @@
 
 namespace cranio::registration {
 
-Cloud simulate_depth_view(const geometry::TriangleMesh& mesh, const Eigen::Isometry3d& T_camera_model,
-                          const DepthCamera& cam, uint64_t seed) {
+Cloud simulate_depth_view(const geometry::TriangleMesh& mesh,
+                          const Eigen::Isometry3d& T_camera_model, const DepthCamera& cam,
+                          uint64_t seed) {
   // Samples about a third of a pixel apart at the nearest range, so every pixel gets some.
   const double spacing_mm = 0.3 * cam.min_range_mm / cam.fx;
   const Cloud surface = sample_surface(mesh, std::max(0.2, spacing_mm), seed);

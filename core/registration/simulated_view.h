@@ -17,8 +17,9 @@ struct DepthCamera {
   double noise_mm_per_m2 = 2.85;
 };
 
-Cloud simulate_depth_view(const geometry::TriangleMesh& mesh, const Eigen::Isometry3d& T_camera_model,
-                          const DepthCamera& camera, uint64_t seed);
+Cloud simulate_depth_view(const geometry::TriangleMesh& mesh,
+                          const Eigen::Isometry3d& T_camera_model, const DepthCamera& camera,
+                          uint64_t seed);
 
 // A camera `distance_mm` from `target_mm` (model frame) along `view_dir` (towards the camera),
 // looking at it: T_camera_model for simulate_depth_view.

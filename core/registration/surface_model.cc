@@ -96,12 +96,46 @@ bool SurfaceModel::nearest(const Eigen::Vector3f& q_mm, float max_mm, uint32_t* 
   return result.size() == 1 && *d2_mm2 <= max_mm * max_mm;
 }
 
+const NearestGrid& SurfaceModel::fine_grid() const {
+  std::call_once(fine_once_, [this] {
+    fine_grid_ = std::make_unique<NearestGrid>(points_, 1.0f, kFineReachMm + 0.87f);
+  });
+  return *fine_grid_;
+}
+
+const NearestGrid& SurfaceModel::coarse_grid() const {
+  std::call_once(coarse_once_, [this] {
+    // Every ninth sample (≈ 3 mm apart): a 3 mm cell's answer is approximate anyway, and the
+    // splatting costs the band's cells per point.
+    std::vector<Eigen::Vector3f> some;
+    std::vector<uint32_t> ids;
+    for (size_t i = 0; i < points_.size(); i += 9) {
+      some.push_back(points_[i]);
+      ids.push_back(uint32_t(i));
+    }
+    coarse_grid_ = std::make_unique<NearestGrid>(some, 3.0f, kCoarseReachMm + 2.6f, &ids);
+  });
+  return *coarse_grid_;
+}
+
+bool SurfaceModel::nearest_approx(const Eigen::Vector3f& q_mm, float max_mm, uint32_t* index,
+                                  float* d2_mm2) const {
+  if (max_mm > kCoarseReachMm) return nearest(q_mm, max_mm, index, d2_mm2);
+  const NearestGrid& g = max_mm <= kFineReachMm ? fine_grid() : coarse_grid();
+  const uint32_t i = g.lookup(q_mm);
+  if (i == NearestGrid::kNone) return false;
+  *index = i;
+  *d2_mm2 = (points_[i] - q_mm).squaredNorm();
+  return *d2_mm2 <= max_mm * max_mm;
+}
+
 size_t SurfaceModel::knn(const Eigen::Vector3f& q_mm, size_t k, uint32_t* indices,
                          float* d2_mm2) const {
   return tree_->index.knnSearch(q_mm.data(), k, indices, d2_mm2);
 }
 
 size_t SurfaceModel::memory_bytes() const {
+  // Without the closest-point grids (built lazily by another thread, perhaps now).
   return 2 * points_.capacity() * sizeof(Eigen::Vector3f) + points_.size() * sizeof(uint32_t) * 2;
 }
 

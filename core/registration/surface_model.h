@@ -7,9 +7,11 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include "geometry/triangle_mesh.h"
+#include "registration/nearest_grid.h"
 #include "registration/point_cloud.h"
 
 namespace cranio::registration {
@@ -33,6 +35,18 @@ class SurfaceModel {
   // a point at most (1 + eps) times as far as the nearest (a faster search).
   bool nearest(const Eigen::Vector3f& q_mm, float max_mm, uint32_t* index, float* d2_mm2,
                float eps = 0) const;
+  // The same through a closest-point grid (nearest_grid.h): a model point within a cell's
+  // half-diagonal of the nearest, in O(1). Distances up to 3 mm use 1 mm cells over all the
+  // points, up to 24 mm 3 mm cells over every ninth; farther, the k-d tree. The grids are built
+  // on first use (≈ 0.3 s each for a whole skull), once, by whichever thread needs them first.
+  bool nearest_approx(const Eigen::Vector3f& q_mm, float max_mm, uint32_t* index,
+                      float* d2_mm2) const;
+  static constexpr float kFineReachMm = 3.0f, kCoarseReachMm = 24.0f;
+  // Builds both grids now (a server does it with the model, not in the first request).
+  void build_grids() const {
+    fine_grid();
+    coarse_grid();
+  }
   // Indices of the `k` nearest model points (fewer if the model is smaller).
   size_t knn(const Eigen::Vector3f& q_mm, size_t k, uint32_t* indices, float* d2_mm2) const;
   size_t memory_bytes() const;
@@ -42,6 +56,10 @@ class SurfaceModel {
   struct Tree;
   std::vector<Eigen::Vector3f> points_, normals_;
   std::unique_ptr<Tree> tree_;
+  const NearestGrid& fine_grid() const;
+  const NearestGrid& coarse_grid() const;
+  mutable std::once_flag fine_once_, coarse_once_;
+  mutable std::unique_ptr<NearestGrid> fine_grid_, coarse_grid_;
 };
 
 }  // namespace cranio::registration

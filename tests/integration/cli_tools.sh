@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The command-line tools as a script would call them: exit codes and outputs.
 set -euo pipefail
-phantom=$1 planner=$2 shared=$3 sim=$4
+phantom=$1 planner=$2 shared=$3 sim=$4 camera=$5 regeval=$6
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
@@ -39,4 +39,17 @@ grep -q "4 breakthrough" "$work/p.svg" || fail "plot has no label legend"
 grep -q '"flap_free"' "$work/sp/index.json" || fail "spiral index has no truth"
 "$sim" plates --out "$work/x" --count 0 2>/dev/null; rc=$?
 [ $rc -eq 2 ] || fail "cranio-sim accepted --count 0: rc $rc"
+"$camera" --out "$work/a.pcd" --skull anatomical --skull-seed 5 --hd --mesh-out "$work/a.stl" \
+  >"$work/a.json" || fail "cranio-camera --skull anatomical failed"
+grep -q '"anatomical phantom 5"' "$work/a.json" || fail "camera JSON names no skull"
+[ -s "$work/a.stl" ] && [ -s "$work/a.pcd" ] || fail "cranio-camera wrote no mesh or cloud"
+"$camera" --out "$work/b.pcd" --skull egg 2>/dev/null; rc=$?
+[ $rc -eq 2 ] || fail "cranio-camera accepted --skull egg: rc $rc"
+"$regeval" --views 2 --skulls real --seed 990000 --threads 1 --jsonl "$work/v.jsonl" >"$work/eval.json" \
+  || fail "cranio-registration-eval failed"
+python3 -c "import json,sys; d=json.load(open(sys.argv[1]))['real']; sys.exit(0 if d['within_0_5_mm'] == 1.0 and d['acceptable_with_error_over_2_mm'] == 0 else 1)" \
+  "$work/eval.json" || fail "registration eval on the real skull: $(cat "$work/eval.json")"
+[ "$(wc -l <"$work/v.jsonl")" -eq 2 ] || fail "eval wrote no line per view"
+"$regeval" --views 2 --skulls bogus 2>/dev/null; rc=$?
+[ $rc -eq 2 ] || fail "cranio-registration-eval accepted --skulls bogus: rc $rc"
 echo "cli tools: all passed"

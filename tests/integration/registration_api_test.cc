@@ -48,11 +48,14 @@ TEST(RegistrationApi, ACameraViewRegistersAndFeedsASessionAndBadInputIsNamed) {
       "use_outer_normal":true,"radius_mm":4,"depth_per_turn_mm":1.0})"));
   ASSERT_EQ(plan.status, 201) << plan.body;
 
-  // The simulated camera of the demo cell: 600 mm from the vertex, a cloud in metres.
+  // The simulated camera of the demo cell (cranio-camera's defaults): 600 mm from the vertex,
+  // above the forehead, a cloud in metres. Seen from straight above, the egg is a dome whose
+  // slides the probes find ambiguous (TRE ≈ 3 mm: unacceptable, rightly); from the front its
+  // curvature pins the pose.
   const phantom::PhantomSkull skull{phantom::PhantomParams{}};
   const Eigen::Vector3d top = skull.outer_point_mm(Eigen::Vector3d::UnitZ());
   const Eigen::Isometry3d T_camera_model =
-      registration::look_at(top, Eigen::Vector3d(0.5, -0.2, 1), 600);
+      registration::look_at(top, Eigen::Vector3d(0, -1, 0.6), 600);
   const auto cloud = registration::simulate_depth_view(skull.mesh(), T_camera_model, {}, 5);
   registration::write_pcd(dir.path() / "view.pcd", cloud, registration::CloudUnit::kMetre);
   const std::string hash = upload(file_bytes(dir.path() / "view.pcd"));
@@ -69,6 +72,14 @@ TEST(RegistrationApi, ACameraViewRegistersAndFeedsASessionAndBadInputIsNamed) {
                                             {"plan_id", plan.body_json()["id"]}});
   ASSERT_EQ(reg.status, 201) << reg.body;
   const json r = reg.body_json();
+  {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 4; ++j) T(i, j) = r["T_camera_model"][i][j].get<double>();
+    std::printf("phantom: error at the window %.2f mm, estimated TRE %.2f mm, observability %.5f\n",
+                (T.inverse() * (T_camera_model * top) - top).norm(), r["tre_mm"].get<double>(),
+                r["observability"].get<double>());
+  }
   EXPECT_GT(r["fitness"].get<double>(), 0.9);
   EXPECT_TRUE(r["acceptable"].get<bool>()) << r["warnings"];
   EXPECT_NEAR(r["T_base_model"][0][3].get<double>(), 550, 2.0);
