@@ -271,11 +271,15 @@ paths:
       summary: Register a depth-camera cloud (a stored blob, PCD or PLY) to a model (role operator)
       description: >
         Coarse stage from initial_T_camera_model, else from ≥ 3 landmark pairs (Umeyama), else
-        FPFH features + RANSAC with pre-rejection; fine stage PCL point-to-plane ICP (or GICP) on
-        the model near the cloud. T_base_model = T_base_camera · T_camera_model. A result with
-        fitness < 0.9 or an estimated TRE > 2 mm is stored with acceptable=false and warnings,
-        and sessions refuse it. Smooth domes (a bare skull) can fool the features: give an
-        initial pose or landmarks.
+        FPFH features + RANSAC with pre-rejection; fine stage (options.fine_method) the robust
+        coarse-to-fine point-to-plane ICP on the model's cached surface (the default), or PCL's
+        point-to-plane ICP or GICP. T_base_model = T_base_camera · T_camera_model. A result with
+        fitness < 0.9, a degenerate pose (a direction the surface does not constrain) or an
+        estimated TRE > 2 mm is stored with acceptable=false and warnings, and sessions refuse
+        it. A dome alone (a bare vault, the ellipsoid phantom seen from above) can slide along
+        itself: the TRE's basin probes flag it; give a view with the face or forehead, or
+        landmarks. The model's surface is built on its first registration (about a second for
+        a head) and cached. Coordinates beyond 100 m are refused.
       requestBody:
         required: true
         content:
@@ -295,11 +299,11 @@ paths:
                   type: object
                   properties:
                     coarse_voxel_mm: { type: number, default: 3 }
-                    fine_voxel_mm: { type: number, default: 2 }
+                    fine_voxel_mm: { type: number, description: "robust: the dense stages' grid, (0, 6], default 2.5; PCL: its grid, default 2" }
                     inlier_mm: { type: number, default: 2 }
-                    normal_radius_mm: { type: number, default: 4 }
-                    feature_radius_mm: { type: number, default: 15 }
-                    icp_iterations: { type: integer, default: 60 }
+                    normal_radius_mm: { type: number, default: 4, description: "(0, 20]" }
+                    feature_radius_mm: { type: number, default: 15, description: "(0, 50]" }
+                    icp_iterations: { type: integer, description: "robust: per stage, 1..200, default 25; PCL: per pass, default 60" }
                     fine_method: { type: string, enum: [robust, point_to_plane, gicp], default: robust, description: "robust: coarse-to-fine point-to-plane ICP with a Geman-McClure kernel on the model's cached surface (docs/registration.md); point_to_plane / gicp: PCL's, on the same cached samples" }
       responses:
         "201": { description: Stored, content: { application/json: { schema: { $ref: "#/components/schemas/Registration" } } } }

@@ -149,7 +149,14 @@ int main(int argc, char** argv) {
       std::cerr << "cranio-registration-eval: error: --view needs x,y,z\n";
       return 2;
     }
-    fixed_view = Eigen::Vector3d(std::stod(v[0]), std::stod(v[1]), std::stod(v[2])).normalized();
+    try {
+      const Eigen::Vector3d d(std::stod(v[0]), std::stod(v[1]), std::stod(v[2]));
+      if (!(d.norm() > 1e-9) || !d.allFinite()) throw std::invalid_argument("zero");
+      fixed_view = d.normalized();
+    } catch (const std::exception&) {
+      std::cerr << "cranio-registration-eval: error: --view needs three numbers, not all 0\n";
+      return 2;
+    }
   }
   const int views = vm["views"].as<int>();
   const uint64_t seed = vm["seed"].as<uint64_t>();
@@ -203,7 +210,7 @@ int main(int argc, char** argv) {
   auto worker = [&] {
     for (int i; (i = next++) < views;) {
       std::mt19937_64 rng(seed + uint64_t(i));
-      const auto& list = by_kind[kinds[size_t(i) % kinds.size()]];
+      const auto& list = by_kind.at(kinds[size_t(i) % kinds.size()]);
       const Prepared& p = scenes[list[size_t(i / int(kinds.size())) % list.size()]];
       Outcome& o = out[size_t(i)];
       o.skull = p.scene.name;

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
+
+#include "registration/point_cloud.h"
 
 namespace cranio::registration {
 
@@ -20,12 +23,19 @@ NearestGrid::NearestGrid(const std::vector<Eigen::Vector3f>& points, float cell_
   const float margin = band_mm + cell_mm;
   origin_ = lo - Eigen::Vector3f::Constant(margin);
   const Eigen::Vector3f extent = (hi - lo + Eigen::Vector3f::Constant(2 * margin)) * inv_cell_;
-  // 2^31 cells per axis would overflow the block arithmetic long before memory runs out.
-  if (!(extent.maxCoeff() < float(1u << 20)))
-    throw std::invalid_argument("NearestGrid: the points span too many cells");
+  // The block table covers the bounding box: 2^24 blocks (64 MB) hold a 2 m cube at 1 mm cells,
+  // far more than a head; a model beyond that (or with a stray vertex kilometres off) is refused.
+  const double blocks = std::ceil(double(extent.x()) / 8 + 1) *
+                        std::ceil(double(extent.y()) / 8 + 1) *
+                        std::ceil(double(extent.z()) / 8 + 1);
+  if (!(blocks <= double(1u << 24)))
+    throw RegistrationError("registration_failed",
+                            "the model spans " + std::to_string(int64_t((hi - lo).maxCoeff())) +
+                                " mm: too large to register against (a head is ~200 mm)");
   blocks_x_ = uint32_t(std::ceil(extent.x() / 8)) + 1;
   blocks_y_ = uint32_t(std::ceil(extent.y() / 8)) + 1;
   blocks_z_ = uint32_t(std::ceil(extent.z() / 8)) + 1;
+  limit_x_ = float(8 * blocks_x_), limit_y_ = float(8 * blocks_y_), limit_z_ = float(8 * blocks_z_);
   block_of_.assign(size_t(blocks_x_) * blocks_y_ * blocks_z_, -1);
   std::vector<float> best_d2;  // per cell, while building
   const float band2 = band_mm * band_mm;

@@ -27,7 +27,10 @@ class NearestGrid {
   // The index stored for q's cell, or kNone outside the band.
   uint32_t lookup(const Eigen::Vector3f& q_mm) const {
     const Eigen::Vector3f g = (q_mm - origin_) * inv_cell_;
-    if (!(g.x() >= 0 && g.y() >= 0 && g.z() >= 0)) return kNone;
+    // In float first: casting a value beyond uint32's range (or NaN) is undefined.
+    if (!(g.x() >= 0 && g.y() >= 0 && g.z() >= 0 && g.x() < limit_x_ && g.y() < limit_y_ &&
+          g.z() < limit_z_))
+      return kNone;
     const auto x = static_cast<uint32_t>(g.x()), y = static_cast<uint32_t>(g.y()),
                z = static_cast<uint32_t>(g.z());
     const uint32_t bx = x >> 3, by = y >> 3, bz = z >> 3;
@@ -49,6 +52,7 @@ class NearestGrid {
   float cell_mm_, inv_cell_, band_mm_;
   Eigen::Vector3f origin_;
   uint32_t blocks_x_ = 0, blocks_y_ = 0, blocks_z_ = 0;
+  float limit_x_ = 0, limit_y_ = 0, limit_z_ = 0;  // 8 × blocks per axis, as floats
   std::vector<int32_t> block_of_;  // block table over the bounding box: −1 or a block index
   std::vector<uint32_t> cells_;    // 512 per allocated block
 };

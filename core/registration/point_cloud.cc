@@ -37,13 +37,25 @@ CloudUnit parse_unit(const std::string& unit) {
 
 namespace {
 
+// No depth camera sees beyond this; a coordinate past it is a corrupt or hostile file (and
+// past ~1e18 it would overflow the voxel grids' integer cell keys).
+constexpr double kMaxCoordinateMm = 100'000;
+
 Cloud to_mm(const pcl::PointCloud<pcl::PointXYZ>& in, CloudUnit unit) {
   const double scale = unit == CloudUnit::kMetre ? 1000.0 : 1.0;
   Cloud out;
   out.reserve(in.size());
-  for (const auto& p : in.points)
-    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))
-      out.emplace_back(scale * p.x, scale * p.y, scale * p.z);
+  for (size_t i = 0; i < in.points.size(); ++i) {
+    const auto& p = in.points[i];
+    if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))) continue;
+    const Eigen::Vector3d q(scale * p.x, scale * p.y, scale * p.z);
+    if (!(q.cwiseAbs().maxCoeff() <= kMaxCoordinateMm))
+      throw RegistrationError("bad_cloud", "point " + std::to_string(i) + " lies " +
+                                               std::to_string(q.norm() / 1000) +
+                                               " m away: no depth camera sees beyond 100 m (is "
+                                               "the unit right?)");
+    out.push_back(q);
+  }
   return out;
 }
 

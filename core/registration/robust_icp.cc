@@ -250,6 +250,11 @@ RobustIcpResult robust_icp(const SurfaceModel& model, const Cloud& source_mm,
                             "robust ICP: from no start does the cloud stay near the model");
   r.T_target_source = chosen.T_target_source;
   r.stages = chosen.stages;
+  // With no narrow stage (final_distance_mm ≥ wide_until_mm) the chosen start's last stage is
+  // the final one.
+  r.final_points = std::move(chosen.final_points);
+  r.converged = chosen.converged;
+  r.pairs = chosen.pairs;
   run_stages(model, source_mm, narrow, o, &grids, &r);
   return r;
 }

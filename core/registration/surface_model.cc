@@ -41,6 +41,20 @@ std::shared_ptr<const SurfaceModel> SurfaceModel::from_mesh(const geometry::Tria
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
   const double per_mm2 = 1.0 / (spacing_mm * spacing_mm);
+  // A head's surfaces are ~10⁵ mm²; a mesh declared in the wrong unit (metres read as
+  // millimetres ×1000) would ask for 10¹¹ samples and take the server's memory with it.
+  double area_mm2 = 0;
+  for (const auto& t : mesh.triangles)
+    area_mm2 += 0.5 * (mesh.vertices_mm[t[1]] - mesh.vertices_mm[t[0]])
+                          .cross(mesh.vertices_mm[t[2]] - mesh.vertices_mm[t[0]])
+                          .norm();
+  if (!(area_mm2 * per_mm2 <= kMaxSamples))
+    throw RegistrationError(
+        "registration_failed",
+        "the model's surface is " + std::to_string(int64_t(std::min(area_mm2, 1e18) / 1e6)) +
+            " m² (" + std::to_string(int64_t(std::min(area_mm2 * per_mm2, 1e18))) + " samples at " +
+            std::to_string(spacing_mm) + " mm): too large to register against " +
+            "(a head is ~0.1 m²; is the model's unit right?)");
   std::vector<Eigen::Vector3f> points, normals;
   double carry = 0;
   for (const auto& t : mesh.triangles) {

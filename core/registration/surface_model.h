@@ -18,7 +18,9 @@ namespace cranio::registration {
 
 class SurfaceModel {
  public:
-  // Area-weighted samples of the mesh (seeded), each with its triangle's unit normal.
+  // Area-weighted samples of the mesh (seeded), each with its triangle's unit normal. At most
+  // kMaxSamples (RegistrationError beyond: a model in the wrong unit).
+  static constexpr double kMaxSamples = 20e6;
   static std::shared_ptr<const SurfaceModel> from_mesh(const geometry::TriangleMesh& mesh,
                                                        double spacing_mm, uint64_t seed = 1);
   // Points without a mesh: normals by PCA over the `k` nearest neighbours.
@@ -38,11 +40,11 @@ class SurfaceModel {
   // The same through a closest-point grid (nearest_grid.h): a model point within a cell's
   // half-diagonal of the nearest, in O(1). Distances up to 3 mm use 1 mm cells over all the
   // points, up to 24 mm 3 mm cells over every ninth; farther, the k-d tree. The grids are built
-  // on first use (≈ 0.3 s each for a whole skull), once, by whichever thread needs them first.
+  // on first use (0.9 s for both on the real skull), once, by whichever thread needs them first.
   bool nearest_approx(const Eigen::Vector3f& q_mm, float max_mm, uint32_t* index,
                       float* d2_mm2) const;
   static constexpr float kFineReachMm = 3.0f, kCoarseReachMm = 24.0f;
-  // Builds both grids now (a server does it with the model, not in the first request).
+  // Builds both grids now (craniod's model cache does it before it shares the model).
   void build_grids() const {
     fine_grid();
     coarse_grid();

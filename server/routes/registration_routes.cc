@@ -18,10 +18,24 @@ namespace {
   invalid_field(field, message);
 }
 
+// No camera or skull point lies farther than this from the frames' origins (the cloud reader
+// refuses the same): beyond it a coordinate is an error, and it would overflow the grids.
+constexpr double kMaxCoordinateMm = 100'000;
+
 Eigen::Vector3d vec3(const json& j, const std::string& field) {
   if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() || !j[2].is_number())
     invalid(field, "must be [x, y, z] in mm");
-  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+  const Eigen::Vector3d v(j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
+  if (!(v.cwiseAbs().maxCoeff() <= kMaxCoordinateMm))
+    invalid(field, "lies beyond 100 m (coordinates are in mm)");
+  return v;
+}
+
+Eigen::Isometry3d near_transform(const json& j, const std::string& field) {
+  const Eigen::Isometry3d T = rigid_from_json(j, field);
+  if (!(T.translation().cwiseAbs().maxCoeff() <= kMaxCoordinateMm))
+    invalid(field, "translates beyond 100 m (transforms are in mm)");
+  return T;
 }
 
 json registration_json(const RegistrationRow& r) {
@@ -63,10 +77,10 @@ void register_registration_routes(Router& router, Services& s) {
         o.fine_method = "robust";
         Eigen::Isometry3d T_base_camera = Eigen::Isometry3d::Identity();
         if (body.contains("T_base_camera"))
-          T_base_camera = rigid_from_json(body["T_base_camera"], "T_base_camera");
+          T_base_camera = near_transform(body["T_base_camera"], "T_base_camera");
         if (body.contains("initial_T_camera_model"))
           o.initial =
-              rigid_from_json(body["initial_T_camera_model"], "initial_T_camera_model").inverse();
+              near_transform(body["initial_T_camera_model"], "initial_T_camera_model").inverse();
         if (body.contains("landmarks")) {
           if (!body["landmarks"].is_array()) invalid("landmarks", "must be an array of pairs");
           for (size_t i = 0; i < body["landmarks"].size(); ++i) {
@@ -111,6 +125,26 @@ void register_registration_routes(Router& router, Services& s) {
           if (!field) invalid("options." + key, "unknown option");
           if (!value.is_number()) invalid("options." + key, "must be a number");
           *field = value.get<double>();
+        }
+        // The PCA and FPFH radii reach PCL in this process: a radius of metres makes the
+        // neighbour searches quadratic.
+        if (!(o.normal_radius_mm > 0 && o.normal_radius_mm <= 20))
+          invalid("options.normal_radius_mm", "must be in (0, 20]");
+        if (!(o.feature_radius_mm > 0 && o.feature_radius_mm <= 50))
+          invalid("options.feature_radius_mm", "must be in (0, 50]");
+        if (o.fine_method == "robust") {
+          // The robust stage's own grid and iteration cap (the PCL stage's meaning differs).
+          if (options.contains("fine_voxel_mm")) {
+            if (!(o.fine_voxel_mm > 0 && o.fine_voxel_mm <= mo.icp.coarse_voxel_mm))
+              invalid("options.fine_voxel_mm", "must be in (0, 6] for the robust fine stage");
+            mo.icp.fine_voxel_mm = o.fine_voxel_mm;
+          }
+          if (options.contains("icp_iterations")) {
+            if (!(o.icp_iterations >= 1 && o.icp_iterations <= 200))
+              invalid("options.icp_iterations",
+                      "must be 1..200 (per stage) for the robust fine stage");
+            mo.icp.max_iterations_per_stage = o.icp_iterations;
+          }
         }
         registration::RegistrationResult r;
         try {

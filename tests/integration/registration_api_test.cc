@@ -132,6 +132,34 @@ TEST(RegistrationApi, ACameraViewRegistersAndFeedsASessionAndBadInputIsNamed) {
       field(post("/api/v1/registrations",
                  {{"model_id", 1}, {"cloud_hash", hash}, {"unit", "m"}, {"T_base_camera", 3}})),
       "T_base_camera");
+  // Found by review: options the robust stage ignored, radii that reach PCL unchecked, and
+  // coordinates far enough to overflow the grids' indices.
+  for (const auto& [key, value] :
+       std::vector<std::pair<std::string, json>>{{"fine_voxel_mm", -1},
+                                                 {"icp_iterations", 0},
+                                                 {"feature_radius_mm", 1e4},
+                                                 {"normal_radius_mm", 0}})
+    EXPECT_EQ(field(post("/api/v1/registrations", {{"model_id", 1},
+                                                   {"cloud_hash", hash},
+                                                   {"unit", "m"},
+                                                   {"initial_T_camera_model", rows(guess)},
+                                                   {"options", {{key, value}}}})),
+              "options." + key);
+  Eigen::Isometry3d far = guess;
+  far.translation().x() = 1e12;
+  EXPECT_EQ(field(post("/api/v1/registrations", {{"model_id", 1},
+                                                 {"cloud_hash", hash},
+                                                 {"unit", "m"},
+                                                 {"initial_T_camera_model", rows(far)}})),
+            "initial_T_camera_model");
+  const json far_landmarks = json::array({{{"camera_mm", {1e300, 0, 0}}, {"model_mm", {0, 0, 0}}},
+                                          {{"camera_mm", {0, 1, 0}}, {"model_mm", {0, 1, 0}}},
+                                          {{"camera_mm", {0, 0, 1}}, {"model_mm", {0, 0, 1}}}});
+  EXPECT_EQ(
+      field(post(
+          "/api/v1/registrations",
+          {{"model_id", 1}, {"cloud_hash", hash}, {"unit", "m"}, {"landmarks", far_landmarks}})),
+      "landmarks[0].camera_mm");
   const std::string junk = upload("not a point cloud at all");
   auto junk_r =
       post("/api/v1/registrations", {{"model_id", 1}, {"cloud_hash", junk}, {"unit", "m"}});

@@ -154,6 +154,18 @@ TEST(Registration, BadCloudsAreRefusedByName) {
   const Cloud in_m = read_cloud_file(kClouds + "face_template_1.pcd", CloudUnit::kMetre);
   ASSERT_EQ(ok.size(), in_m.size());
   EXPECT_NEAR(in_m[0].z(), 1000 * ok[0].z(), 1e-3);
+  // A point a million kilometres off (found by review: the voxel grids' integer cell keys and
+  // the closest-point grid's indices would overflow on it) is refused, naming it.
+  const std::string far =
+      "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+      "WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n0 0 0.6\n1e9 0 0.6\n";
+  try {
+    read_cloud(far, CloudUnit::kMetre, std::filesystem::temp_directory_path());
+    FAIL() << "a point 1e9 m away was read";
+  } catch (const RegistrationError& e) {
+    EXPECT_EQ(e.code(), "bad_cloud");
+    EXPECT_NE(std::string(e.what()).find("point 1 "), std::string::npos) << e.what();
+  }
 }
 
 TEST(Registration, APlyWhoseHeaderAndDataDisagreeIsRefusedNotReadPastItsBuffer) {
@@ -261,7 +273,8 @@ TEST(Registration, APcdHeaderCannotSizeTablesOrOverflowItsCounts) {
   std::string big =
       "FIELDS x y z id\nSIZE 4 4 4 8\nTYPE F F F U\nWIDTH 120\nHEIGHT 1\nPOINTS 120\nDATA "
       "ascii\n";
-  for (int i = 0; i < 120; ++i) big += std::to_string(i) + " 1 2 18446744073709551615\n";
+  for (int i = 0; i < 120; ++i)
+    big += "0." + std::to_string(100 + i) + " 1 2 18446744073709551615\n";  // within 100 m
   EXPECT_EQ(refusal(big), "accepted");
 }
 
