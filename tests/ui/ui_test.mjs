@@ -111,6 +111,34 @@ try {
   await page.check('#show-before');
   await shot('2b-registration');
 
+  // Landmarks instead of the guess: four points picked on the skull, their camera positions
+  // typed (the truth from the camera JSON plus a millimetre of picking error).
+  const truth = JSON.parse(fs.readFileSync(viewJson, 'utf8')).T_camera_model;
+  await page.click('#landmarks-box summary');
+  await page.check('#lm-pick');
+  const offsets = [[-40, -10], [40, -10], [0, 35], [0, -45], [-70, 20], [70, 20], [25, 25], [-25, -30]];
+  for (const [dx, dy] of offsets) {
+    if ((await page.locator('#landmarks tbody tr').count()) >= 4) break;
+    await page.mouse.click(box.x + box.width / 2 + dx, box.y + box.height / 2 + dy);
+    await page.waitForTimeout(100);
+  }
+  const rows = page.locator('#landmarks tbody tr');
+  assert.ok((await rows.count()) >= 3, `landmarks picked: ${await rows.count()}`);
+  assert.equal(await page.getAttribute('#scene', 'data-landmarks'), String(await rows.count()));
+  for (let i = 0; i < (await rows.count()); ++i) {
+    const m = JSON.parse(await rows.nth(i).getAttribute('data-model'));
+    const c = [0, 1, 2].map((k) => truth[k][0] * m[0] + truth[k][1] * m[1] + truth[k][2] * m[2] + truth[k][3] +
+      (k === i % 3 ? 1.0 : -0.5));
+    await rows.nth(i).locator('.lm-camera').fill(c.map((x) => x.toFixed(2)).join(', '));
+  }
+  await page.uncheck('#lm-pick');
+  await page.check('#lm-use');
+  await page.click('#reg-btn');
+  await page.waitForFunction(() => document.getElementById('reg-result').textContent.includes('from landmarks'), null, { timeout: 120000 });
+  const lmText = await page.textContent('#reg-result');
+  assert.ok(!lmText.includes('NOT acceptable'), lmText);
+  await shot('2c-landmarks');
+
   // A whole simulated craniotomy, watched live.
   await page.fill('#speed', '50');
   await page.click('#create-btn');

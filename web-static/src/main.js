@@ -108,9 +108,43 @@ async function upload(file) {
 }
 
 viewer.onPick = (p, n) => {
+  if ($('lm-pick').checked) { addLandmark([p.x, p.y, p.z]); return; }
   $('center').value = [p.x, p.y, p.z].map((x) => fmt(x, 2)).join(', ');
   $('axis').value = [n.x, n.y, n.z].map((x) => fmt(x, 3)).join(', ');
 };
+
+// Landmark pairs for registration: the model side picked on the skull, the camera side typed
+// (what a tracked pointer or the camera's own picking gives).
+function addLandmark(model) {
+  const body = document.querySelector('#landmarks tbody');
+  const row = document.createElement('tr');
+  row.dataset.model = JSON.stringify(model);
+  const n = body.children.length + 1;
+  row.innerHTML = `<td>${n}</td><td>${model.map((x) => fmt(x, 1)).join(', ')}</td>` +
+    `<td><input class="lm-camera" placeholder="x, y, z" aria-label="landmark ${n} in the camera frame, mm"></td>` +
+    '<td><button type="button" class="lm-del" aria-label="remove">×</button></td>';
+  row.querySelector('.lm-del').addEventListener('click', () => { row.remove(); viewer.setLandmarks(landmarkModels()); });
+  body.appendChild(row);
+  viewer.setLandmarks(landmarkModels());
+}
+function landmarkModels() {
+  return [...document.querySelectorAll('#landmarks tbody tr')].map((r) => JSON.parse(r.dataset.model));
+}
+function landmarkPairs() {
+  const pairs = [];
+  for (const [i, r] of [...document.querySelectorAll('#landmarks tbody tr')].entries()) {
+    const input = r.querySelector('.lm-camera');
+    input.classList.remove('bad');
+    const c = input.value.split(',').map((x) => Number(x.trim()));
+    if (c.length !== 3 || c.some((x) => !Number.isFinite(x))) {
+      input.classList.add('bad');
+      throw new Error(`landmark ${i + 1}: type its camera position as x, y, z in mm`);
+    }
+    pairs.push({ camera_mm: c, model_mm: JSON.parse(r.dataset.model) });
+  }
+  if (pairs.length < 3) throw new Error(`${pairs.length} landmark(s): at least 3 are needed`);
+  return pairs;
+}
 
 async function plan(ev) {
   ev.preventDefault();
@@ -179,19 +213,24 @@ async function register() {
     const cloud = $('cloud').files[0], cam = $('camera').files[0];
     if (!cloud || !cam) throw new Error('choose a cloud and its camera JSON');
     const camera = JSON.parse(await cam.text());
+    const useLandmarks = $('lm-use').checked;
+    const start = useLandmarks ? { landmarks: landmarkPairs() }
+      : { initial_T_camera_model: camera.initial_T_camera_model };
     const blob = await api('POST', '/api/v1/blobs', await cloud.arrayBuffer(), 'application/octet-stream');
     const r = await api('POST', '/api/v1/registrations', {
       model_id: modelId, cloud_hash: blob.hash, unit: camera.unit || 'm', T_base_camera: camera.T_base_camera,
-      initial_T_camera_model: camera.initial_T_camera_model, ...(planId ? { plan_id: planId } : {}),
+      ...start, ...(planId ? { plan_id: planId } : {}),
     });
     regId = r.id;
     // The cloud over the model: where the initial guess put it, and where registration did.
     const bytes = await cloud.arrayBuffer();
     const scale = (camera.unit || 'm') === 'm' ? 1000 : 1;
-    viewer.setCloud('before', bytes, scale, invert(camera.initial_T_camera_model));
+    if (useLandmarks) viewer.removeCloud('before');  // no guess to show
+    else viewer.setCloud('before', bytes, scale, invert(camera.initial_T_camera_model));
     viewer.setCloud('after', bytes, scale, invert(r.T_camera_model));
     viewer.showCloud('before', $('show-before').checked);
-    $('reg-result').textContent = `registration ${r.id}: fitness ${fmt(r.fitness, 3)}, RMSE ${fmt(r.rmse_mm)} mm, TRE ≈ ${fmt(r.tre_mm)} mm${r.acceptable ? '' : ' — NOT acceptable: ' + r.warnings.join('; ')}`;
+    const lm = r.landmark_rmse_mm == null ? '' : `, landmarks RMSE ${fmt(r.landmark_rmse_mm)} mm`;
+    $('reg-result').textContent = `registration ${r.id} (from ${r.coarse_method}${lm}): fitness ${fmt(r.fitness, 3)}, RMSE ${fmt(r.rmse_mm)} mm, TRE ≈ ${fmt(r.tre_mm)} mm${r.acceptable ? '' : ' — NOT acceptable: ' + r.warnings.join('; ')}`;
   } catch (e) { $('reg-result').textContent = e.message; }
 }
 

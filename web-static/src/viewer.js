@@ -149,8 +149,26 @@ export class Viewer {
       String(points.geometry.attributes.position.count);
     return points;
   }
+  removeCloud(which) {
+    if (this.clouds && this.clouds[which]) this.scene.remove(this.clouds[which]);
+    if (this.clouds) delete this.clouds[which];
+  }
   showCloud(which, visible) {
     if (this.clouds && this.clouds[which]) this.clouds[which].visible = visible;
+  }
+
+  // Picked landmarks on the model: a numbered marker each.
+  setLandmarks(points) {
+    if (this.landmarks) this.scene.remove(this.landmarks);
+    this.landmarks = new THREE.Group();
+    for (const p of points) {
+      const m = new THREE.Mesh(new THREE.SphereGeometry(1.6, 12, 8),
+        new THREE.MeshStandardMaterial({ color: 0x40c0ff, emissive: 0x103050 }));
+      m.position.set(p[0], p[1], p[2]);
+      this.landmarks.add(m);
+    }
+    this.scene.add(this.landmarks);
+    this.el.dataset.landmarks = String(points.length);
   }
 
   // The live tool in the model frame.
