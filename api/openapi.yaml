@@ -271,7 +271,7 @@ paths:
       summary: Register a depth-camera cloud (a stored blob, PCD or PLY) to a model (role operator)
       description: >
         Coarse stage from initial_T_camera_model, else from ≥ 3 landmark pairs (Umeyama), else
-        FPFH features + RANSAC with pre-rejection; fine stage (options.fine_method) the robust
+        a global rotation search (options.global_method; FPFH + RANSAC on request); fine stage (options.fine_method) the robust
         coarse-to-fine point-to-plane ICP on the model's cached surface (the default), or PCL's
         point-to-plane ICP or GICP. T_base_model = T_base_camera · T_camera_model. A result with
         fitness < 0.9, a degenerate pose (a direction the surface does not constrain) or an
@@ -304,6 +304,7 @@ paths:
                     normal_radius_mm: { type: number, default: 4, description: "(0, 20]" }
                     feature_radius_mm: { type: number, default: 15, description: "(0, 50]" }
                     icp_iterations: { type: integer, description: "robust: per stage, 1..200, default 25; PCL: per pass, default 60" }
+                    global_method: { type: string, enum: [rotation_search, fpfh], default: rotation_search, description: "the coarse stage when neither initial_T_camera_model nor landmarks is given (robust fine stage only; the PCL fine stages use fpfh)" }
                     fine_method: { type: string, enum: [robust, point_to_plane, gicp], default: robust, description: "robust: coarse-to-fine point-to-plane ICP with a Geman-McClure kernel on the model's cached surface (docs/registration.md); point_to_plane / gicp: PCL's, on the same cached samples" }
       responses:
         "201": { description: Stored, content: { application/json: { schema: { $ref: "#/components/schemas/Registration" } } } }
@@ -536,7 +537,7 @@ components:
         rmse_mm: { type: number }
         tre_mm: { type: number, description: "estimated target registration error at tre_point_mm" }
         tre_point_mm: { $ref: "#/components/schemas/Vec3" }
-        coarse_method: { type: string, enum: [initial, landmarks, fpfh_ransac] }
+        coarse_method: { type: string, enum: [initial, landmarks, rotation_search, fpfh_ransac] }
         fine_method: { type: string, enum: [robust, point_to_plane, gicp] }
         converged: { type: boolean }
         fine_stage: { type: object, description: "robust only: iterations (Gauss-Newton steps), starts (1, or 7 when the guess fit poorly), basin_probes (far restarts run because the observability was low)" }

@@ -187,6 +187,31 @@ void BM_RealSkull_RegisterToModel(benchmark::State& state) {
 }
 BENCHMARK(BM_RealSkull_RegisterToModel)->Unit(benchmark::kMillisecond)->Iterations(5);
 
+// No guess: the global stage then the fine stage — the rotation search (the default) against
+// PCL's FPFH + RANSAC (what the route ran before), on the same view.
+void BM_RealSkull_GlobalRegistration(benchmark::State& state) {
+  const auto& s = real_scene();
+  registration::ModelRegistrationOptions o;
+  o.base.fine_method = "robust";
+  o.base.tre_point_mm = s.window;
+  o.global_method = state.range(0) ? "fpfh" : "rotation_search";
+  double err = 0;
+  for (auto _ : state) {
+    try {
+      err = s.error_mm(registration::register_to_model(*s.model, s.cloud, o).T_target_source);
+    } catch (const registration::RegistrationError&) {
+      err = -1;  // nothing found
+    }
+  }
+  state.counters["error_mm"] = err;
+}
+// Arg: 0 rotation search, 1 FPFH + RANSAC.
+BENCHMARK(BM_RealSkull_GlobalRegistration)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
+
 void BM_RealSkull_SurfaceModelFromMesh(benchmark::State& state) {
   const auto scene = registration::real_skull_scene(CRANIO_SHARED_DATA "/meshes/skull-outer.obj");
   size_t n = 0;

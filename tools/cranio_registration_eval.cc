@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
       ("help,h", "this help")
       ("views", po::value<int>()->default_value(200), "random views")
       ("seed", po::value<uint64_t>()->default_value(930000), "view i draws from seed + i")
-      ("skulls", po::value<std::string>()->default_value("real,anatomical"), "kinds, taken in turn: real, anatomical (face in view), vault (the dome alone), ellipsoid")
+      ("skulls", po::value<std::string>()->default_value("real,anatomical"), "kinds, taken in turn: real, anatomical (face in view), vault (the dome alone), ellipsoid, ct (a real CT's bone surface, --ct)")
       ("anatomical-skulls", po::value<int>()->default_value(6), "anatomical phantoms (seeds seed+1 …)")
       ("guess", po::value<std::string>()->default_value("15,15"), "the guess's largest error: mm,deg about the window")
       ("method", po::value<std::string>()->default_value("robust"), "fine stage: robust, point_to_plane or gicp")
@@ -104,12 +104,15 @@ int main(int argc, char** argv) {
       ("view", po::value<std::string>(), "a fixed camera: direction x,y,z from the vertex towards it, 600 mm (default: random views)")
       ("kinect", "the Kinect v1's 640×480 camera instead of 1280×960")
       ("tree", "robust ICP: pairs from the k-d tree, not the closest-point grids")
+      ("global", po::value<std::string>(), "no guess: the global coarse stage, rotation_search or fpfh")
       ("noise", po::value<double>()->default_value(2.85), "depth noise σ at 1 m, mm (σ grows as z²)")
       ("fine-voxel", po::value<double>()->default_value(-1), "robust ICP: the dense stages' grid, mm")
       ("max-points", po::value<int>()->default_value(-1), "robust ICP: points per dense stage")
       ("final-mm", po::value<double>()->default_value(-1), "robust ICP: the last stage's pair distance, mm")
       ("threads", po::value<int>()->default_value(2), "worker threads")
       ("mesh", po::value<std::string>()->default_value(CRANIO_SHARED_DATA "/meshes/skull-outer.obj"), "the real outer surface (OBJ)")
+      ("ct", po::value<std::string>()->default_value(CRANIO_SHARED_DATA "/ct/headsq.mha"), "the CT of --skulls ct")
+      ("ct-iso-hu", po::value<double>()->default_value(1150), "its bone threshold, HU (headsq.mha: 1150)")
       ("jsonl", po::value<std::string>(), "write one JSON line per view here");
   // clang-format on
   po::variables_map vm;
@@ -127,8 +130,9 @@ int main(int argc, char** argv) {
     if (vm["anatomical-skulls"].as<int>() < 1) throw po::error("--anatomical-skulls must be ≥ 1");
     kinds = split(vm["skulls"].as<std::string>());
     for (const auto& k : kinds)
-      if (k != "real" && k != "anatomical" && k != "vault" && k != "ellipsoid")
-        throw po::error("--skulls: unknown kind '" + k + "' (real, anatomical, vault, ellipsoid)");
+      if (k != "real" && k != "anatomical" && k != "vault" && k != "ellipsoid" && k != "ct")
+        throw po::error("--skulls: unknown kind '" + k +
+                        "' (real, anatomical, vault, ellipsoid, ct)");
     if (kinds.empty()) throw po::error("--skulls names no kind");
     const auto g = split(vm["guess"].as<std::string>());
     if (g.size() != 2) throw po::error("--guess needs mm,deg");
@@ -168,6 +172,14 @@ int main(int argc, char** argv) {
     base.icp.max_points_per_stage = size_t(vm["max-points"].as<int>());
   if (vm["final-mm"].as<double>() > 0) base.icp.final_distance_mm = vm["final-mm"].as<double>();
   if (vm.count("tree")) base.icp.closest_point_grid = false;
+  const bool global = vm.count("global") > 0;
+  if (global) {
+    base.global_method = vm["global"].as<std::string>();
+    if (base.global_method != "rotation_search" && base.global_method != "fpfh") {
+      std::cerr << "cranio-registration-eval: error: --global must be rotation_search or fpfh\n";
+      return 2;
+    }
+  }
   if (vm["tre-gain"].as<double>() >= 0) base.tre_covariance_gain = vm["tre-gain"].as<double>();
   if (vm["tre-floor"].as<double>() >= 0) base.tre_floor_mm = vm["tre-floor"].as<double>();
 
@@ -193,6 +205,8 @@ int main(int argc, char** argv) {
       if (by_kind.count(k)) continue;
       if (k == "real") add(registration::real_skull_scene(mesh));
       if (k == "ellipsoid") add(registration::ellipsoid_scene());
+      if (k == "ct")
+        add(registration::ct_scene(vm["ct"].as<std::string>(), vm["ct-iso-hu"].as<double>()));
       if (k == "anatomical")
         for (int i = 1; i <= vm["anatomical-skulls"].as<int>(); ++i)
           add(registration::anatomical_scene(mesh, seed + uint64_t(i)));
@@ -234,7 +248,7 @@ int main(int argc, char** argv) {
       o.guess_deg = Eigen::AngleAxisd((guess * truth.inverse()).linear()).angle() * 180 / M_PI;
       o.points = view.cloud_mm.size();
       registration::ModelRegistrationOptions mo = base;
-      mo.base.initial = guess;
+      if (!global) mo.base.initial = guess;
       mo.base.tre_point_mm = view.window_mm;
       mo.base.seed = seed + uint64_t(i);
       try {

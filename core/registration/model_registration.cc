@@ -1,5 +1,6 @@
 #include "registration/model_registration.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -30,7 +31,93 @@ std::string fixed(double v, int digits) {
   return buf;
 }
 
+// Directions about evenly spread over the sphere (a Fibonacci lattice).
+std::vector<Eigen::Vector3d> sphere_directions(int n) {
+  std::vector<Eigen::Vector3d> d;
+  const double golden = M_PI * (3 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double z = 1 - 2 * (i + 0.5) / n, r = std::sqrt(std::max(0.0, 1 - z * z));
+    d.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
+  }
+  return d;
+}
+
 }  // namespace
+
+Eigen::Isometry3d coarse_rotation_search(const SurfaceModel& model, const Cloud& source_mm,
+                                         const ModelRegistrationOptions& mo,
+                                         RegistrationResult* result) {
+  // The camera sees the side of the head that faces it: the cloud's mean direction towards
+  // the camera (n_cam, camera frame) is, after the true rotation, about the outward direction
+  // d of the patch on the model. For directions d over the sphere and turns about d, the
+  // cloud's most camera-facing point is put on the model's outermost point along d; each
+  // hypothesis is scored by how much of a coarse grid of the cloud then lies on the model,
+  // and the best few are refined by the whole robust fine stage.
+  Cloud grid = voxel_grid(source_mm, 6.0);
+  if (grid.size() > mo.search_points) {
+    Cloud thin;
+    const double stride = double(grid.size()) / double(mo.search_points);
+    for (size_t k = 0; k < mo.search_points; ++k) thin.push_back(grid[size_t(double(k) * stride)]);
+    grid.swap(thin);
+  }
+  Eigen::Vector3d c_s = Eigen::Vector3d::Zero(), to_cam = Eigen::Vector3d::Zero();
+  for (const auto& p : grid) c_s += p, to_cam -= p.normalized();
+  c_s /= double(std::max<size_t>(1, grid.size()));
+  if (!(to_cam.norm() > 1e-9))
+    throw RegistrationError("registration_failed",
+                            "the cloud surrounds its camera: no side of it faces the camera");
+  const Eigen::Vector3d n_cam = to_cam.normalized();
+  double h = -1e300;
+  for (const auto& p : grid) h = std::max(h, (p - c_s).dot(n_cam));
+  const Eigen::Vector3d apex_s = c_s + h * n_cam;  // the cloud's most camera-facing point
+  Eigen::Vector3d c_m = Eigen::Vector3d::Zero();
+  for (const auto& p : model.points()) c_m += p.cast<double>();
+  c_m /= double(model.size());
+  struct Hypothesis {
+    Eigen::Isometry3d T;
+    double score;
+  };
+  std::vector<Hypothesis> hypotheses;
+  for (const Eigen::Vector3d& d : sphere_directions(mo.search_directions)) {
+    double best = -1e300;
+    Eigen::Vector3d apex_m = c_m;
+    for (const auto& pf : model.points()) {
+      const double along = (pf.cast<double>() - c_m).dot(d);
+      if (along > best) best = along, apex_m = pf.cast<double>();
+    }
+    const Eigen::Matrix3d align = Eigen::Quaterniond::FromTwoVectors(n_cam, d).toRotationMatrix();
+    for (int k = 0; k < mo.search_rolls; ++k) {
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.linear() = Eigen::AngleAxisd(2 * M_PI * k / mo.search_rolls, d).toRotationMatrix() * align;
+      T.translation() = apex_m - T.linear() * apex_s;
+      hypotheses.push_back({T, surface_closeness(model, grid, T, 3.0)});
+    }
+  }
+  std::sort(hypotheses.begin(), hypotheses.end(),
+            [](const Hypothesis& a, const Hypothesis& b) { return a.score > b.score; });
+  RobustIcpOptions refine = mo.icp;
+  refine.restart_deg = 0;
+  refine.max_points_per_stage = refine.max_points_wide = mo.search_points;
+  double best = -1;
+  Eigen::Isometry3d chosen = hypotheses.front().T;
+  const size_t keep = std::min(hypotheses.size(), size_t(std::max(1, mo.search_refine)));
+  for (size_t i = 0; i < keep; ++i) {
+    try {
+      const auto t = robust_icp(model, source_mm, hypotheses[i].T, refine);
+      const double score = surface_closeness(model, grid, t.T_target_source, 1.0);
+      if (score > best) best = score, chosen = t.T_target_source;
+    } catch (const RegistrationError&) {
+      // This hypothesis left the model.
+    }
+  }
+  if (best < 0)
+    throw RegistrationError("registration_failed",
+                            "the rotation search found no pose that keeps the cloud on the model: "
+                            "is the model in view? Give landmarks or an initial pose");
+  result->coarse_method = "rotation_search";
+  result->coarse_fitness = best;
+  return chosen;
+}
 
 std::vector<std::string> acceptance_warnings(const RegistrationResult& r, const Acceptance& a) {
   std::vector<std::string> w;
@@ -72,7 +159,8 @@ RegistrationResult register_to_model(const SurfaceModel& model, const Cloud& sou
   } else if (!o.landmarks.empty()) {
     T = coarse_landmarks(o.landmarks, &r);
   } else {
-    T = coarse_fpfh(source_mm, model_samples(model), o, &r);
+    T = mo.global_method == "fpfh" ? coarse_fpfh(source_mm, model_samples(model), o, &r)
+                                   : coarse_rotation_search(model, source_mm, mo, &r);
   }
   r.coarse_ms = ms_since(t0);
 

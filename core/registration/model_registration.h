@@ -29,6 +29,12 @@ struct ModelRegistrationOptions {
   // A probe counts when its closeness (surface_closeness at this scale over the last stage's
   // points) is at least this share of the result's own.
   double probe_score_scale_mm = 1.0, probe_score_ratio = 0.98;
+  // The coarse stage without a guess or landmarks: "rotation_search" (below) or "fpfh"
+  // (FPFH + RANSAC on the model's samples, register_surface's).
+  std::string global_method = "rotation_search";
+  int search_directions = 64, search_rolls = 12;  // 768 hypotheses (≈ 26° and 30° apart)
+  int search_refine = 12;                         // the best-scored, refined by robust ICP
+  size_t search_points = 400;                     // the cloud's grid for scoring and refining
   // tre_mm = √((k_cov·covariance)² + spread² + floor²): covariance alone assumes independent
   // errors; the camera's and the model's systematic ones (sampling, grazing views) are not.
   // Calibrated in docs/registration.md with cranio-registration-eval on seeds it does not
@@ -43,6 +49,15 @@ struct Acceptance {
   double min_fitness = 0.9, max_tre_mm = 2.0;
 };
 std::vector<std::string> acceptance_warnings(const RegistrationResult& r, const Acceptance& a = {});
+
+// The global coarse stage: hypothesize and verify over SO(3) — the cloud's camera-facing apex
+// put on the model's outermost point along each of search_directions directions, turned
+// search_rolls times about it; scored by surface_closeness; the best search_refine refined by
+// robust ICP (a sampled, heuristic form of the exhaustive rotation search Go-ICP bounds —
+// Yang, Li, Campbell & Jia, TPAMI 2016). Sets coarse_method "rotation_search".
+Eigen::Isometry3d coarse_rotation_search(const SurfaceModel& model, const Cloud& source_mm,
+                                         const ModelRegistrationOptions& options,
+                                         RegistrationResult* result);
 
 RegistrationResult register_to_model(const SurfaceModel& model, const Cloud& source_mm,
                                      const ModelRegistrationOptions& options);

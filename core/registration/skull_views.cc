@@ -5,6 +5,7 @@
 #include <mutex>
 
 #include "geometry/mesh_io.h"
+#include "geometry/model_import.h"
 #include "phantom/anatomical_skull.h"
 #include "phantom/phantom_skull.h"
 #include "phantom/skull_template.h"
@@ -89,6 +90,34 @@ SkullScene ellipsoid_scene() {
   auto skull = std::make_shared<const phantom::PhantomSkull>(phantom::PhantomParams{});
   return {"ellipsoid phantom", "ellipsoid", std::make_shared<geometry::TriangleMesh>(skull->mesh()),
           [skull](const Eigen::Vector3d& d) { return skull->outer_point_mm(d.normalized()); }};
+}
+
+SkullScene ct_scene(const std::filesystem::path& ct_file, double iso_hu) {
+  std::ifstream in(ct_file, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + ct_file.string());
+  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  geometry::ImportOptions options;
+  options.iso_hu = iso_hu;
+  auto mesh = std::make_shared<geometry::TriangleMesh>(
+      geometry::import_model(bytes, ct_file.filename().string(), "", options).mesh);
+  // The outer point along a ray: over surface samples 1 mm apart, the farthest from the
+  // centre among those within 2 mm of the ray.
+  auto samples = std::make_shared<Cloud>(sample_surface(*mesh, 1.0, 1));
+  Eigen::AlignedBox3d box;
+  for (const auto& v : mesh->vertices_mm) box.extend(v);
+  const Eigen::Vector3d centre = box.center();
+  return {ct_file.filename().string() + " bone surface", "ct", mesh,
+          [samples, centre](const Eigen::Vector3d& d) {
+            const Eigen::Vector3d u = d.normalized();
+            double best = -1;
+            Eigen::Vector3d out = centre;
+            for (const auto& p : *samples) {
+              const Eigen::Vector3d r = p - centre;
+              const double along = r.dot(u);
+              if (along > best && (r - along * u).squaredNorm() <= 4.0) best = along, out = p;
+            }
+            return out;
+          }};
 }
 
 DepthCamera hd_depth_camera() {

@@ -20,7 +20,7 @@ namespace cranio::registration {
 
 struct SkullScene {
   std::string name;  // "real outer surface", "anatomical phantom 11", "ellipsoid phantom"
-  std::string kind;  // "real", "anatomical", "vault", "ellipsoid"
+  std::string kind;  // "real", "anatomical", "vault", "ellipsoid", "ct"
   std::shared_ptr<const geometry::TriangleMesh> mesh;
   // The outer surface's point in a direction from the skull's centre (model frame, +z up).
   std::function<Eigen::Vector3d(const Eigen::Vector3d&)> outer_point_mm;
@@ -34,6 +34,10 @@ SkullScene anatomical_scene(const std::filesystem::path& skull_outer_obj, uint64
 // face — the hard case, whose self-similar slides a registration must at least flag.
 SkullScene vault_scene(const std::filesystem::path& skull_outer_obj, uint64_t seed);
 SkullScene ellipsoid_scene();
+// A real CT's bone surface (imported as craniod imports an upload: marching cubes at iso_hu),
+// e.g. VTK's headsq.mha at 1150 HU. Its outer point in a direction is found on the mesh: the
+// outermost surface sample within 2 mm of the ray from the bounding box's centre.
+SkullScene ct_scene(const std::filesystem::path& ct_file, double iso_hu);
 
 // 1280×960, f = 1050 px: a surgical-navigation depth camera's resolution, Kinect-like noise.
 DepthCamera hd_depth_camera();

@@ -103,6 +103,12 @@ void register_registration_routes(Router& router, Services& s) {
         const json options = body.value("options", json::object());
         if (!options.is_object()) invalid("options", "must be an object");
         for (const auto& [key, value] : options.items()) {
+          if (key == "global_method") {
+            if (!value.is_string() || (value != "rotation_search" && value != "fpfh"))
+              invalid("options.global_method", "must be \"rotation_search\" or \"fpfh\"");
+            mo.global_method = value.get<std::string>();
+            continue;
+          }
           if (key == "fine_method") {
             if (!value.is_string()) invalid("options.fine_method", "must be a string");
             o.fine_method = value.get<std::string>();

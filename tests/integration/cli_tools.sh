@@ -50,6 +50,10 @@ grep -q '"anatomical phantom 5"' "$work/a.json" || fail "camera JSON names no sk
 python3 -c "import json,sys; d=json.load(open(sys.argv[1]))['real']; sys.exit(0 if d['within_0_5_mm'] == 1.0 and d['acceptable_with_error_over_2_mm'] == 0 else 1)" \
   "$work/eval.json" || fail "registration eval on the real skull: $(cat "$work/eval.json")"
 [ "$(wc -l <"$work/v.jsonl")" -eq 2 ] || fail "eval wrote no line per view"
+"$regeval" --views 1 --skulls ct --seed 990100 --threads 1 >"$work/ct.json" \
+  || fail "cranio-registration-eval on headsq.mha failed"
+python3 -c "import json,sys; d=json.load(open(sys.argv[1]))['ct']; sys.exit(0 if d['within_0_5_mm'] == 1.0 else 1)" \
+  "$work/ct.json" || fail "registration eval on the real CT: $(cat "$work/ct.json")"
 "$regeval" --views 2 --skulls bogus 2>/dev/null; rc=$?
 [ $rc -eq 2 ] || fail "cranio-registration-eval accepted --skulls bogus: rc $rc"
 echo "cli tools: all passed"

@@ -237,6 +237,22 @@ TEST(RegistrationApi, TheRealSkullRegistersFromAFarGuessOnTheCachedModel) {
       r["time_ms"]["total"].get<double>(), error_of(classic.body_json()),
       classic.body_json()["time_ms"]["total"].get<double>());
 
+  // No guess and no landmarks: the global rotation search.
+  json global = request_body;
+  global.erase("initial_T_camera_model");
+  auto found = post("/api/v1/registrations", global);
+  ASSERT_EQ(found.status, 201) << found.body;
+  EXPECT_EQ(found.body_json()["coarse_method"], "rotation_search");
+  EXPECT_LE(error_of(found.body_json()), 0.5) << found.body;
+  EXPECT_TRUE(found.body_json()["acceptable"].get<bool>()) << found.body_json()["warnings"];
+  std::printf("real skull without a guess: %.3f mm in %.0f ms\n", error_of(found.body_json()),
+              found.body_json()["time_ms"]["total"].get<double>());
+  json bad_global = global;
+  bad_global["options"] = {{"global_method", "guess"}};
+  EXPECT_EQ(
+      post("/api/v1/registrations", bad_global).body_json()["error"]["details"].value("field", ""),
+      "options.global_method");
+
   json bad = request_body;
   bad["options"] = {{"fine_method", "nope"}};
   auto refused = post("/api/v1/registrations", bad);

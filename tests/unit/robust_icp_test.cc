@@ -149,6 +149,25 @@ TEST(ModelRegistration, TheRealSkullIsAcceptableAndItsTreCoversTheError) {
   }
 }
 
+// No guess, no landmarks: the rotation search finds an anatomical phantom's pose (face in
+// view) from its camera view alone, and register_to_model goes on from it.
+TEST(ModelRegistration, TheRotationSearchFindsAnAnatomicalSkullWithoutAGuess) {
+  const auto scene = anatomical_scene(kMesh, 21);
+  const auto model = SurfaceModel::from_mesh(*scene.mesh, 1.0);
+  std::mt19937_64 rng(961002);
+  for (int k = 0; k < 2; ++k) {
+    const SkullView v = draw_view(scene, hd_depth_camera(), {}, rng);
+    ModelRegistrationOptions o;
+    o.base.fine_method = "robust";
+    o.base.tre_point_mm = v.window_mm;
+    const auto r = register_to_model(*model, v.cloud_mm, o);
+    EXPECT_EQ(r.coarse_method, "rotation_search");
+    const double e = error_at_mm(r.T_target_source, v.T_camera_model.inverse(), v.window_mm);
+    EXPECT_LE(e, 0.5) << "view " << k << ": " << e << " mm off";
+    EXPECT_TRUE(acceptance_warnings(r).empty()) << k;
+  }
+}
+
 // The defect the calibration run found (seed 930158, before the basin probes): the vault
 // alone, a dome seen from a guess 6.8 mm / 3.6° off, slid 13.5 mm along itself with a fitness
 // of 0.97 and a TRE of 0.97 mm, and was reported acceptable. A weakly observed pose is now
