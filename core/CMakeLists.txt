@@ -37,6 +37,7 @@ add_library(cranio_core STATIC
   planning/gap_report.cc
   planning/inner_surface.cc
   plot/perception_plot.cc
+  plot/scatter_plot.cc
   plot/trial_plot.cc
   planning/cylinder_frame.cc
   planning/plan_json.cc

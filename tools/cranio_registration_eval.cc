@@ -18,6 +18,7 @@
 #include <sstream>
 #include <thread>
 
+#include "plot/scatter_plot.h"
 #include "registration/model_registration.h"
 #include "registration/skull_views.h"
 
@@ -113,7 +114,9 @@ int main(int argc, char** argv) {
       ("mesh", po::value<std::string>()->default_value(CRANIO_SHARED_DATA "/meshes/skull-outer.obj"), "the real outer surface (OBJ)")
       ("ct", po::value<std::string>()->default_value(CRANIO_SHARED_DATA "/ct/headsq.mha"), "the CT of --skulls ct")
       ("ct-iso-hu", po::value<double>()->default_value(1150), "its bone threshold, HU (headsq.mha: 1150)")
-      ("jsonl", po::value<std::string>(), "write one JSON line per view here");
+      ("jsonl", po::value<std::string>(), "write one JSON line per view here")
+      ("svg-basin", po::value<std::string>(), "write the basin plot (error after vs the guess) here")
+      ("svg-calibration", po::value<std::string>(), "write the TRE calibration plot (estimate vs true error) here");
   // clang-format on
   po::variables_map vm;
   std::vector<std::string> kinds;
@@ -305,6 +308,54 @@ int main(int argc, char** argv) {
                .dump()
         << "\n";
     }
+  }
+  const std::map<std::string, std::string> colours = {{"real", "#1f77b4"},
+                                                      {"anatomical", "#2ca02c"},
+                                                      {"vault", "#ff7f0e"},
+                                                      {"ellipsoid", "#9467bd"},
+                                                      {"ct", "#8c564b"}};
+  auto write_svg = [&](const std::string& file, bool calibration) {
+    std::vector<plot::ScatterSeries> series;
+    for (const auto& [kind, list] : by_kind) {
+      plot::ScatterSeries ok{kind, colours.at(kind), {}};
+      plot::ScatterSeries flagged{kind + ", unacceptable", "#999", {}};
+      for (const auto& o : out) {
+        if (o.kind != kind || o.failed) continue;
+        const double x = calibration ? o.error_mm : std::max(o.guess_mm, o.guess_deg);
+        const double y = calibration ? o.tre_mm : o.error_mm;
+        (o.acceptable ? ok : flagged).points.emplace_back(x, y);
+      }
+      series.push_back(ok);
+      if (!flagged.points.empty()) series.push_back(flagged);
+    }
+    plot::ScatterOptions so;
+    so.log_y = true;
+    if (calibration) {
+      so.title = "TRE estimate against the true error at the window (" + method + ")";
+      so.x_label = "true error at the window, mm";
+      so.y_label = "estimated TRE, mm";
+      so.log_x = true;
+      so.x_min = 0.005, so.x_max = 100, so.y_min = 0.005, so.y_max = 100;
+      so.diagonals = {{1.0, "estimate = true"}, {3.0, "3 × true"}};
+      so.horizontals = {{2.0, "acceptable below 2 mm"}};
+    } else {
+      so.title = "Basin: error at the window after registration against the guess (" + method + ")";
+      so.x_label = "guess: the larger of its error at the window (mm) and its turn (°)";
+      so.y_label = "error at the window after, mm";
+      so.x_min = 0, so.x_max = std::max(1.0, std::max(guess_mm, guess_deg));
+      so.y_min = 0.005, so.y_max = 100;
+      so.horizontals = {{0.5, "0.5 mm"}, {2.0, "2 mm"}};
+    }
+    std::ofstream f(file);
+    f << plot::scatter_svg(series, so);
+    if (!f) throw std::runtime_error("cannot write " + file);
+  };
+  try {
+    if (vm.count("svg-basin")) write_svg(vm["svg-basin"].as<std::string>(), false);
+    if (vm.count("svg-calibration")) write_svg(vm["svg-calibration"].as<std::string>(), true);
+  } catch (const std::exception& e) {
+    std::cerr << "cranio-registration-eval: error: " << e.what() << "\n";
+    return 1;
   }
   json report = {
       {"method", method},

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <random>
 
+#include "plot/scatter_plot.h"
 #include "registration/model_registration.h"
 #include "registration/skull_views.h"
 
@@ -67,6 +68,29 @@ TEST(NearestGrid, AnswersNearlyTheNearestWithinItsBandAndNothingBeyond) {
   const NearestGrid remapped(points, 1.0f, 4.0f, &ids);
   EXPECT_EQ(remapped.lookup(points[3]), 77u);
   EXPECT_THROW(NearestGrid(points, 1.0f, 0.5f), std::invalid_argument);
+}
+
+// The campaign's figures: one circle per finite point (clamped into the frame), a legend entry
+// per series, reference lines; a log axis over a non-positive range is refused.
+TEST(ScatterPlot, DrawsEveryPointItsLegendAndItsReferenceLines) {
+  plot::ScatterOptions o;
+  o.log_x = o.log_y = true;
+  o.x_min = o.y_min = 0.01, o.x_max = o.y_max = 100;
+  o.diagonals = {{1.0, "estimate = true"}};
+  o.horizontals = {{2.0, "2 mm"}};
+  const std::string svg =
+      plot::scatter_svg({{"real", "#1f77b4", {{0.1, 0.2}, {1e6, 1e-6}, {std::nan(""), 1}}},
+                         {"vault <dome>", "#f80", {{5, 3}}}},
+                        o);
+  size_t circles = 0;
+  for (size_t at = svg.find("<circle"); at != std::string::npos; at = svg.find("<circle", at + 1))
+    ++circles;
+  EXPECT_EQ(circles, 3u + 2u) << "three finite points and two legend markers";
+  EXPECT_NE(svg.find("vault &lt;dome&gt; (1)"), std::string::npos);
+  EXPECT_NE(svg.find("estimate = true"), std::string::npos);
+  EXPECT_NE(svg.find("<polyline"), std::string::npos);
+  o.x_min = 0;
+  EXPECT_THROW(plot::scatter_svg({}, o), std::invalid_argument);
 }
 
 TEST(RobustIcp, VoxelGridKeepsOnePointPerCellAtItsMean) {
