@@ -4,15 +4,40 @@
 #include "geometry/model_import.h"
 
 namespace cranio::server {
+namespace {
+
+template <class T>
+using Lru = std::list<std::pair<std::string, std::shared_ptr<const T>>>;
+
+// The entry under `key`, moved to the front (most recently used); null if absent. The caller
+// holds the cache's lock.
+template <class T>
+std::shared_ptr<const T> lookup(Lru<T>& entries, const std::string& key) {
+  for (auto it = entries.begin(); it != entries.end(); ++it)
+    if (it->first == key) {
+      entries.splice(entries.begin(), entries, it);
+      return it->second;
+    }
+  return nullptr;
+}
+
+// Keeps `value` under `key` unless another request built it meanwhile (then that one is
+// returned and `value` dropped), evicting the least recently used beyond `capacity`.
+template <class T>
+std::shared_ptr<const T> remember(Lru<T>& entries, const std::string& key,
+                                  std::shared_ptr<const T> value, size_t capacity) {
+  if (auto existing = lookup(entries, key)) return existing;
+  entries.emplace_front(key, value);
+  while (entries.size() > capacity) entries.pop_back();
+  return value;
+}
+
+}  // namespace
 
 std::shared_ptr<const FlatMesh> ModelCache::get(const std::string& mesh_hash) {
   {
     std::lock_guard lock(mutex_);
-    for (auto it = entries_.begin(); it != entries_.end(); ++it)
-      if (it->first == mesh_hash) {
-        entries_.splice(entries_.begin(), entries_, it);
-        return it->second;
-      }
+    if (auto cached = lookup(entries_, mesh_hash)) return cached;
   }
   // Parse outside the lock: other requests keep using the cache meanwhile.
   const auto mesh = geometry::read_mesh(blobs_.read(mesh_hash), geometry::MeshFormat::kStl);
@@ -24,20 +49,14 @@ std::shared_ptr<const FlatMesh> ModelCache::get(const std::string& mesh_hash) {
   for (const auto& t : mesh.triangles)
     flat->triangles.insert(flat->triangles.end(), t.begin(), t.end());
   std::lock_guard lock(mutex_);
-  entries_.emplace_front(mesh_hash, flat);
-  while (entries_.size() > capacity_) entries_.pop_back();
-  return flat;
+  return remember<FlatMesh>(entries_, mesh_hash, flat, capacity_);
 }
 
 std::shared_ptr<const registration::SurfaceModel> ModelCache::surface(
     const std::string& mesh_hash) {
   {
     std::lock_guard lock(mutex_);
-    for (auto it = surfaces_.begin(); it != surfaces_.end(); ++it)
-      if (it->first == mesh_hash) {
-        surfaces_.splice(surfaces_.begin(), surfaces_, it);
-        return it->second;
-      }
+    if (auto cached = lookup(surfaces_, mesh_hash)) return cached;
   }
   const auto flat = get(mesh_hash);
   geometry::TriangleMesh mesh;
@@ -48,34 +67,24 @@ std::shared_ptr<const registration::SurfaceModel> ModelCache::surface(
   mesh.triangles.reserve(flat->triangles.size() / 3);
   for (size_t i = 0; i + 2 < flat->triangles.size(); i += 3)
     mesh.triangles.push_back({flat->triangles[i], flat->triangles[i + 1], flat->triangles[i + 2]});
-  // Two requests for a new model may both build it; the second's is dropped. Building under
-  // the lock would stall every other model's requests for the build's second.
+  // Built outside the lock (it takes a second and would stall every other model's requests);
+  // two requests for a new model may both build it, and remember() keeps the first.
   auto model = registration::SurfaceModel::from_mesh(mesh, 1.0, 1);
   model->build_grids();
   std::lock_guard lock(mutex_);
-  for (const auto& [hash, m] : surfaces_)
-    if (hash == mesh_hash) return m;
-  surfaces_.emplace_front(mesh_hash, model);
-  while (surfaces_.size() > capacity_) surfaces_.pop_back();
-  return model;
+  return remember<registration::SurfaceModel>(surfaces_, mesh_hash, model, capacity_);
 }
 
 std::shared_ptr<const geometry::ScalarVolume> ModelCache::volume(const std::string& source_hash,
                                                                  const std::string& file_name) {
   {
     std::lock_guard lock(mutex_);
-    for (auto it = volumes_.begin(); it != volumes_.end(); ++it)
-      if (it->first == source_hash) {
-        volumes_.splice(volumes_.begin(), volumes_, it);
-        return it->second;
-      }
+    if (auto cached = lookup(volumes_, source_hash)) return cached;
   }
   auto v = std::make_shared<const geometry::ScalarVolume>(
       geometry::import_volume(blobs_.read(source_hash), file_name, ""));
   std::lock_guard lock(mutex_);
-  volumes_.emplace_front(source_hash, v);
-  while (volumes_.size() > 2) volumes_.pop_back();
-  return v;
+  return remember<geometry::ScalarVolume>(volumes_, source_hash, v, 2);
 }
 
 }  // namespace cranio::server

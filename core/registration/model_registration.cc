@@ -152,16 +152,11 @@ RegistrationResult register_to_model(const SurfaceModel& model, const Cloud& sou
         "registration_failed",
         "the cloud has " + std::to_string(source_mm.size()) + " points: at least 50 are needed");
 
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  if (o.initial) {
-    T = *o.initial;
-    r.coarse_method = "initial";
-  } else if (!o.landmarks.empty()) {
-    T = coarse_landmarks(o.landmarks, &r);
-  } else {
-    T = mo.global_method == "fpfh" ? coarse_fpfh(source_mm, model_samples(model), o, &r)
-                                   : coarse_rotation_search(model, source_mm, mo, &r);
-  }
+  const auto given = coarse_given(o, &r);
+  const Eigen::Isometry3d T = given ? *given
+                              : mo.global_method == "fpfh"
+                                  ? coarse_fpfh(source_mm, model_samples(model), o, &r)
+                                  : coarse_rotation_search(model, source_mm, mo, &r);
   r.coarse_ms = ms_since(t0);
 
   const auto t1 = Clock::now();

@@ -43,6 +43,11 @@ Eigen::Vector3d within_cone(const Eigen::Vector3d& axis, double max_deg, std::mt
 }  // namespace
 
 SkullScene real_skull_scene(const std::filesystem::path& obj) {
+  // Every anatomical scene starts from this one: parse the OBJ once per path.
+  static std::mutex mutex;
+  static std::map<std::filesystem::path, SkullScene> loaded;
+  std::lock_guard lock(mutex);
+  if (const auto it = loaded.find(obj); it != loaded.end()) return it->second;
   const auto t = load_template(obj);
   std::ifstream in(obj, std::ios::binary);
   if (!in) throw std::runtime_error("cannot read " + obj.string());
@@ -50,10 +55,11 @@ SkullScene real_skull_scene(const std::filesystem::path& obj) {
   auto mesh = std::make_shared<geometry::TriangleMesh>(
       geometry::read_mesh(bytes, geometry::MeshFormat::kObj));
   for (auto& v : mesh->vertices_mm) v = t->A_template_mesh() * (v - t->mesh_frame().centre);
-  return {"real outer surface", "real", mesh, [t](const Eigen::Vector3d& d) {
-            const Eigen::Vector3d u = d.normalized();
-            return Eigen::Vector3d(t->outer_radius().bilinear(phantom::plane_of(u)) * u);
-          }};
+  SkullScene scene{"real outer surface", "real", mesh, [t](const Eigen::Vector3d& d) {
+                     const Eigen::Vector3d u = d.normalized();
+                     return Eigen::Vector3d(t->outer_radius().bilinear(phantom::plane_of(u)) * u);
+                   }};
+  return loaded.emplace(obj, std::move(scene)).first->second;
 }
 
 SkullScene anatomical_scene(const std::filesystem::path& obj, uint64_t seed) {

@@ -238,6 +238,15 @@ PoseUncertainty pose_uncertainty(const std::vector<PlanePair>& pairs,
   return u;
 }
 
+std::optional<Eigen::Isometry3d> coarse_given(const RegistrationOptions& o, RegistrationResult* r) {
+  if (o.initial) {
+    r->coarse_method = "initial";
+    return *o.initial;
+  }
+  if (!o.landmarks.empty()) return coarse_landmarks(o.landmarks, r);
+  return std::nullopt;
+}
+
 Eigen::Isometry3d coarse_landmarks(const std::vector<LandmarkPair>& landmarks,
                                    RegistrationResult* r) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -320,15 +329,8 @@ RegistrationResult register_surface(const Cloud& source_mm, const Cloud& target_
   r.fine_method = o.fine_method;
 
   // Coarse.
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  if (o.initial) {
-    T = *o.initial;
-    r.coarse_method = "initial";
-  } else if (!o.landmarks.empty()) {
-    T = coarse_landmarks(o.landmarks, &r);
-  } else {
-    T = coarse_fpfh(source_mm, target_mm, o, &r);
-  }
+  const auto given = coarse_given(o, &r);
+  const Eigen::Isometry3d T = given ? *given : coarse_fpfh(source_mm, target_mm, o, &r);
   r.coarse_ms = ms_since(t0);
 
   // Fine, on the part of the model near the coarsely placed cloud (a whole skull or room

@@ -81,6 +81,10 @@ FineResult plain_pcl_icp(const Cloud& source_mm, const Cloud& target_mm,
                          const Eigen::Isometry3d& initial, int iterations, double max_distance_mm);
 
 // The stages register_surface and register_to_model share.
+// The coarse pose the caller gave: its initial guess, else Umeyama on its landmarks (sets
+// coarse_method); nullopt when it gave neither and a global stage must find one.
+std::optional<Eigen::Isometry3d> coarse_given(const RegistrationOptions& options,
+                                              RegistrationResult* result);
 Eigen::Isometry3d coarse_landmarks(const std::vector<LandmarkPair>& landmarks,
                                    RegistrationResult* result);
 // FPFH features + RANSAC with pre-rejection on the coarse grid; sets coarse_method and
