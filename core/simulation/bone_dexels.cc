@@ -2,9 +2,25 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace cranio::simulation {
+namespace {
+
+constexpr float kNoBone = -std::numeric_limits<float>::infinity();
+
+// The ball's surface over a line lies `gap` above a level there (gap = cz − level) and reaches
+// down √room below its centre: the level is out of reach when gap ≥ √room, decided without the
+// root. The margin (1e-4 mm, far above the float rounding of the ball's span at these depths)
+// makes the skip conservative, so every line the reference path would change is still cut.
+bool out_of_reach(double gap_mm, double room_mm2) {
+  constexpr double kMarginMm = 1e-4;
+  const double clear = gap_mm - kMarginMm;
+  return (clear > 0) & (clear * clear >= room_mm2);
+}
+
+}  // namespace
 
 BoneDexels::BoneDexels(const DexelGridSpec& spec,
                        const std::function<Column(const Eigen::Vector3d&)>& column_at)
@@ -13,13 +29,18 @@ BoneDexels::BoneDexels(const DexelGridSpec& spec,
     throw std::invalid_argument("dexel grid: need 0 < spacing_mm < half_width_mm");
   n_ = static_cast<int>(std::ceil(2 * spec.half_width_mm / spec.spacing_mm)) + 1;
   lines_.resize(static_cast<size_t>(n_) * static_cast<size_t>(n_));
+  reach_.assign(lines_.size(), {kNoBone, kNoBone});
   for (int i = 0; i < n_; ++i)
     for (int j = 0; j < n_; ++j) {
-      Line& line = lines_[static_cast<size_t>(i) * n_ + j];
+      const size_t k = static_cast<size_t>(i) * n_ + j;
+      Line& line = lines_[k];
       line.col = column_at(line_point(i, j));
-      if (line.col.bone && line.col.z_outer > line.col.z_inner) {
+      if (!line.col.bone) continue;
+      reach_[k].z_inner = line.col.z_inner;
+      if (line.col.z_outer > line.col.z_inner) {
         line.count = 1;
         line.iv[0] = {line.col.z_inner, line.col.z_outer};
+        reach_[k].top = line.col.z_outer;
       }
     }
 }
@@ -37,11 +58,109 @@ bool BoneDexels::index_of(const Eigen::Vector3d& p, int* i, int* j) const {
   return *i >= 0 && *j >= 0 && *i < n_ && *j < n_;
 }
 
-Layer BoneDexels::layer_of(const Column& c, double z) {
+inline Layer BoneDexels::layer_of(const Column& c, double z) {
   if (!c.bone || z > c.z_outer || z < c.z_inner) return Layer::kAir;
   if (z >= c.z_outer_table) return Layer::kOuterCortical;
   if (z >= c.z_inner_table) return Layer::kCancellous;
   return Layer::kInnerCortical;
+}
+
+[[gnu::always_inline]] inline double BoneDexels::density_on_line(
+    Line& line, double x, double y, double z, Layer layer, const DensityField& density) const {
+  if (reference_)
+    return density.at(spec_.origin_mm + x * spec_.a + y * spec_.b + z * spec_.c, layer);
+  // Depth z is within ± half_width + the skull's thickness of the origin: the shifted cell
+  // index is positive, and truncation is the floor.
+  constexpr int32_t kShift = 1 << 20;
+  const int32_t cell = static_cast<int32_t>(z * (1 / kDensityCellMm) + kShift);
+  if (cell != line.rho_cell || static_cast<Layer>(line.rho_layer) != layer) {
+    const double z_cell = (cell - kShift + 0.5) * kDensityCellMm;
+    line.rho = density.at(spec_.origin_mm + x * spec_.a + y * spec_.b + z_cell * spec_.c, layer);
+    line.rho_cell = cell;
+    line.rho_layer = static_cast<uint8_t>(layer);
+  }
+  return line.rho;
+}
+
+[[gnu::always_inline]] inline void BoneDexels::account(Line& line, float a, float b, double x,
+                                                       double y, const DensityField& density,
+                                                       Engagement* e, double* mass) {
+  const double cell = spec_.spacing_mm * spec_.spacing_mm;
+  // Layer mix of the removed piece [a, b], split at the table boundaries.
+  const float bounds[] = {a, std::clamp(line.col.z_inner_table, a, b),
+                          std::clamp(line.col.z_outer_table, a, b), b};
+  for (int q = 0; q < 3; ++q) {
+    const double len = bounds[q + 1] - bounds[q];
+    if (len <= 0) continue;
+    const double mid = 0.5 * (bounds[q] + bounds[q + 1]);
+    const Layer layer = layer_of(line.col, mid);
+    const double vol = len * cell;
+    e->removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
+    *mass += vol * density_on_line(line, x, y, mid, layer, density);
+  }
+}
+
+[[gnu::always_inline]] inline void BoneDexels::cut_line(size_t k, double x, double y, double cz,
+                                                        double room, const DensityField& density,
+                                                        Engagement* e, double* mass) {
+  Line& line = lines_[k];
+  if (!line.col.bone) return;
+  const double cell = spec_.spacing_mm * spec_.spacing_mm;
+  const double s = std::sqrt(room);
+  const float lo = static_cast<float>(cz - s), hi = static_cast<float>(cz + s);
+  if (lo < line.col.z_inner) {
+    const double below = line.col.z_inner - lo;
+    e->max_penetration_mm = std::max(e->max_penetration_mm, below);
+  }
+  const int count = line.count;
+  if (count == 0) return;
+  // The common case in milling: the ball takes the top of the highest interval (intervals are
+  // kept in ascending order) and nothing below it. In place, the same arithmetic as below.
+  Interval& top = line.iv[static_cast<size_t>(count - 1)];
+  if (lo > top.lo && lo < top.hi && hi >= top.hi &&
+      (count == 1 || line.iv[static_cast<size_t>(count - 2)].hi <= lo)) {
+    // lo > top.lo ≥ z_inner: this cut does not reach the inner surface.
+    const double cut_here = top.hi - lo;
+    account(line, lo, top.hi, x, y, density, e, mass);
+    e->removed_mm3 += cut_here * cell;
+    e->contact_area_mm2 += cell;
+    top.hi = lo;
+    reach_[k].top = lo;
+    return;
+  }
+  bool overlaps = false;
+  for (int m = 0; m < count && !overlaps; ++m)
+    overlaps = std::max(line.iv[m].lo, lo) < std::min(line.iv[m].hi, hi);
+  if (!overlaps) return;
+  // Subtract [lo, hi] from every interval of the line.
+  std::array<Interval, kMaxIntervals> kept;
+  int n_kept = 0;
+  double cut_here = 0;
+  bool cut_to_inner = false;
+  for (int m = 0; m < count; ++m) {
+    const Interval iv = line.iv[m];
+    const float a = std::max(iv.lo, lo), b = std::min(iv.hi, hi);
+    if (a >= b) {
+      if (n_kept < kMaxIntervals) kept[n_kept++] = iv;
+      continue;
+    }
+    cut_here += b - a;
+    if (a <= line.col.z_inner) cut_to_inner = true;
+    account(line, a, b, x, y, density, e, mass);
+    // Keep what lies outside [lo, hi]; a ball can split an interval in two.
+    if (iv.lo < a && n_kept < kMaxIntervals) kept[n_kept++] = {iv.lo, a};
+    if (b < iv.hi && n_kept < kMaxIntervals) kept[n_kept++] = {b, iv.hi};
+  }
+  if (cut_here > 0) {
+    e->removed_mm3 += cut_here * cell;
+    e->contact_area_mm2 += cell;
+    if (cut_to_inner) e->exposed_dura = true;
+  }
+  line.count = static_cast<uint8_t>(n_kept);
+  line.iv = kept;
+  float highest = kNoBone;
+  for (int m = 0; m < n_kept; ++m) highest = std::max(highest, kept[m].hi);
+  reach_[k].top = highest;
 }
 
 Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
@@ -49,71 +168,53 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
   Engagement e;
   const Eigen::Vector3d r = centre - spec_.origin_mm;
   const double cx = r.dot(spec_.a), cy = r.dot(spec_.b), cz = r.dot(spec_.c);
-  const double h = spec_.spacing_mm, cell = h * h;
+  const double h = spec_.spacing_mm, r2 = radius * radius;
   const int i0 = std::max(0, static_cast<int>(std::floor((cx - radius + spec_.half_width_mm) / h)));
   const int i1 =
       std::min(n_ - 1, static_cast<int>(std::ceil((cx + radius + spec_.half_width_mm) / h)));
-  const int j0 = std::max(0, static_cast<int>(std::floor((cy - radius + spec_.half_width_mm) / h)));
-  const int j1 =
-      std::min(n_ - 1, static_cast<int>(std::ceil((cy + radius + spec_.half_width_mm) / h)));
   double mass = 0;
   for (int i = i0; i <= i1; ++i) {
     const double x = -spec_.half_width_mm + i * h;
-    for (int j = j0; j <= j1; ++j) {
-      const double y = -spec_.half_width_mm + j * h;
-      const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
-      if (d2 >= radius * radius) continue;
-      Line& line = lines_[static_cast<size_t>(i) * n_ + j];
-      if (!line.col.bone) continue;
-      const double s = std::sqrt(radius * radius - d2);
-      const float lo = static_cast<float>(cz - s), hi = static_cast<float>(cz + s);
-      if (lo < line.col.z_inner) {
-        const double below = line.col.z_inner - lo;
-        e.max_penetration_mm = std::max(e.max_penetration_mm, below);
+    const double dx2 = (x - cx) * (x - cx);
+    if (dx2 >= r2) continue;
+    // Only the chord of the disc on this row (one line of slack each side for rounding).
+    const double half = std::sqrt(r2 - dx2);
+    const int j0 = std::max(0, static_cast<int>(std::floor((cy - half + spec_.half_width_mm) / h)));
+    const int j1 =
+        std::min(n_ - 1, static_cast<int>(std::ceil((cy + half + spec_.half_width_mm) / h)));
+    const size_t row = static_cast<size_t>(i) * static_cast<size_t>(n_);
+    if (reference_) {
+      for (int j = j0; j <= j1; ++j) {
+        const double y = -spec_.half_width_mm + j * h;
+        const double d2 = dx2 + (y - cy) * (y - cy);
+        if (d2 < r2) cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - d2, density, &e, &mass);
       }
-      // Most lines under the ball were cut on an earlier substep: leave them untouched.
-      bool overlaps = false;
-      for (int m = 0; m < line.count && !overlaps; ++m)
-        overlaps = std::max(line.iv[m].lo, lo) < std::min(line.iv[m].hi, hi);
-      if (!overlaps) continue;
-      // Subtract [lo, hi] from every interval of the line.
-      std::array<Interval, kMaxIntervals> kept;
-      int k = 0;
-      double cut_here = 0;
-      bool cut_to_inner = false;
-      for (int m = 0; m < line.count; ++m) {
-        const Interval iv = line.iv[m];
-        const float a = std::max(iv.lo, lo), b = std::min(iv.hi, hi);
-        if (a >= b) {
-          if (k < kMaxIntervals) kept[k++] = iv;
-          continue;
-        }
-        cut_here += b - a;
-        if (a <= line.col.z_inner) cut_to_inner = true;
-        // Layer mix of the removed piece [a, b], split at the table boundaries.
-        const float bounds[] = {a, std::clamp(line.col.z_inner_table, a, b),
-                                std::clamp(line.col.z_outer_table, a, b), b};
-        for (int q = 0; q < 3; ++q) {
-          const double len = bounds[q + 1] - bounds[q];
-          if (len <= 0) continue;
-          const double mid = 0.5 * (bounds[q] + bounds[q + 1]);
-          const Layer layer = layer_of(line.col, mid);
-          const double vol = len * cell;
-          e.removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
-          mass +=
-              vol * density.at(spec_.origin_mm + x * spec_.a + y * spec_.b + mid * spec_.c, layer);
-        }
-        // Keep what lies outside [lo, hi]; a ball can split an interval in two.
-        if (iv.lo < a && k < kMaxIntervals) kept[k++] = {iv.lo, a};
-        if (b < iv.hi && k < kMaxIntervals) kept[k++] = {b, iv.hi};
+      continue;
+    }
+    // Most lines under the ball were cut on an earlier substep (the ball sits in its own
+    // groove) and are above the dura: nothing to cut, nothing to measure. The lines that are
+    // not are gathered first without a branch, in chunks, then cut in order.
+    constexpr int kChunk = 64;
+    std::array<int, kChunk> candidates;
+    for (int jb = j0; jb <= j1; jb += kChunk) {
+      const int je = std::min(j1, jb + kChunk - 1);
+      int count = 0;
+      for (int j = jb; j <= je; ++j) {
+        const double y = -spec_.half_width_mm + j * h;
+        const double d2 = dx2 + (y - cy) * (y - cy);
+        const double room = r2 - d2;
+        const Reach& q = reach_[row + static_cast<size_t>(j)];
+        const bool skip =
+            !(d2 < r2) || (out_of_reach(cz - q.top, room) && out_of_reach(cz - q.z_inner, room));
+        candidates[static_cast<size_t>(count)] = j;
+        count += skip ? 0 : 1;
       }
-      if (cut_here > 0) {
-        e.removed_mm3 += cut_here * cell;
-        e.contact_area_mm2 += cell;
-        if (cut_to_inner) e.exposed_dura = true;
+      for (int c = 0; c < count; ++c) {
+        const int j = candidates[static_cast<size_t>(c)];
+        const double y = -spec_.half_width_mm + j * h;
+        cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - (dx2 + (y - cy) * (y - cy)), density,
+                 &e, &mass);
       }
-      line.count = static_cast<uint8_t>(k);
-      line.iv = kept;
     }
   }
   if (e.removed_mm3 > 0) e.mean_density_g_cm3 = mass / e.removed_mm3;

@@ -68,6 +68,14 @@ class BoneDexels {
   Engagement remove_ball(const Eigen::Vector3d& centre_mm, double radius_mm,
                          const DensityField& density);
 
+  // The reference path is the code before the 2026-12-18 speed-up: every line under the ball
+  // visited the slow way, the density evaluated at each removed piece's midpoint. The default
+  // skips lines the ball provably cannot touch (the same cut, bit for bit) and samples the
+  // density at the centre of kDensityCellMm cells along each line, once per cell and layer
+  // (a sliver cut on one line in consecutive substeps mostly falls in the same cell).
+  static constexpr double kDensityCellMm = 0.02;
+  void set_reference_path(bool on) { reference_ = on; }
+
   // Bone left on the line through p (sum of its intervals), and the layer at a point.
   double remaining_mm(const Eigen::Vector3d& p_mm) const;
   Layer layer_at(const Eigen::Vector3d& p_mm) const;
@@ -89,8 +97,24 @@ class BoneDexels {
   struct Line {
     Column col;
     uint8_t count = 0;
+    // The density last sampled on this line: its depth cell and layer (cell −1: none yet).
+    uint8_t rho_layer = 0;
+    int32_t rho_cell = -1;
+    double rho = 0;
     std::array<Interval, kMaxIntervals> iv;
   };
+  double density_on_line(Line& line, double x, double y, double z_mm, Layer layer,
+                         const DensityField& density) const;
+  // Per line, what decides whether a ball can touch it, packed apart from the intervals so
+  // the scan over the lines under the ball stays in cache: the highest bone left (−∞ when
+  // none) and the inner surface (−∞ for a line that misses the skull).
+  struct Reach {
+    float top, z_inner;
+  };
+  void account(Line& line, float a, float b, double x, double y, const DensityField& density,
+               Engagement* e, double* mass);
+  void cut_line(size_t k, double x, double y, double cz, double room_mm2,
+                const DensityField& density, Engagement* e, double* mass);
   bool index_of(const Eigen::Vector3d& p, int* i, int* j) const;
   Eigen::Vector3d line_point(int i, int j) const;
   static Layer layer_of(const Column& c, double z);
@@ -98,6 +122,8 @@ class BoneDexels {
   DexelGridSpec spec_;
   int n_ = 0;
   std::vector<Line> lines_;
+  std::vector<Reach> reach_;
+  bool reference_ = false;
   double max_penetration_mm_ = 0;
   bool dura_exposed_ = false;
   double total_removed_mm3_ = 0;

@@ -1,5 +1,7 @@
 #include "simulation/phantom_columns.h"
 
+#include <boost/math/tools/toms748_solve.hpp>
+#include <cstdint>
 #include <functional>
 
 #include <algorithm>
@@ -8,19 +10,25 @@
 namespace cranio::simulation {
 namespace {
 
-// Largest t in [lo, hi] where f changes from > 0 (above) to <= 0, by a scan then bisection.
+// Largest t in [lo, hi] where f changes from > 0 (above) to <= 0: a scan brackets it, then
+// TOMS 748 (Alefeld, Potra & Shi; Boost.Math) closes the bracket to 1e-9 mm in a handful of
+// evaluations where bisection took 40 (building a window's 100 k columns took a tenth of a
+// spiral trial).
 bool last_crossing(const std::function<double(double)>& f, double hi, double lo, double step,
-                   double* t_out, int iterations = 40) {
+                   double* t_out) {
   double t_prev = hi, f_prev = f(hi);
   if (f_prev <= 0) return false;  // not outside at the top of the search
   for (double t = hi - step; t >= lo; t -= step) {
     const double ft = f(t);
     if (ft <= 0) {
-      double a = t, b = t_prev;  // f(a) <= 0 < f(b)
-      for (int k = 0; k < iterations; ++k) {
-        const double m = 0.5 * (a + b);
-        (f(m) <= 0 ? a : b) = m;
+      if (ft == 0) {
+        *t_out = t;
+        return true;
       }
+      std::uintmax_t iterations = 30;
+      const auto tol = [](double a, double b) { return std::abs(b - a) <= 1e-9; };
+      const auto [a, b] =
+          boost::math::tools::toms748_solve(f, t, t_prev, ft, f_prev, tol, iterations);
       *t_out = 0.5 * (a + b);
       return true;
     }

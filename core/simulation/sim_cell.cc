@@ -8,6 +8,7 @@
 #include "planning/cylinder_frame.h"
 #include "robot/inverse_kinematics.h"
 #include "simulation/phantom_columns.h"
+#include "util/fast_sin.h"
 
 namespace cranio::simulation {
 namespace {
@@ -18,7 +19,8 @@ namespace {
 class SkullDensity : public DensityField {
  public:
   SkullDensity(std::mt19937_64& rng, const Eigen::Vector3d& window_centre,
-               const Eigen::Vector3d& axis) {
+               const Eigen::Vector3d& axis, bool libm_sin)
+      : libm_sin_(libm_sin) {
     std::uniform_real_distribution<double> u(0, 1);
     mean_ = 0.35 + 0.6 * u(rng);
     for (auto& w : waves_) {
@@ -39,7 +41,10 @@ class SkullDensity : public DensityField {
     if (layer == Layer::kOuterCortical) return 1.9;
     if (layer == Layer::kInnerCortical) return 1.8;
     double rho = mean_;
-    for (const auto& w : waves_) rho *= 1 + w.amplitude * std::sin(w.k.dot(p) + w.phase);
+    for (const auto& w : waves_) {
+      const double arg = w.k.dot(p) + w.phase;
+      rho *= 1 + w.amplitude * (libm_sin_ ? std::sin(arg) : util::fast_sin(arg));
+    }
     for (const auto& s : struts_)
       if (std::abs(s.normal.dot(p) - s.offset) < 0.15) rho = std::max(rho, 1.5);
     return rho;
@@ -57,6 +62,7 @@ class SkullDensity : public DensityField {
   double mean_ = 0.6;
   std::array<Wave, 4> waves_{};
   std::vector<Strut> struts_;
+  bool libm_sin_ = false;
 };
 
 // Density of a CT truth: from the CT value at the point.
@@ -134,9 +140,9 @@ SimCell::SimCell(const robot::KinematicChain& chain, const SimCellParams& params
     throw std::invalid_argument("sim cell: time constants and stiffness must be > 0");
   chain_.set_tool(p_.T_flange_tcp);
   std::mt19937_64 rng(p_.seed);
-  density_ =
-      std::make_unique<SkullDensity>(rng, T_base_true_ * p_.window_center_model_mm,
-                                     T_base_true_.linear() * p_.window_axis_model.normalized());
+  density_ = std::make_unique<SkullDensity>(
+      rng, T_base_true_ * p_.window_center_model_mm,
+      T_base_true_.linear() * p_.window_axis_model.normalized(), p_.reference_path);
   // The dexel grid sits on the true skull's window, in the base frame.
   const Eigen::Vector3d centre = T_base_true_ * p_.window_center_model_mm;
   const Eigen::Vector3d axis = T_base_true_.linear() * p_.window_axis_model.normalized();
@@ -155,6 +161,7 @@ SimCell::SimCell(const robot::KinematicChain& chain, const SimCellParams& params
     error.apply(p, &col);
     return col;
   });
+  bone_->set_reference_path(p_.reference_path);
   if (p_.ct) density_ = std::make_unique<CtDensity>(p_.ct, T_true_base);
   last_tip_ = chain_.forward(q_meas_).translation();
 }

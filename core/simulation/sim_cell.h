@@ -53,6 +53,9 @@ struct SimCellParams {
   SensorNoise noise;
   SoundParams sound;
   std::vector<float> background;  // room noise at sound.rate_hz
+  // The code path before the 2026-12-18 speed-up (every dexel line under the ball visited,
+  // libm's sin in the diploë's density): what sim_bench and the equivalence test compare to.
+  bool reference_path = false;
 };
 
 struct CellFeedback {

@@ -102,6 +102,61 @@ TEST(BoneDexels, SidewaysCutSplitsNothingAndKeepsTheFloor) {
   EXPECT_FALSE(bone.dura_exposed());
 }
 
+// A diploë whose density changes along the line and sideways, like the simulator's waves.
+struct WavyDensity : DensityField {
+  double at(const Eigen::Vector3d& p, Layer layer) const override {
+    if (layer != Layer::kCancellous) return 1.85;
+    return 0.6 * (1 + 0.15 * std::sin(3.0 * p.z() + 1.0)) * (1 + 0.1 * std::sin(2.0 * p.x()));
+  }
+};
+
+// The fast path (lines out of reach skipped, the top of an interval cut in place, the
+// density sampled per 0.02 mm cell) against the reference path on the same ball motion: a
+// spiral groove that deepens, crosses itself, plunges through the inner surface and goes
+// back over cut bone — the cut itself must be the same bit for bit.
+TEST(BoneDexels, TheFastPathCutsExactlyWhatTheReferenceCuts) {
+  auto g = grid(0.1);
+  g.origin_mm = {0.3, -0.2, 0.1};
+  g.a = Eigen::Vector3d(1, 0.2, 0).normalized();
+  g.c = Eigen::Vector3d(0.1, 0, 1).normalized();
+  g.b = g.c.cross(g.a).normalized();
+  BoneDexels fast(g, slab), reference(g, slab);
+  reference.set_reference_path(true);
+  const WavyDensity density;
+  const double r = 2.0;
+  int steps = 0, cutting = 0;
+  double worst_density = 0;
+  for (double t = 0; t < 40; t += 0.002, ++steps) {
+    const double radius = 3.0 - 0.05 * t, phi = 1.3 * t;
+    // Down 0.2 mm a turn, then a plunge through the inner surface at z = −6.
+    const double lowest = t < 30 ? 0.3 - 0.03 * t : -0.6 - 0.6 * (t - 30);
+    const Eigen::Vector3d centre(radius * std::cos(phi), radius * std::sin(phi), lowest + r);
+    const auto a = fast.remove_ball(centre, r, density);
+    const auto b = reference.remove_ball(centre, r, density);
+    ASSERT_EQ(a.removed_mm3, b.removed_mm3) << "step " << steps;
+    for (size_t k = 0; k < 4; ++k) ASSERT_EQ(a.removed_by_layer_mm3[k], b.removed_by_layer_mm3[k]);
+    ASSERT_EQ(a.contact_area_mm2, b.contact_area_mm2);
+    ASSERT_EQ(a.exposed_dura, b.exposed_dura);
+    ASSERT_EQ(a.max_penetration_mm, b.max_penetration_mm);
+    if (b.removed_mm3 > 1e-4) {
+      ++cutting;
+      worst_density =
+          std::max(worst_density,
+                   std::abs(a.mean_density_g_cm3 - b.mean_density_g_cm3) / b.mean_density_g_cm3);
+    }
+  }
+  EXPECT_GT(cutting, 10000);
+  EXPECT_TRUE(reference.dura_exposed());
+  EXPECT_GT(reference.max_penetration_mm(), 0.5);
+  // 0.01 mm from the cell centre at most, on a field changing 0.27 /mm: under 0.5 %.
+  EXPECT_LT(worst_density, 0.005);
+  for (double x = -5.5; x <= 5.5; x += 0.1)
+    for (double y = -5.5; y <= 5.5; y += 0.1) {
+      const Eigen::Vector3d p = g.origin_mm + x * g.a + y * g.b;
+      ASSERT_EQ(fast.remaining_mm(p), reference.remaining_mm(p)) << x << ", " << y;
+    }
+}
+
 TEST(PhantomColumns, MatchThePhantomsThicknessAndLayers) {
   phantom::PhantomParams p;
   p.seed = 4;
