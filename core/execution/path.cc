@@ -32,7 +32,13 @@ double Path::turn_rad_per_mm(double s, size_t* hint) const {
 
 size_t Path::segment(double s, size_t* hint) const {
   size_t i = hint && *hint < points_.size() ? *hint : 0;
-  if (points_[i].s_mm > s) i = 0;
+  if (i == 0 || points_[i].s_mm > s) {
+    // From the start: the first segment whose end reaches s, found by bisection (a spiral has
+    // thousands of points, and the executor asks without a hint every cycle).
+    const auto end = std::lower_bound(points_.begin() + 1, points_.end() - 1, s,
+                                      [](const PathPoint& p, double v) { return p.s_mm < v; });
+    i = static_cast<size_t>(end - points_.begin()) - 1;
+  }
   while (i + 2 < points_.size() && points_[i + 1].s_mm < s) ++i;
   if (hint) *hint = i;
   return i;

@@ -10,15 +10,6 @@ namespace {
 
 constexpr float kNoBone = -std::numeric_limits<float>::infinity();
 
-// The ball's surface over a line lies `gap` above a level there (gap = cz − level) and reaches
-// down √room below its centre: the level is out of reach when gap ≥ √room, decided without the
-// root. The margin (1e-4 mm, far above the float rounding of the ball's span at these depths)
-// makes the skip conservative, so every line the reference path would change is still cut.
-bool out_of_reach(double gap_mm, double room_mm2) {
-  constexpr double kMarginMm = 1e-4;
-  const double clear = gap_mm - kMarginMm;
-  return (clear > 0) & (clear * clear >= room_mm2);
-}
 
 }  // namespace
 
@@ -29,18 +20,19 @@ BoneDexels::BoneDexels(const DexelGridSpec& spec,
     throw std::invalid_argument("dexel grid: need 0 < spacing_mm < half_width_mm");
   n_ = static_cast<int>(std::ceil(2 * spec.half_width_mm / spec.spacing_mm)) + 1;
   lines_.resize(static_cast<size_t>(n_) * static_cast<size_t>(n_));
-  reach_.assign(lines_.size(), {kNoBone, kNoBone});
+  top_.assign(lines_.size(), kNoBone);
+  z_inner_.assign(lines_.size(), kNoBone);
   for (int i = 0; i < n_; ++i)
     for (int j = 0; j < n_; ++j) {
       const size_t k = static_cast<size_t>(i) * n_ + j;
       Line& line = lines_[k];
       line.col = column_at(line_point(i, j));
       if (!line.col.bone) continue;
-      reach_[k].z_inner = line.col.z_inner;
+      z_inner_[k] = line.col.z_inner;
       if (line.col.z_outer > line.col.z_inner) {
         line.count = 1;
         line.iv[0] = {line.col.z_inner, line.col.z_outer};
-        reach_[k].top = line.col.z_outer;
+        top_[k] = line.col.z_outer;
       }
     }
 }
@@ -83,12 +75,24 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
 }
 
 [[gnu::always_inline]] inline void BoneDexels::account(Line& line, float a, float b, double x,
-                                                       double y, const DensityField& density,
-                                                       Engagement* e, double* mass) {
-  const double cell = spec_.spacing_mm * spec_.spacing_mm;
+                                                       double y, double cell,
+                                                       const DensityField& density, Engagement* e,
+                                                       double* mass) {
+  const float z_it = line.col.z_inner_table, z_ot = line.col.z_outer_table;
+  // A sliver within one layer (most cuts): the one piece the split below would leave, with
+  // the same arithmetic.
+  if (a >= z_ot || b <= z_it || (a >= z_it && b <= z_ot)) {
+    const double len = b - a;
+    if (len <= 0) return;
+    const double mid = 0.5 * (a + b);
+    const Layer layer = layer_of(line.col, mid);
+    const double vol = len * cell;
+    e->removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
+    *mass += vol * density_on_line(line, x, y, mid, layer, density);
+    return;
+  }
   // Layer mix of the removed piece [a, b], split at the table boundaries.
-  const float bounds[] = {a, std::clamp(line.col.z_inner_table, a, b),
-                          std::clamp(line.col.z_outer_table, a, b), b};
+  const float bounds[] = {a, std::clamp(z_it, a, b), std::clamp(z_ot, a, b), b};
   for (int q = 0; q < 3; ++q) {
     const double len = bounds[q + 1] - bounds[q];
     if (len <= 0) continue;
@@ -101,11 +105,11 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
 }
 
 [[gnu::always_inline]] inline void BoneDexels::cut_line(size_t k, double x, double y, double cz,
-                                                        double room, const DensityField& density,
-                                                        Engagement* e, double* mass) {
+                                                        double room, double cell,
+                                                        const DensityField& density, Engagement* e,
+                                                        double* mass) {
   Line& line = lines_[k];
   if (!line.col.bone) return;
-  const double cell = spec_.spacing_mm * spec_.spacing_mm;
   const double s = std::sqrt(room);
   const float lo = static_cast<float>(cz - s), hi = static_cast<float>(cz + s);
   if (lo < line.col.z_inner) {
@@ -121,11 +125,11 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
       (count == 1 || line.iv[static_cast<size_t>(count - 2)].hi <= lo)) {
     // lo > top.lo ≥ z_inner: this cut does not reach the inner surface.
     const double cut_here = top.hi - lo;
-    account(line, lo, top.hi, x, y, density, e, mass);
+    account(line, lo, top.hi, x, y, cell, density, e, mass);
     e->removed_mm3 += cut_here * cell;
     e->contact_area_mm2 += cell;
     top.hi = lo;
-    reach_[k].top = lo;
+    top_[k] = lo;
     return;
   }
   bool overlaps = false;
@@ -146,7 +150,7 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
     }
     cut_here += b - a;
     if (a <= line.col.z_inner) cut_to_inner = true;
-    account(line, a, b, x, y, density, e, mass);
+    account(line, a, b, x, y, cell, density, e, mass);
     // Keep what lies outside [lo, hi]; a ball can split an interval in two.
     if (iv.lo < a && n_kept < kMaxIntervals) kept[n_kept++] = {iv.lo, a};
     if (b < iv.hi && n_kept < kMaxIntervals) kept[n_kept++] = {b, iv.hi};
@@ -160,7 +164,7 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
   line.iv = kept;
   float highest = kNoBone;
   for (int m = 0; m < n_kept; ++m) highest = std::max(highest, kept[m].hi);
-  reach_[k].top = highest;
+  top_[k] = highest;
 }
 
 Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
@@ -168,26 +172,29 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
   Engagement e;
   const Eigen::Vector3d r = centre - spec_.origin_mm;
   const double cx = r.dot(spec_.a), cy = r.dot(spec_.b), cz = r.dot(spec_.c);
-  const double h = spec_.spacing_mm, r2 = radius * radius;
-  const int i0 = std::max(0, static_cast<int>(std::floor((cx - radius + spec_.half_width_mm) / h)));
-  const int i1 =
-      std::min(n_ - 1, static_cast<int>(std::ceil((cx + radius + spec_.half_width_mm) / h)));
+  // Locals: stores into the lines could alias the members as far as the compiler knows.
+  const double h = spec_.spacing_mm, hw = spec_.half_width_mm, r2 = radius * radius;
+  const double cell = h * h;
+  const bool reference = reference_;
+  const int n = n_;
+  const int i0 = std::max(0, static_cast<int>(std::floor((cx - radius + hw) / h)));
+  const int i1 = std::min(n - 1, static_cast<int>(std::ceil((cx + radius + hw) / h)));
   double mass = 0;
   for (int i = i0; i <= i1; ++i) {
-    const double x = -spec_.half_width_mm + i * h;
+    const double x = -hw + i * h;
     const double dx2 = (x - cx) * (x - cx);
     if (dx2 >= r2) continue;
     // Only the chord of the disc on this row (one line of slack each side for rounding).
     const double half = std::sqrt(r2 - dx2);
-    const int j0 = std::max(0, static_cast<int>(std::floor((cy - half + spec_.half_width_mm) / h)));
-    const int j1 =
-        std::min(n_ - 1, static_cast<int>(std::ceil((cy + half + spec_.half_width_mm) / h)));
-    const size_t row = static_cast<size_t>(i) * static_cast<size_t>(n_);
-    if (reference_) {
+    const int j0 = std::max(0, static_cast<int>(std::floor((cy - half + hw) / h)));
+    const int j1 = std::min(n - 1, static_cast<int>(std::ceil((cy + half + hw) / h)));
+    const size_t row = static_cast<size_t>(i) * static_cast<size_t>(n);
+    if (reference) {
       for (int j = j0; j <= j1; ++j) {
-        const double y = -spec_.half_width_mm + j * h;
+        const double y = -hw + j * h;
         const double d2 = dx2 + (y - cy) * (y - cy);
-        if (d2 < r2) cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - d2, density, &e, &mass);
+        if (d2 < r2)
+          cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - d2, cell, density, &e, &mass);
       }
       continue;
     }
@@ -195,25 +202,36 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
     // groove) and are above the dura: nothing to cut, nothing to measure. The lines that are
     // not are gathered first without a branch, in chunks, then cut in order.
     constexpr int kChunk = 64;
-    std::array<int, kChunk> candidates;
+    std::array<uint8_t, kChunk> need;
     for (int jb = j0; jb <= j1; jb += kChunk) {
-      const int je = std::min(j1, jb + kChunk - 1);
-      int count = 0;
-      for (int j = jb; j <= je; ++j) {
-        const double y = -spec_.half_width_mm + j * h;
-        const double d2 = dx2 + (y - cy) * (y - cy);
-        const double room = r2 - d2;
-        const Reach& q = reach_[row + static_cast<size_t>(j)];
-        const bool skip =
-            !(d2 < r2) || (out_of_reach(cz - q.top, room) && out_of_reach(cz - q.z_inner, room));
-        candidates[static_cast<size_t>(count)] = j;
-        count += skip ? 0 : 1;
+      const int len = std::min(j1 - jb + 1, kChunk);
+      const float* top = top_.data() + row + static_cast<size_t>(jb);
+      const float* z_inner = z_inner_.data() + row + static_cast<size_t>(jb);
+      // The ball's surface over a line lies `clear` above a level there (the highest bone, the
+      // inner surface) when clear ≥ √room: decided without the root, in float, four lines at a
+      // time. The slack (1e-4 mm along the line, 1e-4 mm² under the root) covers float's
+      // rounding and the reference's rounding of the ball's span with room to spare, so a line
+      // is skipped only when the exact test would leave it untouched too.
+      const float dxf2 = static_cast<float>(dx2), r2f = static_cast<float>(r2),
+                  czf = static_cast<float>(cz), y0 = static_cast<float>(-hw + jb * h - cy),
+                  hf = static_cast<float>(h);
+      for (int t = 0; t < len; ++t) {
+        const float dy = y0 + static_cast<float>(t) * hf;
+        const float d2 = dxf2 + dy * dy;
+        const float room = r2f - d2 + 1e-4f;
+        const float clear_top = czf - top[t] - 1e-4f, clear_inner = czf - z_inner[t] - 1e-4f;
+        const bool skip = (d2 >= r2f + 1e-4f) | ((clear_top > 0) & (clear_top * clear_top >= room) &
+                                                 (clear_inner > 0) &
+                                                 (clear_inner * clear_inner >= room));
+        need[static_cast<size_t>(t)] = skip ? 0 : 1;
       }
-      for (int c = 0; c < count; ++c) {
-        const int j = candidates[static_cast<size_t>(c)];
-        const double y = -spec_.half_width_mm + j * h;
-        cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - (dx2 + (y - cy) * (y - cy)), density,
-                 &e, &mass);
+      for (int t = 0; t < len; ++t) {
+        if (!need[static_cast<size_t>(t)]) continue;
+        const int j = jb + t;
+        const double y = -hw + j * h;
+        const double d2 = dx2 + (y - cy) * (y - cy);
+        if (d2 >= r2) continue;  // the float test keeps a sliver of slack at the disc's edge
+        cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - d2, cell, density, &e, &mass);
       }
     }
   }

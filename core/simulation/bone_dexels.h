@@ -105,15 +105,12 @@ class BoneDexels {
   };
   double density_on_line(Line& line, double x, double y, double z_mm, Layer layer,
                          const DensityField& density) const;
-  // Per line, what decides whether a ball can touch it, packed apart from the intervals so
-  // the scan over the lines under the ball stays in cache: the highest bone left (−∞ when
-  // none) and the inner surface (−∞ for a line that misses the skull).
-  struct Reach {
-    float top, z_inner;
-  };
-  void account(Line& line, float a, float b, double x, double y, const DensityField& density,
-               Engagement* e, double* mass);
-  void cut_line(size_t k, double x, double y, double cz, double room_mm2,
+  // Per line, what decides whether a ball can touch it, kept apart from the intervals so the
+  // scan over the lines under the ball stays in cache and vectorises: the highest bone left
+  // (−∞ when none) and the inner surface (−∞ for a line that misses the skull).
+  void account(Line& line, float a, float b, double x, double y, double cell_mm2,
+               const DensityField& density, Engagement* e, double* mass);
+  void cut_line(size_t k, double x, double y, double cz, double room_mm2, double cell_mm2,
                 const DensityField& density, Engagement* e, double* mass);
   bool index_of(const Eigen::Vector3d& p, int* i, int* j) const;
   Eigen::Vector3d line_point(int i, int j) const;
@@ -122,7 +119,7 @@ class BoneDexels {
   DexelGridSpec spec_;
   int n_ = 0;
   std::vector<Line> lines_;
-  std::vector<Reach> reach_;
+  std::vector<float> top_, z_inner_;
   bool reference_ = false;
   double max_penetration_mm_ = 0;
   bool dura_exposed_ = false;

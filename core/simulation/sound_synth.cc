@@ -45,9 +45,12 @@ SoundSynth::SoundSynth(const SoundParams& params, const CutterParams& cutter, ui
   const double f0 = cutter_.spindle_rpm / 60.0;
   for (int k = 0; k <= p_.harmonics; ++k) {
     const double f = (k == 0 ? cutter_.flutes : k) * f0;
-    rotor_.push_back(std::polar(1.0, 2 * M_PI * f / p_.rate_hz));
+    const auto rotor = std::polar(1.0, 2 * M_PI * f / p_.rate_hz);
+    rotor_re_.push_back(rotor.real());
+    rotor_im_.push_back(rotor.imag());
   }
-  phasor_.assign(rotor_.size(), {1.0, 0.0});
+  phasor_re_.assign(rotor_re_.size(), 1.0);
+  phasor_im_.assign(rotor_re_.size(), 0.0);
 }
 
 double SoundSynth::tone_frequency_hz(int k) const {
@@ -68,11 +71,19 @@ void SoundSynth::synthesize(const StepAcoustics& step, int count, float* out) {
   {
     // The exact phase at this call's first sample: sin(2π f t + φ) is the phasor's imaginary part.
     const double t = static_cast<double>(n_) * dt;
-    for (size_t k = 0; k < phasor_.size(); ++k) {
+    for (size_t k = 0; k < phasor_re_.size(); ++k) {
       const double f = tone_frequency_hz(static_cast<int>(k));
-      phasor_[k] = std::polar(1.0, std::fmod(2 * M_PI * f * t, 2 * M_PI) + phase_offsets_[k]);
+      const auto phasor =
+          std::polar(1.0, std::fmod(2 * M_PI * f * t, 2 * M_PI) + phase_offsets_[k]);
+      phasor_re_[k] = phasor.real();
+      phasor_im_[k] = phasor.imag();
     }
   }
+  const size_t tones = phasor_re_.size();
+  double* re = phasor_re_.data();
+  double* im = phasor_im_.data();
+  const double* rot_re = rotor_re_.data();
+  const double* rot_im = rotor_im_.data();
   for (int i = 0; i < count; ++i, ++n_) {
     for (int a = 0; a < 3; ++a) smoothed_[a] += slew * (targets[a] - smoothed_[a]);
     double s = 0;
@@ -80,9 +91,9 @@ void SoundSynth::synthesize(const StepAcoustics& step, int count, float* out) {
       for (int k = 1; k <= p_.harmonics; ++k) {
         double a_k = (p_.idle_amplitude + smoothed_[0]) / k;
         if (k == p_.resonance_harmonic) a_k += smoothed_[2];
-        s += a_k * phasor_[static_cast<size_t>(k)].imag();
+        s += a_k * im[static_cast<size_t>(k)];
       }
-      s += smoothed_[1] * phasor_[0].imag();
+      s += smoothed_[1] * im[0];
       s += (0.002 + p_.broadband_per_n * force) * gauss_(rng_);
     }
     if (burst_left_s_ > 0) {
@@ -94,7 +105,11 @@ void SoundSynth::synthesize(const StepAcoustics& step, int count, float* out) {
       background_at_ = (background_at_ + 1) % background_.size();
     }
     out[i] = static_cast<float>(std::clamp(s, -1.0, 1.0));
-    for (size_t k = 0; k < phasor_.size(); ++k) phasor_[k] *= rotor_[k];
+    for (size_t k = 0; k < tones; ++k) {
+      const double r = re[k], m = im[k];
+      re[k] = r * rot_re[k] - m * rot_im[k];
+      im[k] = r * rot_im[k] + m * rot_re[k];
+    }
   }
 }
 

@@ -83,7 +83,8 @@ class SoundSynth {
   // Each tone as a unit phasor turned by a fixed rotor per sample (one complex multiply instead
   // of a sin: the sin was a third of a spiral trial's time), set exactly from n_ at the start of
   // every call so rounding cannot accumulate past one step. [0] the tooth tone, [k] harmonic k.
-  std::vector<std::complex<double>> phasor_, rotor_;
+  // Real and imaginary parts apart: std::complex's multiply checks for NaN on every product.
+  std::vector<double> phasor_re_, phasor_im_, rotor_re_, rotor_im_;
   double burst_left_s_ = 0;
   double smoothed_[3] = {0, 0, 0};  // cut, tooth, resonance amplitudes, slewed per sample
 };
