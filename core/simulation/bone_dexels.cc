@@ -75,9 +75,7 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
 }
 
 [[gnu::always_inline]] inline void BoneDexels::account(Line& line, float a, float b, double x,
-                                                       double y, double cell,
-                                                       const DensityField& density, Engagement* e,
-                                                       double* mass) {
+                                                       double y, Cut* cut) {
   const float z_it = line.col.z_inner_table, z_ot = line.col.z_outer_table;
   // A sliver within one layer (most cuts): the one piece the split below would leave, with
   // the same arithmetic.
@@ -86,9 +84,11 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
     if (len <= 0) return;
     const double mid = 0.5 * (a + b);
     const Layer layer = layer_of(line.col, mid);
-    const double vol = len * cell;
-    e->removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
-    *mass += vol * density_on_line(line, x, y, mid, layer, density);
+    const double vol = len * cut->cell_mm2;
+    cut->e.removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
+    const double uniform = cut->uniform_g_cm3[static_cast<size_t>(layer)];
+    cut->mass +=
+        vol * (!std::isnan(uniform) ? uniform : density_on_line(line, x, y, mid, layer, cut->density));
     return;
   }
   // Layer mix of the removed piece [a, b], split at the table boundaries.
@@ -98,23 +98,23 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
     if (len <= 0) continue;
     const double mid = 0.5 * (bounds[q] + bounds[q + 1]);
     const Layer layer = layer_of(line.col, mid);
-    const double vol = len * cell;
-    e->removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
-    *mass += vol * density_on_line(line, x, y, mid, layer, density);
+    const double vol = len * cut->cell_mm2;
+    cut->e.removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
+    const double uniform = cut->uniform_g_cm3[static_cast<size_t>(layer)];
+    cut->mass +=
+        vol * (!std::isnan(uniform) ? uniform : density_on_line(line, x, y, mid, layer, cut->density));
   }
 }
 
 [[gnu::always_inline]] inline void BoneDexels::cut_line(size_t k, double x, double y, double cz,
-                                                        double room, double cell,
-                                                        const DensityField& density, Engagement* e,
-                                                        double* mass) {
+                                                        double room, Cut* cut) {
   Line& line = lines_[k];
   if (!line.col.bone) return;
   const double s = std::sqrt(room);
   const float lo = static_cast<float>(cz - s), hi = static_cast<float>(cz + s);
   if (lo < line.col.z_inner) {
     const double below = line.col.z_inner - lo;
-    e->max_penetration_mm = std::max(e->max_penetration_mm, below);
+    cut->e.max_penetration_mm = std::max(cut->e.max_penetration_mm, below);
   }
   const int count = line.count;
   if (count == 0) return;
@@ -125,9 +125,9 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
       (count == 1 || line.iv[static_cast<size_t>(count - 2)].hi <= lo)) {
     // lo > top.lo ≥ z_inner: this cut does not reach the inner surface.
     const double cut_here = top.hi - lo;
-    account(line, lo, top.hi, x, y, cell, density, e, mass);
-    e->removed_mm3 += cut_here * cell;
-    e->contact_area_mm2 += cell;
+    account(line, lo, top.hi, x, y, cut);
+    cut->e.removed_mm3 += cut_here * cut->cell_mm2;
+    cut->e.contact_area_mm2 += cut->cell_mm2;
     top.hi = lo;
     top_[k] = lo;
     return;
@@ -150,15 +150,15 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
     }
     cut_here += b - a;
     if (a <= line.col.z_inner) cut_to_inner = true;
-    account(line, a, b, x, y, cell, density, e, mass);
+    account(line, a, b, x, y, cut);
     // Keep what lies outside [lo, hi]; a ball can split an interval in two.
     if (iv.lo < a && n_kept < kMaxIntervals) kept[n_kept++] = {iv.lo, a};
     if (b < iv.hi && n_kept < kMaxIntervals) kept[n_kept++] = {b, iv.hi};
   }
   if (cut_here > 0) {
-    e->removed_mm3 += cut_here * cell;
-    e->contact_area_mm2 += cell;
-    if (cut_to_inner) e->exposed_dura = true;
+    cut->e.removed_mm3 += cut_here * cut->cell_mm2;
+    cut->e.contact_area_mm2 += cut->cell_mm2;
+    if (cut_to_inner) cut->e.exposed_dura = true;
   }
   line.count = static_cast<uint8_t>(n_kept);
   line.iv = kept;
@@ -169,17 +169,16 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
 
 Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
                                    const DensityField& density) {
-  Engagement e;
   const Eigen::Vector3d r = centre - spec_.origin_mm;
   const double cx = r.dot(spec_.a), cy = r.dot(spec_.b), cz = r.dot(spec_.c);
   // Locals: stores into the lines could alias the members as far as the compiler knows.
   const double h = spec_.spacing_mm, hw = spec_.half_width_mm, r2 = radius * radius;
-  const double cell = h * h;
+  Cut cut{density, {}, h * h, {}, 0};
+  for (size_t l = 0; l < 4; ++l) cut.uniform_g_cm3[l] = density.uniform_g_cm3(static_cast<Layer>(l));
   const bool reference = reference_;
   const int n = n_;
   const int i0 = std::max(0, static_cast<int>(std::floor((cx - radius + hw) / h)));
   const int i1 = std::min(n - 1, static_cast<int>(std::ceil((cx + radius + hw) / h)));
-  double mass = 0;
   for (int i = i0; i <= i1; ++i) {
     const double x = -hw + i * h;
     const double dx2 = (x - cx) * (x - cx);
@@ -194,7 +193,7 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
         const double y = -hw + j * h;
         const double d2 = dx2 + (y - cy) * (y - cy);
         if (d2 < r2)
-          cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - d2, cell, density, &e, &mass);
+          cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - d2, &cut);
       }
       continue;
     }
@@ -231,11 +230,12 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
         const double y = -hw + j * h;
         const double d2 = dx2 + (y - cy) * (y - cy);
         if (d2 >= r2) continue;  // the float test keeps a sliver of slack at the disc's edge
-        cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - d2, cell, density, &e, &mass);
+        cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - d2, &cut);
       }
     }
   }
-  if (e.removed_mm3 > 0) e.mean_density_g_cm3 = mass / e.removed_mm3;
+  Engagement& e = cut.e;
+  if (e.removed_mm3 > 0) e.mean_density_g_cm3 = cut.mass / e.removed_mm3;
   total_removed_mm3_ += e.removed_mm3;
   max_penetration_mm_ = std::max(max_penetration_mm_, e.max_penetration_mm);
   dura_exposed_ = dura_exposed_ || e.exposed_dura;

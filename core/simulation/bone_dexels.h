@@ -14,6 +14,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <vector>
 
 namespace cranio::simulation {
@@ -41,6 +42,9 @@ class DensityField {
  public:
   virtual ~DensityField() = default;
   virtual double at(const Eigen::Vector3d& p_mm, Layer layer) const = 0;
+  // The layer's density where it is the same everywhere (a phantom's cortical tables), else
+  // NaN: removal then skips the lookup, which is most of its cost.
+  virtual double uniform_g_cm3(Layer) const { return std::numeric_limits<double>::quiet_NaN(); }
 };
 
 // What one removal step did.
@@ -108,10 +112,16 @@ class BoneDexels {
   // Per line, what decides whether a ball can touch it, kept apart from the intervals so the
   // scan over the lines under the ball stays in cache and vectorises: the highest bone left
   // (−∞ when none) and the inner surface (−∞ for a line that misses the skull).
-  void account(Line& line, float a, float b, double x, double y, double cell_mm2,
-               const DensityField& density, Engagement* e, double* mass);
-  void cut_line(size_t k, double x, double y, double cz, double room_mm2, double cell_mm2,
-                const DensityField& density, Engagement* e, double* mass);
+  // What one remove_ball call needs throughout: the density, its uniform layers, the sums.
+  struct Cut {
+    const DensityField& density;
+    std::array<double, 4> uniform_g_cm3;  // by Layer, NaN where it varies
+    double cell_mm2;
+    Engagement e;
+    double mass = 0;
+  };
+  void account(Line& line, float a, float b, double x, double y, Cut* cut);
+  void cut_line(size_t k, double x, double y, double cz, double room_mm2, Cut* cut);
   bool index_of(const Eigen::Vector3d& p, int* i, int* j) const;
   Eigen::Vector3d line_point(int i, int j) const;
   static Layer layer_of(const Column& c, double z);

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "simulation/bone_dexels.h"
@@ -22,6 +23,11 @@ class PlateDensity : public DensityField {
     const int struts = static_cast<int>(u(rng) * 3);
     for (int i = 0; i < struts; ++i)
       struts_.push_back(z_bottom + (z_top - z_bottom) * (0.2 + 0.6 * u(rng)));
+  }
+  double uniform_g_cm3(Layer layer) const override {
+    if (layer == Layer::kOuterCortical) return 1.9;
+    if (layer == Layer::kInnerCortical) return 1.8;
+    return std::numeric_limits<double>::quiet_NaN();
   }
   double at(const Eigen::Vector3d& p, Layer layer) const override {
     if (layer == Layer::kOuterCortical) return 1.9;  // outer table denser [C Peterson 2002]

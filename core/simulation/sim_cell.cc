@@ -37,6 +37,11 @@ class SkullDensity : public DensityField {
       struts_.push_back({n, n.dot(window_centre - (2.5 + 3.5 * u(rng)) * axis)});
     }
   }
+  double uniform_g_cm3(Layer layer) const override {
+    if (layer == Layer::kOuterCortical) return 1.9;
+    if (layer == Layer::kInnerCortical) return 1.8;
+    return std::numeric_limits<double>::quiet_NaN();
+  }
   double at(const Eigen::Vector3d& p, Layer layer) const override {
     if (layer == Layer::kOuterCortical) return 1.9;
     if (layer == Layer::kInnerCortical) return 1.8;
