@@ -16,6 +16,8 @@ target_compile_options(planner_bench PRIVATE ${CRANIO_WARNINGS})
 add_executable(sim_bench sim_bench.cc)
 target_link_libraries(sim_bench PRIVATE cranio::core benchmark::benchmark)
 target_compile_options(sim_bench PRIVATE ${CRANIO_WARNINGS})
+target_compile_definitions(sim_bench PRIVATE
+  CRANIO_DEFAULT_URDF="${CRANIO_SHARED_DATA}/robot/iiwa14.urdf")
 
 add_executable(perception_bench perception_bench.cc)
 target_link_libraries(perception_bench PRIVATE cranio::perception_train benchmark::benchmark)

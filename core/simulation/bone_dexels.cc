@@ -10,7 +10,6 @@ namespace {
 
 constexpr float kNoBone = -std::numeric_limits<float>::infinity();
 
-
 }  // namespace
 
 BoneDexels::BoneDexels(const DexelGridSpec& spec,
@@ -88,7 +87,8 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
     cut->e.removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
     const double uniform = cut->uniform_g_cm3[static_cast<size_t>(layer)];
     cut->mass +=
-        vol * (!std::isnan(uniform) ? uniform : density_on_line(line, x, y, mid, layer, cut->density));
+        vol *
+        (!std::isnan(uniform) ? uniform : density_on_line(line, x, y, mid, layer, cut->density));
     return;
   }
   // Layer mix of the removed piece [a, b], split at the table boundaries.
@@ -102,7 +102,8 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
     cut->e.removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
     const double uniform = cut->uniform_g_cm3[static_cast<size_t>(layer)];
     cut->mass +=
-        vol * (!std::isnan(uniform) ? uniform : density_on_line(line, x, y, mid, layer, cut->density));
+        vol *
+        (!std::isnan(uniform) ? uniform : density_on_line(line, x, y, mid, layer, cut->density));
   }
 }
 
@@ -173,9 +174,11 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
   const double cx = r.dot(spec_.a), cy = r.dot(spec_.b), cz = r.dot(spec_.c);
   // Locals: stores into the lines could alias the members as far as the compiler knows.
   const double h = spec_.spacing_mm, hw = spec_.half_width_mm, r2 = radius * radius;
-  Cut cut{density, {}, h * h, {}, 0};
-  for (size_t l = 0; l < 4; ++l) cut.uniform_g_cm3[l] = density.uniform_g_cm3(static_cast<Layer>(l));
   const bool reference = reference_;
+  Cut cut{density, {}, h * h, {}, 0};
+  for (size_t l = 0; l < 4; ++l)
+    cut.uniform_g_cm3[l] = reference ? std::numeric_limits<double>::quiet_NaN()
+                                     : density.uniform_g_cm3(static_cast<Layer>(l));
   const int n = n_;
   const int i0 = std::max(0, static_cast<int>(std::floor((cx - radius + hw) / h)));
   const int i1 = std::min(n - 1, static_cast<int>(std::ceil((cx + radius + hw) / h)));
@@ -192,8 +195,7 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
       for (int j = j0; j <= j1; ++j) {
         const double y = -hw + j * h;
         const double d2 = dx2 + (y - cy) * (y - cy);
-        if (d2 < r2)
-          cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - d2, &cut);
+        if (d2 < r2) cut_line(row + static_cast<size_t>(j), x, y, cz, r2 - d2, &cut);
       }
       continue;
     }
@@ -219,9 +221,9 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
         const float d2 = dxf2 + dy * dy;
         const float room = r2f - d2 + 1e-4f;
         const float clear_top = czf - top[t] - 1e-4f, clear_inner = czf - z_inner[t] - 1e-4f;
-        const bool skip = (d2 >= r2f + 1e-4f) | ((clear_top > 0) & (clear_top * clear_top >= room) &
-                                                 (clear_inner > 0) &
-                                                 (clear_inner * clear_inner >= room));
+        const bool skip =
+            (d2 >= r2f + 1e-4f) | ((clear_top > 0) & (clear_top * clear_top >= room) &
+                                   (clear_inner > 0) & (clear_inner * clear_inner >= room));
         need[static_cast<size_t>(t)] = skip ? 0 : 1;
       }
       for (int t = 0; t < len; ++t) {

@@ -55,6 +55,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   SimCellParams p;
   p.seed = sp.seed;
   p.skull.seed = sp.seed;
+  p.reference_path = sp.reference_sim;
   planning::PlanRequest req;
   req.radius_mm = sp.radius_mm;
   req.depth_per_turn_mm = sp.depth_per_turn_mm;

@@ -61,6 +61,7 @@ struct SpiralTrialParams {
   double max_tilt_from_vertex_deg = 25;
   std::filesystem::path urdf;  // the iiwa description (required)
   std::filesystem::path background_wav;
+  bool reference_sim = false;  // SimCellParams::reference_path (sim_bench's baseline)
 };
 
 // Where in the run a cycle was, for perception's per-regime error counts.
