@@ -44,6 +44,9 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
 pkg_check_modules(FFTW REQUIRED IMPORTED_TARGET fftw3)
 find_package(VTK 9 REQUIRED COMPONENTS IOImage FiltersCore CommonDataModel)
+# DICOM series: GDCM (slice sorting, rescale, orientation; VTK's reader flips rows and drops
+# the orientation).
+find_package(GDCM 3 REQUIRED)
 # Registration: PCL (features, RANSAC, ICP) and OpenCV's hand-eye solvers, in their own
 # library so only registration code sees their headers.
 find_package(PCL 1.13 REQUIRED COMPONENTS common io features filters kdtree search registration)

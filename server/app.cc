@@ -96,6 +96,7 @@ std::optional<int64_t> App::seed_phantom_model() {
                                    "model/stl",
                                    "mm",
                                    300.0,
+                                   "",
                                    {{"phantom", {{"kind", "ellipsoid"}, {"seed", params.seed}}}}},
                                   &created);
   log::info("model.seeded", {{"id", model["id"]}, {"name", model["name"]}});

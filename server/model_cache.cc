@@ -76,15 +76,17 @@ std::shared_ptr<const registration::SurfaceModel> ModelCache::surface(
 }
 
 std::shared_ptr<const geometry::ScalarVolume> ModelCache::volume(const std::string& source_hash,
-                                                                 const std::string& file_name) {
+                                                                 const std::string& file_name,
+                                                                 const std::string& series_uid) {
+  const std::string key = series_uid.empty() ? source_hash : source_hash + "/" + series_uid;
   {
     std::lock_guard lock(mutex_);
-    if (auto cached = lookup(volumes_, source_hash)) return cached;
+    if (auto cached = lookup(volumes_, key)) return cached;
   }
   auto v = std::make_shared<const geometry::ScalarVolume>(
-      geometry::import_volume(blobs_.read(source_hash), file_name, ""));
+      geometry::import_volume(blobs_.read(source_hash), file_name, "", series_uid));
   std::lock_guard lock(mutex_);
-  return remember<geometry::ScalarVolume>(volumes_, source_hash, v, 2);
+  return remember<geometry::ScalarVolume>(volumes_, key, v, 2);
 }
 
 }  // namespace cranio::server

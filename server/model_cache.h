@@ -30,10 +30,12 @@ class ModelCache {
   // resample the mesh and rebuild PCL's tree and normals on every request.
   std::shared_ptr<const registration::SurfaceModel> surface(const std::string& mesh_hash);
   // The voxels of a CT model's source file (stored under `source_hash`, uploaded as
-  // `file_name`): what a simulator mills. The last two stay in memory (a head CT is tens of MB).
+  // `file_name`; `series_uid` the DICOM series chosen at upload, if any): what a simulator
+  // mills. The last two stay in memory (a head CT is tens of MB).
   // Throws geometry::ImportError or storage::StorageError.
   std::shared_ptr<const geometry::ScalarVolume> volume(const std::string& source_hash,
-                                                       const std::string& file_name);
+                                                       const std::string& file_name,
+                                                       const std::string& series_uid = "");
 
  private:
   storage::BlobStore& blobs_;

@@ -43,7 +43,9 @@ geometry::ImportedModel import_model_in_child(std::string_view bytes, const std:
   iso.precision(17);
   iso << options.iso_hu;
   const ChildOutcome child = run_child({kModelImportFlag, files.in.string(), file_name, media_type,
-                                        options.unit.value_or("-"), iso.str(), files.out.string()},
+                                        options.unit.value_or("-"), iso.str(),
+                                        options.series_uid.empty() ? "-" : options.series_uid,
+                                        files.out.string()},
                                        limits);
   if (child.end != ChildOutcome::End::kExited || child.code != 0)
     throw ImportError("import_failed",
@@ -78,12 +80,13 @@ geometry::ImportedModel import_model_in_child(std::string_view bytes, const std:
 }
 
 int model_import_child_main(int argc, char** argv) {
-  if (argc != 10) {
-    std::cerr << "usage: craniod " << kModelImportFlag << " IN NAME MEDIA UNIT ISO_HU OUT AS CPU\n";
+  if (argc != 11) {
+    std::cerr << "usage: craniod " << kModelImportFlag
+              << " IN NAME MEDIA UNIT ISO_HU SERIES OUT AS CPU\n";
     return 2;
   }
   apply_child_limits(argc, argv);
-  const fs::path out = argv[7];
+  const fs::path out = argv[8];
   try {
     std::ifstream in(argv[2], std::ios::binary);
     std::ostringstream bytes;
@@ -91,6 +94,7 @@ int model_import_child_main(int argc, char** argv) {
     geometry::ImportOptions options;
     if (std::string(argv[5]) != "-") options.unit = argv[5];
     options.iso_hu = std::stod(argv[6]);
+    if (std::string(argv[7]) != "-") options.series_uid = argv[7];
     const auto model = geometry::import_model(bytes.str(), argv[3], argv[4], options);
     write_result(out,
                  {{"kind", model.kind},

@@ -58,6 +58,7 @@ struct ModelUpload {
   std::string media_type;
   std::optional<std::string> unit;
   double iso_hu = 300.0;
+  std::string series_uid;  // one DICOM series of several in a .zip
   // Merged into the model's stored metadata (e.g. {"phantom": {...}} for the built-in phantom,
   // which a simulator then mills analytically).
   json extra_info = json::object();

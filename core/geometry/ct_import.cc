@@ -1,12 +1,13 @@
 #include "geometry/ct_import.h"
 
+#include "geometry/dicom_series.h"
 #include "util/format.h"
 
 #include <algorithm>
 
 #include <vtkCellArray.h>
-#include <vtkDICOMImageReader.h>
 #include <vtkDataArray.h>
+#include <vtkFloatArray.h>
 #include <vtkFlyingEdges3D.h>
 #include <vtkImageData.h>
 #include <vtkImageReader2.h>
@@ -20,6 +21,7 @@
 #include <vtkSmartPointer.h>
 #include <vtkStreamingDemandDrivenPipeline.h>
 #include <fstream>
+#include <locale>
 #include <sstream>
 #include <vector>
 
@@ -32,8 +34,10 @@ namespace {
 constexpr int64_t kMaxVolumeVoxels = int64_t{512} * 512 * 512;
 
 // VTK's MetaIO never returned on "NDims = -2" (fuzz_model_import, a 30 s timeout). Its
-// header's NDims and DimSize are checked first: NDims 2 to 4, and as many positive sizes.
-void check_metaimage_header(const std::filesystem::path& path) {
+// header's NDims and DimSize are checked first: NDims 2 to 4, and as many positive sizes. Returns
+// the direction from TransformMatrix (synonyms Rotation, Orientation), which VTK 9.1's reader
+// drops: MetaIO lists it axis by axis, the first three numbers the direction of the first axis.
+Eigen::Matrix3d check_metaimage_header(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   std::string head(64 * 1024, '\0');
   in.read(head.data(), static_cast<std::streamsize>(head.size()));
@@ -42,6 +46,7 @@ void check_metaimage_header(const std::filesystem::path& path) {
   std::string line;
   long ndims = -1;
   std::vector<std::string> sizes;
+  std::vector<double> transform;
   while (std::getline(lines, line)) {
     const size_t eq = line.find('=');
     if (eq == std::string::npos) continue;
@@ -59,10 +64,14 @@ void check_metaimage_header(const std::filesystem::path& path) {
         throw MeshIoError("the MetaImage header's NDims " + v + " is not 2, 3 or 4");
     } else if (key == "DimSize") {
       for (std::string v; value_in >> v;) sizes.push_back(v);
+    } else if (key == "TransformMatrix" || key == "Rotation" || key == "Orientation") {
+      value_in.imbue(std::locale::classic());
+      for (double v; value_in >> v;) transform.push_back(v);
+      if (!value_in.eof() && !value_in.fail()) transform.clear();
     }
     if (key == "ElementDataFile") break;  // the header ends here
   }
-  if (ndims < 0) return;  // no NDims: VTK refuses the file itself
+  if (ndims < 0) return Eigen::Matrix3d::Identity();  // no NDims: VTK refuses the file itself
   if (sizes.size() != static_cast<size_t>(ndims))
     throw MeshIoError("the MetaImage header's DimSize gives " + std::to_string(sizes.size()) +
                       " sizes for NDims " + std::to_string(ndims));
@@ -71,39 +80,64 @@ void check_metaimage_header(const std::filesystem::path& path) {
         v == "0")
       throw MeshIoError("the MetaImage header's DimSize '" + v.substr(0, 12) +
                         "' is not a positive size");
+  Eigen::Matrix3d direction = Eigen::Matrix3d::Identity();
+  if (transform.empty()) return direction;
+  if (ndims != 3 || transform.size() != 9)
+    throw MeshIoError("the MetaImage header's TransformMatrix has " +
+                      std::to_string(transform.size()) + " numbers; a 3-D volume needs 9");
+  for (int axis = 0; axis < 3; ++axis)
+    for (int k = 0; k < 3; ++k) direction(k, axis) = transform[static_cast<size_t>(axis * 3 + k)];
+  // Direction cosines: each axis a unit vector, the three orthogonal (a shear is no scanner's).
+  if (!direction.allFinite() ||
+      (direction.transpose() * direction - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3)
+    throw MeshIoError("the MetaImage header's TransformMatrix is not a rotation (its axes must be "
+                      "orthonormal)");
+  return direction;
+}
+
+// A volume's voxels as VTK's image (origin and spacing; VTK 9.1 has no direction) with the
+// direction beside it: voxel (i, j, k) is at origin + direction · (i·sx, j·sy, k·sz).
+struct Image {
+  vtkSmartPointer<vtkImageData> image;
+  Eigen::Matrix3d direction = Eigen::Matrix3d::Identity();
+};
+
+vtkSmartPointer<vtkImageData> to_vtk(const ScalarVolume& v) {
+  auto image = vtkSmartPointer<vtkImageData>::New();
+  image->SetDimensions(v.dims[0], v.dims[1], v.dims[2]);
+  image->SetOrigin(v.origin_mm.x(), v.origin_mm.y(), v.origin_mm.z());
+  image->SetSpacing(v.spacing_mm.x(), v.spacing_mm.y(), v.spacing_mm.z());
+  auto scalars = vtkSmartPointer<vtkFloatArray>::New();
+  scalars->SetNumberOfValues(static_cast<vtkIdType>(v.values.size()));
+  std::copy(v.values.begin(), v.values.end(), scalars->GetPointer(0));
+  image->GetPointData()->SetScalars(scalars);
+  return image;
 }
 
 // The reader for `format`, run: the image, or MeshIoError.
-vtkSmartPointer<vtkImageData> read_image(const std::filesystem::path& path, VolumeFormat format) {
+Image read_image(const std::filesystem::path& path, VolumeFormat format,
+                 const std::string& series_uid) {
+  if (format == VolumeFormat::kDicomFolder) {
+    const ScalarVolume v = read_dicom_series(path, series_uid);
+    return {to_vtk(v), v.direction};
+  }
   vtkSmartPointer<vtkImageReader2> reader;
-  switch (format) {
-    case VolumeFormat::kMetaImage:
-      reader = vtkSmartPointer<vtkMetaImageReader>::New();
-      break;
-    case VolumeFormat::kNifti:
-    case VolumeFormat::kNiftiGz:
-      reader = vtkSmartPointer<vtkNIFTIImageReader>::New();
-      break;
-    case VolumeFormat::kDicomFolder: {
-      auto dicom = vtkSmartPointer<vtkDICOMImageReader>::New();
-      dicom->SetDirectoryName(path.c_str());
-      reader = dicom;
-      break;
-    }
-  }
-  if (format == VolumeFormat::kMetaImage) check_metaimage_header(path);
-  if (format != VolumeFormat::kDicomFolder) {
-    if (!reader->CanReadFile(path.c_str()))
-      throw MeshIoError("the volume file is not readable as " +
-                        std::string(format == VolumeFormat::kMetaImage ? "MetaImage" : "NIfTI"));
-    reader->SetFileName(path.c_str());
-  }
+  if (format == VolumeFormat::kMetaImage)
+    reader = vtkSmartPointer<vtkMetaImageReader>::New();
+  else
+    reader = vtkSmartPointer<vtkNIFTIImageReader>::New();
+  Image out;
+  if (format == VolumeFormat::kMetaImage) out.direction = check_metaimage_header(path);
+  if (!reader->CanReadFile(path.c_str()))
+    throw MeshIoError("the volume file is not readable as " +
+                      std::string(format == VolumeFormat::kMetaImage ? "MetaImage" : "NIfTI"));
+  reader->SetFileName(path.c_str());
   // The header alone says how much the volume will take: refuse before any voxel is read.
   reader->UpdateInformation();
   int extent[6] = {0, -1, 0, -1, 0, -1};
-  if (vtkInformation* out = reader->GetOutputInformation(0);
-      out && out->Has(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT()))
-    out->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent);
+  if (vtkInformation* info = reader->GetOutputInformation(0);
+      info && info->Has(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT()))
+    info->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent);
   const int64_t nx = int64_t{extent[1]} - extent[0] + 1, ny = int64_t{extent[3]} - extent[2] + 1,
                 nz = int64_t{extent[5]} - extent[4] + 1;
   if (nx > 0 && ny > 0 && nz > 0) {
@@ -124,14 +158,19 @@ vtkSmartPointer<vtkImageData> read_image(const std::filesystem::path& path, Volu
   image->GetDimensions(dims);
   if (dims[0] < 2 || dims[1] < 2 || dims[2] < 2)
     throw MeshIoError("the volume must be at least 2 voxels in each direction");
-  return image;
+  out.image = image;
+  return out;
 }
 
 }  // namespace
 
-ScalarVolume read_volume(const std::filesystem::path& path, VolumeFormat format) {
-  const vtkSmartPointer<vtkImageData> image = read_image(path, format);
+ScalarVolume read_volume(const std::filesystem::path& path, VolumeFormat format,
+                         const std::string& series_uid) {
+  if (format == VolumeFormat::kDicomFolder) return read_dicom_series(path, series_uid);
+  const Image read = read_image(path, format, series_uid);
+  const vtkSmartPointer<vtkImageData>& image = read.image;
   ScalarVolume v;
+  v.direction = read.direction;
   image->GetDimensions(v.dims.data());
   double origin[3], spacing[3];
   image->GetOrigin(origin);
@@ -146,8 +185,9 @@ ScalarVolume read_volume(const std::filesystem::path& path, VolumeFormat format)
 }
 
 TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat format, double iso_value,
-                           VolumeInfo* info) {
-  const vtkSmartPointer<vtkImageData> image = read_image(path, format);
+                           VolumeInfo* info, const std::string& series_uid) {
+  const Image read = read_image(path, format, series_uid);
+  const vtkSmartPointer<vtkImageData>& image = read.image;
   int dims[3];
   image->GetDimensions(dims);
   double range[2];
@@ -161,6 +201,10 @@ TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat forma
     }
     info->min_value = range[0];
     info->max_value = range[1];
+    double o[3];
+    image->GetOrigin(o);
+    info->origin_mm = {o[0], o[1], o[2]};
+    info->direction = read.direction;
   }
   if (iso_value >= range[1] || iso_value <= range[0])
     throw MeshIoError("threshold " + fmt_number(iso_value) + " is outside the volume's range [" +
@@ -178,20 +222,30 @@ TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat forma
   vtkPoints* points = poly->GetPoints();
   if (points == nullptr || poly->GetNumberOfPolys() == 0)
     throw MeshIoError("no isosurface at threshold " + fmt_number(iso_value));
+  // Flying edges places a vertex at origin + index·spacing; the patient frame turns that by the
+  // volume's direction about the origin.
+  double o[3];
+  image->GetOrigin(o);
+  const Eigen::Vector3d origin(o[0], o[1], o[2]);
+  const bool turned = !read.direction.isIdentity(0);
   mesh.vertices_mm.resize(static_cast<size_t>(points->GetNumberOfPoints()));
   for (vtkIdType i = 0; i < points->GetNumberOfPoints(); ++i) {
     double p[3];
     points->GetPoint(i, p);
-    mesh.vertices_mm[static_cast<size_t>(i)] = {p[0], p[1], p[2]};
+    const Eigen::Vector3d q(p[0], p[1], p[2]);
+    mesh.vertices_mm[static_cast<size_t>(i)] = turned ? Eigen::Vector3d(origin + read.direction * (q - origin)) : q;
   }
   vtkCellArray* polys = poly->GetPolys();
   polys->InitTraversal();
   vtkIdType n = 0;
   const vtkIdType* ids = nullptr;
+  // A mirroring direction (det −1, e.g. a left-handed MetaImage) turns the triangles inside out.
+  const bool mirrored = read.direction.determinant() < 0;
   while (polys->GetNextCell(n, ids))
     if (n == 3)
-      mesh.triangles.push_back({static_cast<uint32_t>(ids[0]), static_cast<uint32_t>(ids[1]),
-                                static_cast<uint32_t>(ids[2])});
+      mesh.triangles.push_back({static_cast<uint32_t>(ids[0]),
+                                static_cast<uint32_t>(mirrored ? ids[2] : ids[1]),
+                                static_cast<uint32_t>(mirrored ? ids[1] : ids[2])});
   return mesh;
 }
 

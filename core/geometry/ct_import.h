@@ -19,6 +19,8 @@ struct VolumeInfo {
   int dims[3] = {0, 0, 0};
   double spacing_mm[3] = {0, 0, 0};
   double min_value = 0, max_value = 0;
+  Eigen::Vector3d origin_mm = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d direction = Eigen::Matrix3d::Identity();  // the patient frame's axes
 };
 
 // A CT volume as the simulator's truth needs it: voxel (i, j, k) sits at
@@ -31,15 +33,17 @@ struct ScalarVolume {
   std::vector<float> values;  // x fastest
 };
 
-// Reads the volume at `path` (a file, or for DICOM a folder). The direction is the identity:
-// VTK 9.1's readers drop a volume's direction cosines, as the isosurface below does, so the two
-// agree (docs/planner.md). Throws MeshIoError.
-ScalarVolume read_volume(const std::filesystem::path& path, VolumeFormat format);
+// Reads the volume at `path` (a file, or for DICOM a folder: GDCM, dicom_series.h) in the
+// patient frame (mm): a DICOM series' orientation and a MetaImage's TransformMatrix are its
+// direction; NIfTI's qform/sform is not read yet (identity). `series_uid` picks one of several
+// DICOM series. Throws MeshIoError or DicomError.
+ScalarVolume read_volume(const std::filesystem::path& path, VolumeFormat format,
+                         const std::string& series_uid = "");
 
-// Reads the volume at `path` (a file, or for DICOM a folder) and extracts the isosurface at
-// `iso_value` (HU for CT). Coordinates: the volume's origin and spacing, in mm. Throws
-// MeshIoError naming what is wrong (unreadable, empty, no voxel above the threshold).
+// Reads the volume at `path` (as read_volume) and extracts the isosurface at `iso_value` (HU
+// for CT), in the same frame as read_volume's voxels. Throws MeshIoError naming what is wrong
+// (unreadable, empty, no voxel above the threshold) or DicomError.
 TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat format, double iso_value,
-                           VolumeInfo* info);
+                           VolumeInfo* info, const std::string& series_uid = "");
 
 }  // namespace cranio::geometry

@@ -1,5 +1,7 @@
 #include "geometry/model_import.h"
 
+#include "geometry/dicom_series.h"
+
 #include <unistd.h>
 #include <zip.h>
 
@@ -217,7 +219,7 @@ fs::path volume_path(std::string_view bytes, const Scratch& scratch, std::string
 }  // namespace
 
 ScalarVolume import_volume(std::string_view bytes, std::string_view file_name,
-                           std::string_view media_type) {
+                           std::string_view media_type, const std::string& series_uid) {
   if (bytes.empty()) throw ImportError("parse_failed", "the volume is empty");
   std::string format = detect(bytes, file_name, media_type);
   if (format == "stl" || format == "obj" || format == "ply")
@@ -226,7 +228,9 @@ ScalarVolume import_volume(std::string_view bytes, std::string_view file_name,
   VolumeFormat vf = VolumeFormat::kMetaImage;
   const fs::path path = volume_path(bytes, scratch, &format, &vf);
   try {
-    return read_volume(path, vf);
+    return read_volume(path, vf, series_uid);
+  } catch (const DicomError& e) {
+    throw ImportError(e.code(), e.what(), e.details());
   } catch (const MeshIoError& e) {
     throw ImportError("parse_failed", e.what(), {{"format", format}});
   }
@@ -273,15 +277,26 @@ ImportedModel import_model(std::string_view bytes, std::string_view file_name,
   VolumeFormat vf = VolumeFormat::kMetaImage;
   const fs::path path = volume_path(bytes, scratch, &out.format, &vf);
   VolumeInfo info;
+  if (!options.series_uid.empty() && vf != VolumeFormat::kDicomFolder)
+    throw ImportError("bad_parameter", "series_uid applies to a .zip of DICOM series only",
+                      {{"field", "series_uid"}, {"format", out.format}});
   try {
-    out.mesh = ct_isosurface(path, vf, options.iso_hu, &info);
+    out.mesh = ct_isosurface(path, vf, options.iso_hu, &info, options.series_uid);
+  } catch (const DicomError& e) {
+    throw ImportError(e.code(), e.what(), e.details());
   } catch (const MeshIoError& e) {
     throw ImportError("no_surface", e.what(), {{"format", out.format}, {"iso_hu", options.iso_hu}});
   }
   out.volume = {{"dims", {info.dims[0], info.dims[1], info.dims[2]}},
                 {"spacing_mm", {info.spacing_mm[0], info.spacing_mm[1], info.spacing_mm[2]}},
                 {"value_range", {info.min_value, info.max_value}},
-                {"iso_hu", options.iso_hu}};
+                {"iso_hu", options.iso_hu},
+                {"origin_mm", {info.origin_mm.x(), info.origin_mm.y(), info.origin_mm.z()}},
+                {"direction", {info.direction(0, 0), info.direction(0, 1), info.direction(0, 2),
+                               info.direction(1, 0), info.direction(1, 1), info.direction(1, 2),
+                               info.direction(2, 0), info.direction(2, 1), info.direction(2, 2)}},
+                {"frame", "patient (DICOM LPS), mm"}};
+  if (!options.series_uid.empty()) out.volume["series_uid"] = options.series_uid;
   return out;
 }
 

@@ -16,7 +16,7 @@
 namespace cranio::geometry {
 
 // Codes: "unsupported_format", "parse_failed", "too_large", "unknown_unit", "bad_unit",
-// "no_surface".
+// "no_surface", and a DICOM series' own (dicom_series.h: "several_series", "gantry_tilt", …).
 class ImportError : public CodedError {
  public:
   using CodedError::CodedError;
@@ -34,6 +34,7 @@ struct ZipBudget {
 struct ImportOptions {
   std::optional<std::string> unit;  // "mm", "cm", "m", "in" (meshes; CT is mm by definition)
   double iso_hu = 300.0;            // bone threshold for CT volumes (cortical bone)
+  std::string series_uid;           // which DICOM series of a .zip holding several
 };
 
 struct ImportedModel {
@@ -52,7 +53,7 @@ ImportedModel import_model(std::string_view bytes, std::string_view file_name,
 // The voxels of an uploaded CT (the same bytes import_model took), for the simulator's truth.
 // Throws ImportError.
 ScalarVolume import_volume(std::string_view bytes, std::string_view file_name,
-                           std::string_view media_type);
+                           std::string_view media_type, const std::string& series_uid = "");
 
 // The formats import_model understands, for error messages and the API docs.
 const char* supported_formats();

@@ -62,9 +62,11 @@ json create_model(Services& s, std::optional<int64_t> token_id, const std::strin
   geometry::ImportOptions options;
   options.unit = upload.unit;
   options.iso_hu = upload.iso_hu;
+  options.series_uid = upload.series_uid;
   const std::string source_hash = sha256_hex(upload.bytes);
   // Same bytes, same options: the model that exists (checked before the costly import).
-  auto existing = s.catalog.model_from_source(source_hash, options.unit, options.iso_hu);
+  auto existing =
+      s.catalog.model_from_source(source_hash, options.unit, options.iso_hu, options.series_uid);
   *created = !existing;
   if (existing) return model_json(*existing);
 
@@ -80,6 +82,7 @@ json create_model(Services& s, std::optional<int64_t> token_id, const std::strin
   json options_json = {{"unit", options.unit ? json(*options.unit) : json()},
                        {"scale_to_mm", model.scale_to_mm}};
   if (model.kind == "ct") options_json["iso_hu"] = options.iso_hu;
+  if (!options.series_uid.empty()) options_json["series_uid"] = options.series_uid;
   const auto stats = geometry::compute_stats(model.mesh);
   json info = {{"stats", stats_json(stats)}};
   if (model.kind == "ct") info["volume"] = model.volume;
@@ -109,7 +112,7 @@ void register_model_routes(Router& router, Services& s) {
       http::verb::post, "/api/v1/models", auth::Role::kPlanner, [&s](RequestContext& ctx) {
         ModelUpload upload{ctx.request().body(), file_name(ctx),
                            std::string(ctx.request()[http::field::content_type]), std::nullopt,
-                           300.0};
+                           300.0, ""};
         if (auto unit = ctx.query_param("unit")) upload.unit = *unit;
         if (auto iso = ctx.query_param("iso_hu")) {
           double v = 0;
@@ -119,6 +122,15 @@ void register_model_routes(Router& router, Services& s) {
                            "query 'iso_hu' must be a number",
                            {{"parameter", "iso_hu"}, {"value", *iso}});
           upload.iso_hu = v;
+        }
+        if (auto uid = ctx.query_param("series_uid")) {
+          // A DICOM UID: digits and dots, at most 64 characters (PS3.5 §9).
+          if (uid->empty() || uid->size() > 64 ||
+              uid->find_first_not_of("0123456789.") != std::string::npos)
+            throw ApiError(http::status::bad_request, "bad_parameter",
+                           "query 'series_uid' must be a DICOM UID (digits and dots, ≤ 64)",
+                           {{"parameter", "series_uid"}, {"value", uid->substr(0, 80)}});
+          upload.series_uid = *uid;
         }
         bool created = false;
         json model = create_model(s, ctx.token_id(), ctx.actor(), upload, &created);

@@ -197,7 +197,8 @@ void SessionManager::set_cell(plugins::PluginInstance& hardware,
   std::shared_ptr<const geometry::ScalarVolume> voxels;
   if (src.model.kind == "ct") {
     try {
-      voxels = models_.volume(src.model.source_hash, src.model.name);
+      voxels = models_.volume(src.model.source_hash, src.model.name,
+                              src.model.import_options.value("series_uid", std::string()));
     } catch (const CodedError& e) {
       throw ApiError(
           http::status::conflict, "model_unreadable",

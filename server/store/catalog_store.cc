@@ -90,18 +90,23 @@ std::optional<ModelRow> CatalogStore::model(int64_t id) const {
 
 std::optional<ModelRow> CatalogStore::model_from_source(const std::string& source_hash,
                                                         const std::optional<std::string>& unit,
-                                                        double iso_hu) const {
+                                                        double iso_hu,
+                                                        const std::string& series_uid) const {
   return db_.with([&](storage::Database& db) -> std::optional<ModelRow> {
     auto st = db.prepare(std::string("SELECT ") + kModelColumns +
                          " FROM models WHERE source_hash = ? AND json_extract(import_options, "
                          "'$.unit') IS ? AND (kind = 'mesh' OR json_extract(import_options, "
-                         "'$.iso_hu') = ?)");
+                         "'$.iso_hu') = ?) AND json_extract(import_options, '$.series_uid') IS ?");
     st.bind(1, source_hash);
     if (unit)
       st.bind(2, *unit);
     else
       st.bind_null(2);
     st.bind(3, iso_hu);
+    if (series_uid.empty())
+      st.bind_null(4);
+    else
+      st.bind(4, series_uid);
     if (!st.step()) return std::nullopt;
     return model_row(st);
   });

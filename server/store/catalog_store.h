@@ -41,7 +41,8 @@ class CatalogStore {
   // The model made from these bytes with these import options, if any.
   std::optional<ModelRow> model_from_source(const std::string& source_hash,
                                             const std::optional<std::string>& unit,
-                                            double iso_hu) const;
+                                            double iso_hu,
+                                            const std::string& series_uid = "") const;
   std::vector<ModelRow> models() const;  // newest first
   int64_t model_count() const;
   int64_t add_model(const ModelRow& row, std::optional<int64_t> created_by);

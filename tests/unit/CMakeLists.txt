@@ -1,4 +1,5 @@
 add_executable(unit_tests
+  dicom_series_test.cc
   anatomical_phantom_test.cc
   bounded_json_test.cc
   import_budget_test.cc
@@ -31,7 +32,7 @@ add_executable(unit_tests
   volume_formats_test.cc)
 find_package(CGAL 5 REQUIRED)
 find_package(ZLIB REQUIRED)
-target_link_libraries(unit_tests PRIVATE CGAL::CGAL ZLIB::ZLIB cranio_server cranio::registration GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES})
+target_link_libraries(unit_tests PRIVATE CGAL::CGAL ZLIB::ZLIB cranio_server cranio::registration GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES} gdcmMSFF)
 cranio_precompile(unit_tests GTEST)
 target_compile_options(unit_tests PRIVATE ${CRANIO_WARNINGS})
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 30)

@@ -32,7 +32,7 @@ TEST(ImportBudget, TheZipMadeByTheTestIsARealZip) {
   // bomb below is refused for its size and not because it is malformed.
   const std::string small = testing::zero_zip(32u << 20);
   const std::string err = import_error_code(small, "zeros.zip");
-  EXPECT_EQ(err.rfind("no_surface", 0), 0u) << err;  // unpacked; not a DICOM series
+  EXPECT_EQ(err.rfind("not_dicom", 0), 0u) << err;  // unpacked; not a DICOM series
 }
 
 TEST(ImportBudget, TwoGibOfZerosInTwoMibIsRefusedAtOnceWithoutInflating) {

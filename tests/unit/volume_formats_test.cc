@@ -91,7 +91,7 @@ TEST_F(VolumeFormats, AZipWithoutAVolumeIsAClearError) {
     import_model(slurp(zip_path), "junk.zip", "", options_);
     FAIL();
   } catch (const ImportError& e) {
-    EXPECT_EQ(e.code(), "no_surface") << e.what();
+    EXPECT_EQ(e.code(), "not_dicom") << e.what();  // GDCM found no slice in it
   }
 }
 

@@ -1,0 +1,239 @@
+// DICOM series in the patient frame: series written here with GDCM from a skull-like object of
+// known geometry (a bone shell and, off-centre, a solid nub that tells a mirror from the truth)
+// — straight, oblique, shuffled files, slices stored in descending order, a tilted gantry, two
+// series in one folder — and read back: every one must put the bone where the patient's is.
+#include "geometry/dicom_series.h"
+
+#include <gdcmAttribute.h>
+#include <gdcmImage.h>
+#include <gdcmImageWriter.h>
+#include <gdcmUIDs.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <random>
+
+#include "geometry/ct_import.h"
+
+namespace cranio::geometry {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The object, patient frame (LPS, mm): a shell of cortical bone (1200 HU) between radii 24 and
+// 29 mm round C, a solid nub of radius 6 mm at C + (0, 14, 12), soft tissue (40 HU) inside,
+// air (−1000 HU) outside.
+const Eigen::Vector3d kCentre(-12.5, 31.0, 140.0);
+const Eigen::Vector3d kNub = kCentre + Eigen::Vector3d(0, 14, 12);
+
+double hu_at(const Eigen::Vector3d& p) {
+  const double r = (p - kCentre).norm();
+  if ((p - kNub).norm() < 6 || (r >= 24 && r <= 29)) return 1200;
+  return r < 24 ? 40 : -1000;
+}
+
+struct SeriesGeometry {
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // columns: row dir, column dir, normal
+  double sx = 0.9, sy = 0.7, sz = 1.2;                  // along a row, down a column, slices
+  int cols = 80, rows = 100, slices = 56;
+  Eigen::Vector3d first = kCentre - Eigen::Vector3d(36, 35, 33);  // IPP of slice 0
+  double tilt_mm_per_slice = 0;  // each IPP sideways along the row direction (a gantry tilt)
+  bool descending = false;       // slice k at first − k·sz·n (file order against the normal)
+  std::string series_uid = "1.2.826.0.1.3680043.9.7307.1.1";
+};
+
+void write_series(const fs::path& dir, const SeriesGeometry& g, const std::string& prefix,
+                  uint64_t shuffle_seed) {
+  fs::create_directories(dir);
+  std::vector<int> names(static_cast<size_t>(g.slices));
+  for (int k = 0; k < g.slices; ++k) names[static_cast<size_t>(k)] = k;
+  std::mt19937_64 rng(shuffle_seed);
+  std::shuffle(names.begin(), names.end(), rng);  // file names say nothing of the order
+  const Eigen::Vector3d r = g.axes.col(0), c = g.axes.col(1), n = g.axes.col(2);
+  for (int k = 0; k < g.slices; ++k) {
+    const double along = (g.descending ? -1.0 : 1.0) * k * g.sz;
+    const Eigen::Vector3d ipp = g.first + along * n + k * g.tilt_mm_per_slice * r;
+    std::vector<uint16_t> pixels(static_cast<size_t>(g.cols * g.rows));
+    for (int j = 0; j < g.rows; ++j)
+      for (int i = 0; i < g.cols; ++i)
+        pixels[static_cast<size_t>(j * g.cols + i)] =
+            static_cast<uint16_t>(hu_at(ipp + i * g.sx * r + j * g.sy * c) + 1024);
+    gdcm::ImageWriter w;
+    gdcm::Image& im = w.GetImage();
+    im.SetNumberOfDimensions(2);
+    im.SetDimension(0, static_cast<unsigned>(g.cols));
+    im.SetDimension(1, static_cast<unsigned>(g.rows));
+    im.SetPixelFormat(gdcm::PixelFormat::UINT16);
+    im.SetPhotometricInterpretation(gdcm::PhotometricInterpretation::MONOCHROME2);
+    const double origin[3] = {ipp.x(), ipp.y(), ipp.z()};
+    const double cosines[6] = {r.x(), r.y(), r.z(), c.x(), c.y(), c.z()};
+    // One coordinate at a time: the array form copies only as many as the image has dimensions
+    // (a 2-D slice's z became 0); with three GDCM writes an Enhanced CT instead.
+    for (unsigned a = 0; a < 3; ++a) im.SetOrigin(a, origin[a]);
+    im.SetDirectionCosines(cosines);
+    im.SetSpacing(0, g.sx);
+    im.SetSpacing(1, g.sy);
+    im.SetSpacing(2, g.sz);
+    im.SetIntercept(-1024);  // unsigned stored values, as many scanners write them
+    im.SetSlope(1);
+    gdcm::DataElement pixel_data(gdcm::Tag(0x7fe0, 0x0010));
+    pixel_data.SetByteValue(reinterpret_cast<const char*>(pixels.data()),
+                            static_cast<uint32_t>(pixels.size() * sizeof(uint16_t)));
+    im.SetDataElement(pixel_data);
+    gdcm::DataSet& ds = w.GetFile().GetDataSet();
+    const char* ct = gdcm::UIDs::GetUIDString(gdcm::UIDs::CTImageStorage);
+    gdcm::DataElement sop_class(gdcm::Tag(0x0008, 0x0016));
+    sop_class.SetVR(gdcm::VR::UI);
+    sop_class.SetByteValue(ct, static_cast<uint32_t>(std::strlen(ct)));
+    ds.Replace(sop_class);
+    gdcm::Attribute<0x0020, 0x000e> series{g.series_uid};
+    ds.Replace(series.GetAsDataElement());
+    gdcm::Attribute<0x0008, 0x0060> modality{"CT"};
+    ds.Replace(modality.GetAsDataElement());
+    gdcm::Attribute<0x0010, 0x0020> patient{"CRANIO-TEST-7"};
+    ds.Replace(patient.GetAsDataElement());
+    w.SetFileName((dir / (prefix + std::to_string(names[static_cast<size_t>(k)]) + ".dcm")).c_str());
+    ASSERT_TRUE(w.Write()) << "slice " << k;
+  }
+}
+
+// The value of the volume read at a patient point (nearest voxel; NaN outside).
+double value_at(const ScalarVolume& v, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d index =
+      (v.direction.transpose() * (p - v.origin_mm)).cwiseQuotient(v.spacing_mm);
+  int ijk[3];
+  for (int a = 0; a < 3; ++a) {
+    ijk[a] = static_cast<int>(std::lround(index[a]));
+    if (ijk[a] < 0 || ijk[a] >= v.dims[static_cast<size_t>(a)]) return std::nan("");
+  }
+  return v.values[(static_cast<size_t>(ijk[2]) * v.dims[1] + ijk[1]) * v.dims[0] + ijk[0]];
+}
+
+class DicomSeries : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("cranio-dicom-" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+            "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  // Reads the series back and checks the bone lands where the patient's is.
+  void expect_patient_frame(const SeriesGeometry& g) {
+    DicomIdentity id;
+    const ScalarVolume v = read_dicom_series(dir_, "", &id);
+    EXPECT_EQ(id.series_uid, g.series_uid);
+    EXPECT_EQ(id.patient_id, "CRANIO-TEST-7");
+    EXPECT_EQ(v.dims[0], g.cols);
+    EXPECT_EQ(v.dims[1], g.rows);
+    EXPECT_EQ(v.dims[2], g.slices);
+    EXPECT_NEAR(v.spacing_mm.x(), g.sx, 1e-6);
+    EXPECT_NEAR(v.spacing_mm.y(), g.sy, 1e-6);
+    EXPECT_NEAR(v.spacing_mm.z(), g.sz, 1e-4);
+    EXPECT_NEAR((v.direction.transpose() * v.direction - Eigen::Matrix3d::Identity()).norm(), 0,
+                1e-6);
+    // HU, from unsigned stored values: the nub, the shell, inside, and the nub's mirror images.
+    EXPECT_NEAR(value_at(v, kNub), 1200, 1e-3);
+    EXPECT_NEAR(value_at(v, kCentre + Eigen::Vector3d(26.5, 0, 0)), 1200, 1e-3);
+    EXPECT_NEAR(value_at(v, kCentre), 40, 1e-3);
+    EXPECT_NEAR(value_at(v, kCentre + Eigen::Vector3d(0, -14, 12)), 40, 1e-3);  // y mirrored
+    EXPECT_NEAR(value_at(v, kCentre + Eigen::Vector3d(0, 14, -12)), 40, 1e-3);  // z mirrored
+    // The bone surface from the same series, in the same frame: its extent round C and the nub.
+    VolumeInfo info;
+    const TriangleMesh mesh = ct_isosurface(dir_, VolumeFormat::kDicomFolder, 300, &info);
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+    double nub_gap = 1e9;
+    for (const auto& p : mesh.vertices_mm) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+      nub_gap = std::min(nub_gap, std::abs((p - kNub).norm() - 6));
+    }
+    for (int a = 0; a < 3; ++a) {
+      // The shell's outer surface is at 29 mm round C; the nub (to 6 + 14/12 mm) stays inside it.
+      EXPECT_NEAR(lo[a], kCentre[a] - 29, 0.5) << "axis " << a;
+      EXPECT_NEAR(hi[a], kCentre[a] + 29, 0.5) << "axis " << a;
+    }
+    EXPECT_LT(nub_gap, 0.5);
+  }
+  fs::path dir_;
+};
+
+TEST_F(DicomSeries, AStraightSeriesInShuffledFilesLandsInThePatientFrame) {
+  SeriesGeometry g;
+  write_series(dir_, g, "IM", 1);
+  expect_patient_frame(g);
+}
+
+TEST_F(DicomSeries, AnObliqueSeriesKeepsItsOrientation) {
+  SeriesGeometry g;
+  g.axes = (Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ()) *
+            Eigen::AngleAxisd(-12 * M_PI / 180, Eigen::Vector3d::UnitX()))
+               .toRotationMatrix();
+  g.first = kCentre - g.axes * Eigen::Vector3d(36, 35, 33);
+  write_series(dir_, g, "slice-", 2);
+  expect_patient_frame(g);
+}
+
+TEST_F(DicomSeries, SlicesStoredAgainstTheNormalAreSortedByPosition) {
+  SeriesGeometry g;
+  g.descending = true;
+  g.first = kCentre + Eigen::Vector3d(-36, -35, 33);  // the top slice first
+  write_series(dir_, g, "x", 3);
+  expect_patient_frame(g);
+}
+
+TEST_F(DicomSeries, AGantryTiltIsRefusedByName) {
+  SeriesGeometry g;
+  g.tilt_mm_per_slice = 0.25;  // 12° at 1.2 mm slices
+  write_series(dir_, g, "t", 4);
+  try {
+    read_dicom_series(dir_, "");
+    FAIL() << "a tilted series was read as a box";
+  } catch (const DicomError& e) {
+    EXPECT_EQ(e.code(), "gantry_tilt");
+    EXPECT_NEAR(e.details().at("tilt_deg").get<double>(), 11.8, 0.5);
+  }
+}
+
+TEST_F(DicomSeries, TwoSeriesAreListedAndOneIsChosenByItsUid) {
+  SeriesGeometry a, b;
+  b.series_uid = "1.2.826.0.1.3680043.9.7307.1.2";
+  b.slices = 30;
+  write_series(dir_ / "a", a, "a", 5);
+  write_series(dir_ / "b", b, "b", 6);
+  try {
+    read_dicom_series(dir_, "");
+    FAIL() << "two series were read as one";
+  } catch (const DicomError& e) {
+    EXPECT_EQ(e.code(), "several_series");
+    ASSERT_EQ(e.details().at("series").size(), 2u);
+    EXPECT_EQ(e.details()["series"][0]["series_uid"], a.series_uid);
+    EXPECT_EQ(e.details()["series"][1]["slices"], 30);
+  }
+  EXPECT_EQ(list_dicom_series(dir_).size(), 2u);
+  EXPECT_EQ(read_dicom_series(dir_, b.series_uid).dims[2], 30);
+  EXPECT_EQ(read_dicom_series(dir_, a.series_uid).dims[2], a.slices);
+  try {
+    read_dicom_series(dir_, "1.2.3");
+    FAIL();
+  } catch (const DicomError& e) {
+    EXPECT_EQ(e.code(), "unknown_series");
+  }
+}
+
+TEST_F(DicomSeries, AFolderWithoutDicomSaysSo) {
+  fs::create_directories(dir_);
+  std::ofstream(dir_ / "notes.txt") << "not an image";
+  try {
+    read_dicom_series(dir_, "");
+    FAIL();
+  } catch (const DicomError& e) {
+    EXPECT_EQ(e.code(), "not_dicom");
+  }
+}
+
+}  // namespace
+}  // namespace cranio::geometry
