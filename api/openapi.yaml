@@ -187,13 +187,17 @@ paths:
       description: |
         Meshes: STL (binary or ASCII), OBJ, PLY. CT: MetaImage .mha, NIfTI .nii/.nii.gz, or a
         .zip of a DICOM series (or of an .mhd with its data file); the bone surface is extracted
-        with flying edges at iso_hu. The format comes from `name`, else Content-Disposition's
+        with flying edges at iso_hu, in the patient frame (DICOM LPS, mm: a series' orientation
+        and a MetaImage's TransformMatrix honoured). A DICOM zip is refused with 422 and a code:
+        several_series (details.series lists them; choose with series_uid), unknown_series,
+        gantry_tilt, inconsistent_series, unsupported_dicom, not_dicom. The format comes from `name`, else Content-Disposition's
         filename, else the media type, else the first bytes. Identical bytes with identical
         options return the existing model (200).
       parameters:
         - { name: name, in: query, required: false, description: "file name, e.g. skull.stl", schema: { type: string } }
         - { name: unit, in: query, required: false, description: "mesh unit; needed when the size makes no sense in mm", schema: { type: string, enum: [mm, cm, m, in] } }
         - { name: iso_hu, in: query, required: false, description: "CT bone threshold", schema: { type: number, default: 300 } }
+        - { name: series_uid, in: query, required: false, description: "which DICOM series of a .zip holding several (422 several_series lists them); digits and dots, ≤ 64", schema: { type: string, pattern: "^[0-9.]{1,64}$" } }
       requestBody:
         required: true
         content:
@@ -204,7 +208,7 @@ paths:
         "400": { $ref: "#/components/responses/BadRequest" }
         "403": { $ref: "#/components/responses/Forbidden" }
         "413": { $ref: "#/components/responses/TooLarge" }
-        "422": { description: "unsupported_format, parse_failed, unknown_unit, bad_unit, no_surface, or too_large (a .zip over its budget of entries, inflated bytes or ratio; a CT header declaring more than 512³ voxels); details.supported lists the formats", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+        "422": { description: "unsupported_format, parse_failed, unknown_unit, bad_unit, no_surface, a DICOM series' own (several_series, unknown_series, gantry_tilt, inconsistent_series, unsupported_dicom, not_dicom), or too_large (a .zip over its budget of entries, inflated bytes or ratio; a CT header declaring more than 512³ voxels); details.supported lists the formats", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
   /api/v1/models/{id}:
     get:
       summary: One model with its mesh statistics (role viewer)
