@@ -22,6 +22,7 @@ find_package(Boost 1.74 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 find_package(VTK 9 REQUIRED COMPONENTS IOImage FiltersCore CommonDataModel)
+find_package(GDCM 3 REQUIRED)
 find_package(PCL 1.13 REQUIRED COMPONENTS common io)
 find_package(Protobuf 3.21 REQUIRED)
 
@@ -36,9 +37,9 @@ endfunction()
 cranio_fuzzer(fuzz_model_import
   SOURCES ${ROOT}/core/geometry/model_import.cc ${ROOT}/core/geometry/mesh_io.cc
           ${ROOT}/core/geometry/ct_import.cc ${ROOT}/core/geometry/triangle_mesh.cc
-          ${ROOT}/core/geometry/ply_header.cc
+          ${ROOT}/core/geometry/dicom_series.cc ${ROOT}/core/geometry/ply_header.cc
           ${ROOT}/core/util/hash.cc
-  LIBS assimp::assimp PkgConfig::LIBZIP OpenSSL::Crypto ${VTK_LIBRARIES})
+  LIBS assimp::assimp PkgConfig::LIBZIP OpenSSL::Crypto ${VTK_LIBRARIES} gdcmMSFF)
 
 cranio_fuzzer(fuzz_point_cloud
   SOURCES ${ROOT}/core/registration/point_cloud.cc ${ROOT}/core/geometry/triangle_mesh.cc

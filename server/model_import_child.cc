@@ -42,11 +42,10 @@ geometry::ImportedModel import_model_in_child(std::string_view bytes, const std:
   std::ostringstream iso;
   iso.precision(17);
   iso << options.iso_hu;
-  const ChildOutcome child = run_child({kModelImportFlag, files.in.string(), file_name, media_type,
-                                        options.unit.value_or("-"), iso.str(),
-                                        options.series_uid.empty() ? "-" : options.series_uid,
-                                        files.out.string()},
-                                       limits);
+  const ChildOutcome child = run_child(
+      {kModelImportFlag, files.in.string(), file_name, media_type, options.unit.value_or("-"),
+       iso.str(), options.series_uid.empty() ? "-" : options.series_uid, files.out.string()},
+      limits);
   if (child.end != ChildOutcome::End::kExited || child.code != 0)
     throw ImportError("import_failed",
                       "the importer " + child.describe() + (child.stderr_.empty() ? "" : ": ") +

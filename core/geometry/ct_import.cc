@@ -3,6 +3,7 @@
 #include "geometry/dicom_series.h"
 #include "util/format.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 
 #include <vtkCellArray.h>
@@ -89,9 +90,11 @@ Eigen::Matrix3d check_metaimage_header(const std::filesystem::path& path) {
     for (int k = 0; k < 3; ++k) direction(k, axis) = transform[static_cast<size_t>(axis * 3 + k)];
   // Direction cosines: each axis a unit vector, the three orthogonal (a shear is no scanner's).
   if (!direction.allFinite() ||
-      (direction.transpose() * direction - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3)
-    throw MeshIoError("the MetaImage header's TransformMatrix is not a rotation (its axes must be "
-                      "orthonormal)");
+      (direction.transpose() * direction - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() >
+          1e-3)
+    throw MeshIoError(
+        "the MetaImage header's TransformMatrix is not a rotation (its axes must be "
+        "orthonormal)");
   return direction;
 }
 
@@ -233,7 +236,8 @@ TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat forma
     double p[3];
     points->GetPoint(i, p);
     const Eigen::Vector3d q(p[0], p[1], p[2]);
-    mesh.vertices_mm[static_cast<size_t>(i)] = turned ? Eigen::Vector3d(origin + read.direction * (q - origin)) : q;
+    mesh.vertices_mm[static_cast<size_t>(i)] =
+        turned ? Eigen::Vector3d(origin + read.direction * (q - origin)) : q;
   }
   vtkCellArray* polys = poly->GetPolys();
   polys->InitTraversal();

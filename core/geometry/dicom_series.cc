@@ -10,6 +10,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <locale>
 #include <map>
 #include <sstream>
 
@@ -18,10 +20,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const gdcm::Tag kSeriesUid(0x0020, 0x000e), kPosition(0x0020, 0x0032),
-    kOrientation(0x0020, 0x0037), kPixelSpacing(0x0028, 0x0030), kModality(0x0008, 0x0060),
-    kDescription(0x0008, 0x103e), kPatientId(0x0010, 0x0020), kPatientName(0x0010, 0x0010),
-    kStudyUid(0x0020, 0x000d), kStudyDate(0x0008, 0x0020);
+const gdcm::Tag kSeriesUid(0x0020, 0x000e), kPosition(0x0020, 0x0032), kOrientation(0x0020, 0x0037),
+    kPixelSpacing(0x0028, 0x0030), kModality(0x0008, 0x0060), kDescription(0x0008, 0x103e),
+    kPatientId(0x0010, 0x0020), kPatientName(0x0010, 0x0010), kStudyUid(0x0020, 0x000d),
+    kStudyDate(0x0008, 0x0020);
 
 // The largest volume read (as for the other formats, ct_import.cc): 512³ voxels.
 constexpr int64_t kMaxVoxels = int64_t{512} * 512 * 512;
@@ -85,29 +87,29 @@ void read_slice(const Slice& slice, unsigned cols, unsigned rows, float* out) {
   const gdcm::Image& image = reader.GetImage();
   if (image.GetNumberOfDimensions() == 3 && image.GetDimension(2) > 1)
     throw DicomError("unsupported_dicom",
-                     "slice '" + name + "' is multi-frame (enhanced CT): not read yet; export the "
-                     "series as single-frame slices");
+                     "slice '" + name +
+                         "' is multi-frame (enhanced CT): not read yet; export the "
+                         "series as single-frame slices");
   if (image.GetDimension(0) != cols || image.GetDimension(1) != rows)
-    throw DicomError("inconsistent_series", "slice '" + name + "' is " +
-                                                std::to_string(image.GetDimension(0)) + "×" +
-                                                std::to_string(image.GetDimension(1)) +
-                                                ", the series' first is " + std::to_string(cols) +
-                                                "×" + std::to_string(rows));
+    throw DicomError("inconsistent_series",
+                     "slice '" + name + "' is " + std::to_string(image.GetDimension(0)) + "×" +
+                         std::to_string(image.GetDimension(1)) + ", the series' first is " +
+                         std::to_string(cols) + "×" + std::to_string(rows));
   const gdcm::PixelFormat& pf = image.GetPixelFormat();
   if (pf.GetSamplesPerPixel() != 1 ||
       image.GetPhotometricInterpretation() != gdcm::PhotometricInterpretation::MONOCHROME2)
-    throw DicomError("unsupported_dicom", "slice '" + name +
-                                              "' is not a grey-scale (MONOCHROME2) image");
+    throw DicomError("unsupported_dicom",
+                     "slice '" + name + "' is not a grey-scale (MONOCHROME2) image");
   std::vector<char> buffer(image.GetBufferLength());
   if (!image.GetBuffer(buffer.data()))
-    throw DicomError("unsupported_dicom",
-                     "slice '" + name + "': its pixel data cannot be decoded");
+    throw DicomError("unsupported_dicom", "slice '" + name + "': its pixel data cannot be decoded");
   const size_t n = size_t{cols} * rows;
   const double slope = image.GetSlope(), intercept = image.GetIntercept();
   auto convert = [&](auto sample) {
     using T = decltype(sample);
     if (buffer.size() < n * sizeof(T))
-      throw DicomError("unsupported_dicom", "slice '" + name + "' holds fewer pixels than its size");
+      throw DicomError("unsupported_dicom",
+                       "slice '" + name + "' holds fewer pixels than its size");
     for (size_t i = 0; i < n; ++i) {
       T v;
       std::memcpy(&v, buffer.data() + i * sizeof(T), sizeof(T));
@@ -115,14 +117,30 @@ void read_slice(const Slice& slice, unsigned cols, unsigned rows, float* out) {
     }
   };
   switch (pf.GetScalarType()) {
-    case gdcm::PixelFormat::UINT8: convert(uint8_t{}); break;
-    case gdcm::PixelFormat::INT8: convert(int8_t{}); break;
-    case gdcm::PixelFormat::UINT16: convert(uint16_t{}); break;
-    case gdcm::PixelFormat::INT16: convert(int16_t{}); break;
-    case gdcm::PixelFormat::UINT32: convert(uint32_t{}); break;
-    case gdcm::PixelFormat::INT32: convert(int32_t{}); break;
-    case gdcm::PixelFormat::FLOAT32: convert(float{}); break;
-    case gdcm::PixelFormat::FLOAT64: convert(double{}); break;
+    case gdcm::PixelFormat::UINT8:
+      convert(uint8_t{});
+      break;
+    case gdcm::PixelFormat::INT8:
+      convert(int8_t{});
+      break;
+    case gdcm::PixelFormat::UINT16:
+      convert(uint16_t{});
+      break;
+    case gdcm::PixelFormat::INT16:
+      convert(int16_t{});
+      break;
+    case gdcm::PixelFormat::UINT32:
+      convert(uint32_t{});
+      break;
+    case gdcm::PixelFormat::INT32:
+      convert(int32_t{});
+      break;
+    case gdcm::PixelFormat::FLOAT32:
+      convert(float{});
+      break;
+    case gdcm::PixelFormat::FLOAT64:
+      convert(double{});
+      break;
     default:
       throw DicomError("unsupported_dicom", "slice '" + name + "' has pixels of " +
                                                 std::to_string(pf.GetBitsAllocated()) +
@@ -154,11 +172,11 @@ ScalarVolume read_dicom_series(const fs::path& dir, const std::string& series_ui
   if (series_uid.empty() && s.files_by_series.size() > 1) {
     nlohmann::json list = nlohmann::json::array();
     for (const auto& [uid, files] : s.files_by_series) {
-      list.push_back({{"series_uid", uid},
-                      {"slices", files.size()},
-                      {"modality", trimmed(s.scanner.GetValue(files.front().c_str(), kModality))},
-                      {"description",
-                       trimmed(s.scanner.GetValue(files.front().c_str(), kDescription))}});
+      list.push_back(
+          {{"series_uid", uid},
+           {"slices", files.size()},
+           {"modality", trimmed(s.scanner.GetValue(files.front().c_str(), kModality))},
+           {"description", trimmed(s.scanner.GetValue(files.front().c_str(), kDescription))}});
     }
     throw DicomError("several_series",
                      "the upload holds " + std::to_string(s.files_by_series.size()) +
@@ -213,10 +231,10 @@ ScalarVolume read_dicom_series(const fs::path& dir, const std::string& series_ui
                                                   name_of(slices[k + 1].file) +
                                                   "' lie at the same position");
     if (std::abs(step - spacing_z) > std::max(0.05, 0.01 * spacing_z))
-      throw DicomError("inconsistent_series",
-                       "the slices are not evenly spaced (" + std::to_string(step) + " mm after '" +
-                           name_of(slices[k].file) + "', " + std::to_string(spacing_z) +
-                           " mm on average)");
+      throw DicomError("inconsistent_series", "the slices are not evenly spaced (" +
+                                                  std::to_string(step) + " mm after '" +
+                                                  name_of(slices[k].file) + "', " +
+                                                  std::to_string(spacing_z) + " mm on average)");
   }
   // A tilted gantry puts each slice's origin sideways of the previous one's normal: the volume
   // is sheared, and reading it as a box would move the bone.

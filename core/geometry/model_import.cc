@@ -292,9 +292,10 @@ ImportedModel import_model(std::string_view bytes, std::string_view file_name,
                 {"value_range", {info.min_value, info.max_value}},
                 {"iso_hu", options.iso_hu},
                 {"origin_mm", {info.origin_mm.x(), info.origin_mm.y(), info.origin_mm.z()}},
-                {"direction", {info.direction(0, 0), info.direction(0, 1), info.direction(0, 2),
-                               info.direction(1, 0), info.direction(1, 1), info.direction(1, 2),
-                               info.direction(2, 0), info.direction(2, 1), info.direction(2, 2)}},
+                {"direction",
+                 {info.direction(0, 0), info.direction(0, 1), info.direction(0, 2),
+                  info.direction(1, 0), info.direction(1, 1), info.direction(1, 2),
+                  info.direction(2, 0), info.direction(2, 1), info.direction(2, 2)}},
                 {"frame", "patient (DICOM LPS), mm"}};
   if (!options.series_uid.empty()) out.volume["series_uid"] = options.series_uid;
   return out;

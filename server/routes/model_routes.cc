@@ -110,9 +110,12 @@ json create_model(Services& s, std::optional<int64_t> token_id, const std::strin
 void register_model_routes(Router& router, Services& s) {
   router.add_upload(
       http::verb::post, "/api/v1/models", auth::Role::kPlanner, [&s](RequestContext& ctx) {
-        ModelUpload upload{ctx.request().body(), file_name(ctx),
-                           std::string(ctx.request()[http::field::content_type]), std::nullopt,
-                           300.0, ""};
+        ModelUpload upload{ctx.request().body(),
+                           file_name(ctx),
+                           std::string(ctx.request()[http::field::content_type]),
+                           std::nullopt,
+                           300.0,
+                           ""};
         if (auto unit = ctx.query_param("unit")) upload.unit = *unit;
         if (auto iso = ctx.query_param("iso_hu")) {
           double v = 0;

@@ -40,8 +40,7 @@ class CatalogStore {
   std::optional<ModelRow> model(int64_t id) const;
   // The model made from these bytes with these import options, if any.
   std::optional<ModelRow> model_from_source(const std::string& source_hash,
-                                            const std::optional<std::string>& unit,
-                                            double iso_hu,
+                                            const std::optional<std::string>& unit, double iso_hu,
                                             const std::string& series_uid = "") const;
   std::vector<ModelRow> models() const;  // newest first
   int64_t model_count() const;

@@ -37,7 +37,7 @@ double hu_at(const Eigen::Vector3d& p) {
 
 struct SeriesGeometry {
   Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // columns: row dir, column dir, normal
-  double sx = 0.9, sy = 0.7, sz = 1.2;                  // along a row, down a column, slices
+  double sx = 0.9, sy = 0.7, sz = 1.2;                 // along a row, down a column, slices
   int cols = 80, rows = 100, slices = 56;
   Eigen::Vector3d first = kCentre - Eigen::Vector3d(36, 35, 33);  // IPP of slice 0
   double tilt_mm_per_slice = 0;  // each IPP sideways along the row direction (a gantry tilt)
@@ -95,7 +95,8 @@ void write_series(const fs::path& dir, const SeriesGeometry& g, const std::strin
     ds.Replace(modality.GetAsDataElement());
     gdcm::Attribute<0x0010, 0x0020> patient{"CRANIO-TEST-7"};
     ds.Replace(patient.GetAsDataElement());
-    w.SetFileName((dir / (prefix + std::to_string(names[static_cast<size_t>(k)]) + ".dcm")).c_str());
+    w.SetFileName(
+        (dir / (prefix + std::to_string(names[static_cast<size_t>(k)]) + ".dcm")).c_str());
     ASSERT_TRUE(w.Write()) << "slice " << k;
   }
 }
