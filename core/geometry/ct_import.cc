@@ -13,6 +13,7 @@
 #include <vtkImageData.h>
 #include <vtkImageReader2.h>
 #include <vtkInformation.h>
+#include <vtkMatrix4x4.h>
 #include <vtkMetaImageReader.h>
 #include <vtkNIFTIImageReader.h>
 #include <vtkNew.h>
@@ -103,7 +104,50 @@ Eigen::Matrix3d check_metaimage_header(const std::filesystem::path& path) {
 struct Image {
   vtkSmartPointer<vtkImageData> image;
   Eigen::Matrix3d direction = Eigen::Matrix3d::Identity();
+  // Where the image's VTK origin is in the patient frame (differs only for NIfTI, whose VTK
+  // origin is not its world position).
+  Eigen::Vector3d origin_patient = Eigen::Vector3d::Zero();
+  double slope = 1, intercept = 0;  // stored value → HU (NIfTI's scl_slope / scl_inter)
 };
+
+// NIfTI's world frame is RAS; the patient frame is LPS. The reader's sform (when its rotation
+// part is orthonormal: pixdim is factored out) or else qform maps VTK's data coordinates into
+// RAS (docs of vtkNIFTIImageReader, slices already reordered for qfac −1); neither: the file
+// has no orientation (NIfTI's "method 1"), and the (origin, spacing) frame stays.
+void nifti_frame(vtkNIFTIImageReader* reader, const double vtk_origin[3], Image* out) {
+  auto orthonormal = [](const Eigen::Matrix3d& r) {
+    return r.allFinite() &&
+           (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-3;
+  };
+  auto read = [](vtkMatrix4x4* m, Eigen::Matrix3d* r, Eigen::Vector3d* t) {
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) (*r)(i, j) = m->GetElement(i, j);
+      (*t)[i] = m->GetElement(i, 3);
+    }
+  };
+  Eigen::Matrix3d r;
+  Eigen::Vector3d t;
+  bool found = false;
+  if (vtkMatrix4x4* s = reader->GetSFormMatrix()) {
+    read(s, &r, &t);
+    found = orthonormal(r);
+  }
+  if (!found)
+    if (vtkMatrix4x4* q = reader->GetQFormMatrix()) {
+      read(q, &r, &t);
+      found = orthonormal(r);
+    }
+  if (found) {
+    const Eigen::Matrix3d ras_to_lps = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+    out->direction = ras_to_lps * r;
+    out->origin_patient =
+        ras_to_lps * (r * Eigen::Vector3d(vtk_origin[0], vtk_origin[1], vtk_origin[2]) + t);
+  }
+  if (reader->GetRescaleSlope() != 0) {  // scl_slope 0: no scaling (NIfTI-1)
+    out->slope = reader->GetRescaleSlope();
+    out->intercept = reader->GetRescaleIntercept();
+  }
+}
 
 vtkSmartPointer<vtkImageData> to_vtk(const ScalarVolume& v) {
   auto image = vtkSmartPointer<vtkImageData>::New();
@@ -122,7 +166,8 @@ Image read_image(const std::filesystem::path& path, VolumeFormat format,
                  const std::string& series_uid) {
   if (format == VolumeFormat::kDicomFolder) {
     const ScalarVolume v = read_dicom_series(path, series_uid);
-    return {to_vtk(v), v.direction};
+    Image out{to_vtk(v), v.direction, v.origin_mm};
+    return out;
   }
   vtkSmartPointer<vtkImageReader2> reader;
   if (format == VolumeFormat::kMetaImage)
@@ -162,6 +207,11 @@ Image read_image(const std::filesystem::path& path, VolumeFormat format,
   if (dims[0] < 2 || dims[1] < 2 || dims[2] < 2)
     throw MeshIoError("the volume must be at least 2 voxels in each direction");
   out.image = image;
+  double o[3];
+  image->GetOrigin(o);
+  out.origin_patient = {o[0], o[1], o[2]};
+  if (format == VolumeFormat::kNifti || format == VolumeFormat::kNiftiGz)
+    nifti_frame(vtkNIFTIImageReader::SafeDownCast(reader), o, &out);
   return out;
 }
 
@@ -175,15 +225,15 @@ ScalarVolume read_volume(const std::filesystem::path& path, VolumeFormat format,
   ScalarVolume v;
   v.direction = read.direction;
   image->GetDimensions(v.dims.data());
-  double origin[3], spacing[3];
-  image->GetOrigin(origin);
+  double spacing[3];
   image->GetSpacing(spacing);
-  v.origin_mm = {origin[0], origin[1], origin[2]};
+  v.origin_mm = read.origin_patient;
   v.spacing_mm = {spacing[0], spacing[1], spacing[2]};
   vtkDataArray* scalars = image->GetPointData()->GetScalars();
   v.values.resize(static_cast<size_t>(scalars->GetNumberOfTuples()));
   for (vtkIdType i = 0; i < scalars->GetNumberOfTuples(); ++i)
-    v.values[static_cast<size_t>(i)] = static_cast<float>(scalars->GetComponent(i, 0));
+    v.values[static_cast<size_t>(i)] =
+        static_cast<float>(read.slope * scalars->GetComponent(i, 0) + read.intercept);
   return v;
 }
 
@@ -193,8 +243,12 @@ TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat forma
   const vtkSmartPointer<vtkImageData>& image = read.image;
   int dims[3];
   image->GetDimensions(dims);
-  double range[2];
-  image->GetScalarRange(range);
+  double raw_range[2];
+  image->GetScalarRange(raw_range);
+  // The threshold is in HU; the image holds stored values (NIfTI's scl_slope / scl_inter).
+  const double range[2] = {
+      std::min(read.slope * raw_range[0], read.slope * raw_range[1]) + read.intercept,
+      std::max(read.slope * raw_range[0], read.slope * raw_range[1]) + read.intercept};
   if (info) {
     double spacing[3];
     image->GetSpacing(spacing);
@@ -204,9 +258,7 @@ TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat forma
     }
     info->min_value = range[0];
     info->max_value = range[1];
-    double o[3];
-    image->GetOrigin(o);
-    info->origin_mm = {o[0], o[1], o[2]};
+    info->origin_mm = read.origin_patient;
     info->direction = read.direction;
   }
   if (iso_value >= range[1] || iso_value <= range[0])
@@ -215,7 +267,7 @@ TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat forma
                       "]: no bone surface (give iso_hu)");
   vtkNew<vtkFlyingEdges3D> surface;
   surface->SetInputData(image);
-  surface->SetValue(0, iso_value);
+  surface->SetValue(0, (iso_value - read.intercept) / read.slope);
   surface->ComputeNormalsOff();
   surface->ComputeGradientsOff();
   surface->ComputeScalarsOff();
@@ -225,19 +277,19 @@ TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat forma
   vtkPoints* points = poly->GetPoints();
   if (points == nullptr || poly->GetNumberOfPolys() == 0)
     throw MeshIoError("no isosurface at threshold " + fmt_number(iso_value));
-  // Flying edges places a vertex at origin + index·spacing; the patient frame turns that by the
-  // volume's direction about the origin.
+  // Flying edges places a vertex at origin + index·spacing; in the patient frame it is at
+  // origin_patient + direction · index·spacing.
   double o[3];
   image->GetOrigin(o);
   const Eigen::Vector3d origin(o[0], o[1], o[2]);
-  const bool turned = !read.direction.isIdentity(0);
+  const bool turned = !read.direction.isIdentity(0) || read.origin_patient != origin;
   mesh.vertices_mm.resize(static_cast<size_t>(points->GetNumberOfPoints()));
   for (vtkIdType i = 0; i < points->GetNumberOfPoints(); ++i) {
     double p[3];
     points->GetPoint(i, p);
     const Eigen::Vector3d q(p[0], p[1], p[2]);
     mesh.vertices_mm[static_cast<size_t>(i)] =
-        turned ? Eigen::Vector3d(origin + read.direction * (q - origin)) : q;
+        turned ? Eigen::Vector3d(read.origin_patient + read.direction * (q - origin)) : q;
   }
   vtkCellArray* polys = poly->GetPolys();
   polys->InitTraversal();

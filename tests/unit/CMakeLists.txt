@@ -1,5 +1,5 @@
 add_executable(unit_tests
-  dicom_series_test.cc
+  patient_frame_test.cc
   anatomical_phantom_test.cc
   bounded_json_test.cc
   import_budget_test.cc

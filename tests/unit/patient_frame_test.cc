@@ -1,7 +1,8 @@
-// DICOM series in the patient frame: series written here with GDCM from a skull-like object of
-// known geometry (a bone shell and, off-centre, a solid nub that tells a mirror from the truth)
-// — straight, oblique, shuffled files, slices stored in descending order, a tilted gantry, two
-// series in one folder — and read back: every one must put the bone where the patient's is.
+// CT volumes in the patient frame (DICOM LPS, mm). DICOM series written here with GDCM from a
+// skull-like object of known geometry (a bone shell and, off-centre, a solid nub that tells a
+// mirror from the truth) — straight, oblique, shuffled files, slices stored in descending order,
+// a tilted gantry, two series in one folder — and a NIfTI file with an oblique qform (RAS) and a
+// rescale, read back: every one must put the bone where the patient's is.
 #include "geometry/dicom_series.h"
 
 #include <gdcmAttribute.h>
@@ -17,6 +18,13 @@
 #include <random>
 
 #include "geometry/ct_import.h"
+
+#include <vtkImageData.h>
+#include <vtkMatrix4x4.h>
+#include <vtkNIFTIImageWriter.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkUnsignedShortArray.h>
 
 namespace cranio::geometry {
 namespace {
@@ -113,7 +121,7 @@ double value_at(const ScalarVolume& v, const Eigen::Vector3d& p) {
   return v.values[(static_cast<size_t>(ijk[2]) * v.dims[1] + ijk[1]) * v.dims[0] + ijk[0]];
 }
 
-class DicomSeries : public ::testing::Test {
+class PatientFrame : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
@@ -162,13 +170,13 @@ class DicomSeries : public ::testing::Test {
   fs::path dir_;
 };
 
-TEST_F(DicomSeries, AStraightSeriesInShuffledFilesLandsInThePatientFrame) {
+TEST_F(PatientFrame, AStraightSeriesInShuffledFilesLandsInThePatientFrame) {
   SeriesGeometry g;
   write_series(dir_, g, "IM", 1);
   expect_patient_frame(g);
 }
 
-TEST_F(DicomSeries, AnObliqueSeriesKeepsItsOrientation) {
+TEST_F(PatientFrame, AnObliqueSeriesKeepsItsOrientation) {
   SeriesGeometry g;
   g.axes = (Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ()) *
             Eigen::AngleAxisd(-12 * M_PI / 180, Eigen::Vector3d::UnitX()))
@@ -178,7 +186,7 @@ TEST_F(DicomSeries, AnObliqueSeriesKeepsItsOrientation) {
   expect_patient_frame(g);
 }
 
-TEST_F(DicomSeries, SlicesStoredAgainstTheNormalAreSortedByPosition) {
+TEST_F(PatientFrame, SlicesStoredAgainstTheNormalAreSortedByPosition) {
   SeriesGeometry g;
   g.descending = true;
   g.first = kCentre + Eigen::Vector3d(-36, -35, 33);  // the top slice first
@@ -186,7 +194,7 @@ TEST_F(DicomSeries, SlicesStoredAgainstTheNormalAreSortedByPosition) {
   expect_patient_frame(g);
 }
 
-TEST_F(DicomSeries, AGantryTiltIsRefusedByName) {
+TEST_F(PatientFrame, AGantryTiltIsRefusedByName) {
   SeriesGeometry g;
   g.tilt_mm_per_slice = 0.25;  // 12° at 1.2 mm slices
   write_series(dir_, g, "t", 4);
@@ -199,7 +207,7 @@ TEST_F(DicomSeries, AGantryTiltIsRefusedByName) {
   }
 }
 
-TEST_F(DicomSeries, TwoSeriesAreListedAndOneIsChosenByItsUid) {
+TEST_F(PatientFrame, TwoSeriesAreListedAndOneIsChosenByItsUid) {
   SeriesGeometry a, b;
   b.series_uid = "1.2.826.0.1.3680043.9.7307.1.2";
   b.slices = 30;
@@ -225,7 +233,7 @@ TEST_F(DicomSeries, TwoSeriesAreListedAndOneIsChosenByItsUid) {
   }
 }
 
-TEST_F(DicomSeries, AFolderWithoutDicomSaysSo) {
+TEST_F(PatientFrame, AFolderWithoutDicomSaysSo) {
   fs::create_directories(dir_);
   std::ofstream(dir_ / "notes.txt") << "not an image";
   try {
@@ -233,6 +241,69 @@ TEST_F(DicomSeries, AFolderWithoutDicomSaysSo) {
     FAIL();
   } catch (const DicomError& e) {
     EXPECT_EQ(e.code(), "not_dicom");
+  }
+}
+
+// NIfTI: the object sampled on a grid whose qform turns it 25° about x and shifts it, in RAS;
+// stored as unsigned values with scl_inter −1024. Read back, it must be where the patient is
+// (LPS: x and y negated), in HU — the voxels and the bone surface both.
+TEST_F(PatientFrame, ANiftiQformIsHonouredAndItsRescaleApplied) {
+  fs::create_directories(dir_);
+  const Eigen::Matrix3d r_ras =
+      Eigen::AngleAxisd(25 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d ras_to_lps = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+  const Eigen::Vector3d spacing(0.8, 0.9, 1.1);
+  const int n[3] = {80, 76, 70};
+  // The grid's first voxel at the object's corner: t (RAS) chosen so that it is.
+  const Eigen::Vector3d first_lps = kCentre - ras_to_lps * r_ras * Eigen::Vector3d(32, 34, 38);
+  const Eigen::Vector3d t_ras = ras_to_lps * first_lps;
+  vtkNew<vtkImageData> image;
+  image->SetDimensions(n[0], n[1], n[2]);
+  image->SetSpacing(spacing.x(), spacing.y(), spacing.z());
+  image->SetOrigin(0, 0, 0);
+  vtkNew<vtkUnsignedShortArray> values;
+  values->SetNumberOfValues(vtkIdType{n[0]} * n[1] * n[2]);
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        const Eigen::Vector3d x = Eigen::Vector3d(i, j, k).cwiseProduct(spacing);
+        const Eigen::Vector3d p_lps = ras_to_lps * (r_ras * x + t_ras);
+        values->SetValue((vtkIdType{k} * n[1] + j) * n[0] + i,
+                         static_cast<unsigned short>(hu_at(p_lps) + 1024));
+      }
+  image->GetPointData()->SetScalars(values);
+  vtkNew<vtkMatrix4x4> qform;
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) qform->SetElement(a, b, r_ras(a, b));
+    qform->SetElement(a, 3, t_ras[a]);
+  }
+  vtkNew<vtkNIFTIImageWriter> writer;
+  writer->SetInputData(image);
+  writer->SetQFormMatrix(qform);
+  writer->SetRescaleIntercept(-1024);
+  writer->SetRescaleSlope(1);
+  const fs::path file = dir_ / "head.nii";
+  writer->SetFileName(file.c_str());
+  writer->Write();
+
+  const ScalarVolume v = read_volume(file, VolumeFormat::kNifti);
+  EXPECT_NEAR((v.direction - ras_to_lps * r_ras).norm(), 0, 1e-5);
+  EXPECT_NEAR((v.origin_mm - first_lps).norm(), 0, 1e-3);
+  EXPECT_NEAR(value_at(v, kNub), 1200, 1e-3);
+  EXPECT_NEAR(value_at(v, kCentre), 40, 1e-3);
+  EXPECT_NEAR(value_at(v, kCentre + Eigen::Vector3d(0, -14, 12)), 40, 1e-3);  // y mirrored
+  EXPECT_NEAR(value_at(v, kCentre + Eigen::Vector3d(0, 14, -12)), 40, 1e-3);  // z mirrored
+  VolumeInfo info;
+  const TriangleMesh mesh = ct_isosurface(file, VolumeFormat::kNifti, 300, &info);
+  EXPECT_NEAR(info.min_value, -1000, 1e-6);  // in HU, not stored values
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+  for (const auto& p : mesh.vertices_mm) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(lo[a], kCentre[a] - 29, 0.6) << "axis " << a;
+    EXPECT_NEAR(hi[a], kCentre[a] + 29, 0.6) << "axis " << a;
   }
 }
 
