@@ -16,7 +16,8 @@ add_executable(integration_tests
   session_test.cc
   websocket_test.cc)
 find_package(ZLIB REQUIRED)
-target_link_libraries(integration_tests PRIVATE cranio_server GTest::gtest_main ZLIB::ZLIB)
+target_link_libraries(integration_tests PRIVATE cranio_server GTest::gtest_main ZLIB::ZLIB
+  PkgConfig::LIBZIP gdcmMSFF)
 cranio_precompile(integration_tests GTEST BEAST)
 target_compile_options(integration_tests PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(integration_tests PRIVATE

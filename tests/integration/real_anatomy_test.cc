@@ -2,13 +2,18 @@
 // by cranio-phantom), VTK's real head CT headsq.mha, and the phantom's two-surface mesh are
 // uploaded, planned on, and milled in a session on the sim hardware with no warning; the truth
 // names the model it was computed on.
+#include <zip.h>
+
+#include <Eigen/Geometry>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <thread>
 
+#include "../unit/dicom_writer.h"
 #include "../unit/test_dir.h"
 #include "craniod_process.h"
+#include "geometry/ct_import.h"
 #include "http_client.h"
 
 namespace cranio::testing {
@@ -143,6 +148,69 @@ TEST_F(RealAnatomy, ASessionOnATwoSurfaceMeshMillsThatMesh) {
   EXPECT_EQ(truth["truth_source"]["kind"], "mesh");
   EXPECT_EQ(truth["truth_source"]["model_id"], model["id"]);
   EXPECT_GT(truth["removed_mm3"].get<double>(), 100.0);
+}
+
+// Every file of `dir` (not recursive) in a .zip, as an upload's bytes.
+std::string zip_folder(const std::filesystem::path& dir, const std::filesystem::path& zip_path) {
+  int err = 0;
+  zip_t* z = zip_open(zip_path.c_str(), ZIP_CREATE | ZIP_TRUNCATE, &err);
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    zip_file_add(z, e.path().filename().c_str(), zip_source_file(z, e.path().c_str(), 0, -1), 0);
+  zip_close(z);
+  return slurp(zip_path);
+}
+
+// Issue #18's measurement, through REST: headsq.mha written as DICOM slices (the same voxels;
+// unsigned values with intercept −1024, shuffled files) read 30 mm off along y (rows flipped)
+// and, oblique, identical to the straight one. Now the straight series must plan the same bone
+// at the same point, and the oblique one (its axes turned 30° about z and 10° about x, its
+// origin moved) the same bone at the same anatomical site — the .mha's point carried over.
+TEST_F(RealAnatomy, DicomOfHeadsqStraightOrObliquePlansTheBoneTheMhaPlans) {
+  const auto headsq = std::string(CRANIO_SHARED_DATA) + "/ct/headsq.mha";
+  const geometry::ScalarVolume v =
+      geometry::read_volume(headsq, geometry::VolumeFormat::kMetaImage);
+  const json mha = upload(slurp(headsq), "name=headsq.mha&iso_hu=1150");
+  const Eigen::Vector3d site_mha(128.548, 20.6398, 16.0);
+  const json reference = plan({{"model_id", mha["id"]},
+                               {"center_mm", {site_mha.x(), site_mha.y(), site_mha.z()}},
+                               {"use_outer_normal", true},
+                               {"radius_mm", 4},
+                               {"depth_per_turn_mm", 1.5}});
+  ASSERT_TRUE(reference.contains("summary"));
+  for (const bool oblique : {false, true}) {
+    SeriesGeometry g;
+    g.cols = v.dims[0];
+    g.rows = v.dims[1];
+    g.slices = v.dims[2];
+    g.sx = v.spacing_mm.x();
+    g.sy = v.spacing_mm.y();
+    g.sz = v.spacing_mm.z();
+    g.axes = oblique
+                 ? Eigen::Matrix3d(Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ()) *
+                                   Eigen::AngleAxisd(10 * M_PI / 180, Eigen::Vector3d::UnitX()))
+                 : Eigen::Matrix3d::Identity();
+    g.first = oblique ? Eigen::Vector3d(-40, 25, 310) : v.origin_mm;
+    g.series_uid = oblique ? "1.2.826.0.1.3680043.9.7307.2.2" : "1.2.826.0.1.3680043.9.7307.2.1";
+    const auto folder = dir_->path() / (oblique ? "dicom-oblique" : "dicom-straight");
+    write_dicom_series(folder, g, "IM", oblique ? 11 : 12,
+                       [&](int i, int j, int k, const Eigen::Vector3d&) {
+                         return v.values[(static_cast<size_t>(k) * g.rows + j) * g.cols + i];
+                       });
+    const json dicom =
+        upload(zip_folder(folder, folder.string() + ".zip"), "name=headsq-dicom.zip&iso_hu=1150");
+    ASSERT_EQ(dicom.value("format", ""), "dicom-zip") << dicom.dump().substr(0, 400);
+    // The .mha's point, carried by the series' own geometry into the patient frame.
+    const Eigen::Vector3d site = g.first + g.axes * (site_mha - v.origin_mm);
+    const json p = plan({{"model_id", dicom["id"]},
+                         {"center_mm", {site.x(), site.y(), site.z()}},
+                         {"use_outer_normal", true},
+                         {"radius_mm", 4},
+                         {"depth_per_turn_mm", 1.5}});
+    ASSERT_TRUE(p.contains("summary")) << (oblique ? "oblique: " : "straight: ") << p.dump();
+    for (const char* key : {"thickness_min_mm", "thickness_mean_mm", "thickness_max_mm"})
+      EXPECT_NEAR(p["summary"][key].get<double>(), reference["summary"][key].get<double>(), 0.3)
+          << (oblique ? "oblique " : "straight ") << key;
+  }
 }
 
 }  // namespace

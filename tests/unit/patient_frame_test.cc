@@ -5,10 +5,6 @@
 // rescale, read back: every one must put the bone where the patient's is.
 #include "geometry/dicom_series.h"
 
-#include <gdcmAttribute.h>
-#include <gdcmImage.h>
-#include <gdcmImageWriter.h>
-#include <gdcmUIDs.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -17,6 +13,7 @@
 #include <filesystem>
 #include <random>
 
+#include "dicom_writer.h"
 #include "geometry/ct_import.h"
 
 #include <vtkImageData.h>
@@ -43,70 +40,20 @@ double hu_at(const Eigen::Vector3d& p) {
   return r < 24 ? 40 : -1000;
 }
 
-struct SeriesGeometry {
-  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // columns: row dir, column dir, normal
-  double sx = 0.9, sy = 0.7, sz = 1.2;                 // along a row, down a column, slices
-  int cols = 80, rows = 100, slices = 56;
-  Eigen::Vector3d first = kCentre - Eigen::Vector3d(36, 35, 33);  // IPP of slice 0
-  double tilt_mm_per_slice = 0;  // each IPP sideways along the row direction (a gantry tilt)
-  bool descending = false;       // slice k at first − k·sz·n (file order against the normal)
-  std::string series_uid = "1.2.826.0.1.3680043.9.7307.1.1";
-};
+using cranio::testing::SeriesGeometry;
+
+// The object's series: its first slice at the object's corner unless the geometry says else.
+SeriesGeometry object_series() {
+  SeriesGeometry g;
+  g.first = kCentre - Eigen::Vector3d(36, 35, 33);
+  return g;
+}
 
 void write_series(const fs::path& dir, const SeriesGeometry& g, const std::string& prefix,
                   uint64_t shuffle_seed) {
-  fs::create_directories(dir);
-  std::vector<int> names(static_cast<size_t>(g.slices));
-  for (int k = 0; k < g.slices; ++k) names[static_cast<size_t>(k)] = k;
-  std::mt19937_64 rng(shuffle_seed);
-  std::shuffle(names.begin(), names.end(), rng);  // file names say nothing of the order
-  const Eigen::Vector3d r = g.axes.col(0), c = g.axes.col(1), n = g.axes.col(2);
-  for (int k = 0; k < g.slices; ++k) {
-    const double along = (g.descending ? -1.0 : 1.0) * k * g.sz;
-    const Eigen::Vector3d ipp = g.first + along * n + k * g.tilt_mm_per_slice * r;
-    std::vector<uint16_t> pixels(static_cast<size_t>(g.cols * g.rows));
-    for (int j = 0; j < g.rows; ++j)
-      for (int i = 0; i < g.cols; ++i)
-        pixels[static_cast<size_t>(j * g.cols + i)] =
-            static_cast<uint16_t>(hu_at(ipp + i * g.sx * r + j * g.sy * c) + 1024);
-    gdcm::ImageWriter w;
-    gdcm::Image& im = w.GetImage();
-    im.SetNumberOfDimensions(2);
-    im.SetDimension(0, static_cast<unsigned>(g.cols));
-    im.SetDimension(1, static_cast<unsigned>(g.rows));
-    im.SetPixelFormat(gdcm::PixelFormat::UINT16);
-    im.SetPhotometricInterpretation(gdcm::PhotometricInterpretation::MONOCHROME2);
-    const double origin[3] = {ipp.x(), ipp.y(), ipp.z()};
-    const double cosines[6] = {r.x(), r.y(), r.z(), c.x(), c.y(), c.z()};
-    // One coordinate at a time: the array form copies only as many as the image has dimensions
-    // (a 2-D slice's z became 0); with three GDCM writes an Enhanced CT instead.
-    for (unsigned a = 0; a < 3; ++a) im.SetOrigin(a, origin[a]);
-    im.SetDirectionCosines(cosines);
-    im.SetSpacing(0, g.sx);
-    im.SetSpacing(1, g.sy);
-    im.SetSpacing(2, g.sz);
-    im.SetIntercept(-1024);  // unsigned stored values, as many scanners write them
-    im.SetSlope(1);
-    gdcm::DataElement pixel_data(gdcm::Tag(0x7fe0, 0x0010));
-    pixel_data.SetByteValue(reinterpret_cast<const char*>(pixels.data()),
-                            static_cast<uint32_t>(pixels.size() * sizeof(uint16_t)));
-    im.SetDataElement(pixel_data);
-    gdcm::DataSet& ds = w.GetFile().GetDataSet();
-    const char* ct = gdcm::UIDs::GetUIDString(gdcm::UIDs::CTImageStorage);
-    gdcm::DataElement sop_class(gdcm::Tag(0x0008, 0x0016));
-    sop_class.SetVR(gdcm::VR::UI);
-    sop_class.SetByteValue(ct, static_cast<uint32_t>(std::strlen(ct)));
-    ds.Replace(sop_class);
-    gdcm::Attribute<0x0020, 0x000e> series{g.series_uid};
-    ds.Replace(series.GetAsDataElement());
-    gdcm::Attribute<0x0008, 0x0060> modality{"CT"};
-    ds.Replace(modality.GetAsDataElement());
-    gdcm::Attribute<0x0010, 0x0020> patient{"CRANIO-TEST-7"};
-    ds.Replace(patient.GetAsDataElement());
-    w.SetFileName(
-        (dir / (prefix + std::to_string(names[static_cast<size_t>(k)]) + ".dcm")).c_str());
-    ASSERT_TRUE(w.Write()) << "slice " << k;
-  }
+  cranio::testing::write_dicom_series(
+      dir, g, prefix, shuffle_seed,
+      [](int, int, int, const Eigen::Vector3d& p) { return hu_at(p); });
 }
 
 // The value of the volume read at a patient point (nearest voxel; NaN outside).
@@ -171,13 +118,13 @@ class PatientFrame : public ::testing::Test {
 };
 
 TEST_F(PatientFrame, AStraightSeriesInShuffledFilesLandsInThePatientFrame) {
-  SeriesGeometry g;
+  SeriesGeometry g = object_series();
   write_series(dir_, g, "IM", 1);
   expect_patient_frame(g);
 }
 
 TEST_F(PatientFrame, AnObliqueSeriesKeepsItsOrientation) {
-  SeriesGeometry g;
+  SeriesGeometry g = object_series();
   g.axes = (Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ()) *
             Eigen::AngleAxisd(-12 * M_PI / 180, Eigen::Vector3d::UnitX()))
                .toRotationMatrix();
@@ -187,7 +134,7 @@ TEST_F(PatientFrame, AnObliqueSeriesKeepsItsOrientation) {
 }
 
 TEST_F(PatientFrame, SlicesStoredAgainstTheNormalAreSortedByPosition) {
-  SeriesGeometry g;
+  SeriesGeometry g = object_series();
   g.descending = true;
   g.first = kCentre + Eigen::Vector3d(-36, -35, 33);  // the top slice first
   write_series(dir_, g, "x", 3);
@@ -195,7 +142,7 @@ TEST_F(PatientFrame, SlicesStoredAgainstTheNormalAreSortedByPosition) {
 }
 
 TEST_F(PatientFrame, AGantryTiltIsRefusedByName) {
-  SeriesGeometry g;
+  SeriesGeometry g = object_series();
   g.tilt_mm_per_slice = 0.25;  // 12° at 1.2 mm slices
   write_series(dir_, g, "t", 4);
   try {
@@ -208,7 +155,7 @@ TEST_F(PatientFrame, AGantryTiltIsRefusedByName) {
 }
 
 TEST_F(PatientFrame, TwoSeriesAreListedAndOneIsChosenByItsUid) {
-  SeriesGeometry a, b;
+  SeriesGeometry a = object_series(), b = object_series();
   b.series_uid = "1.2.826.0.1.3680043.9.7307.1.2";
   b.slices = 30;
   write_series(dir_ / "a", a, "a", 5);
