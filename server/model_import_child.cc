@@ -18,7 +18,8 @@ using nlohmann::json;
 // kind, format, scale_to_mm and volume, or {"error": {code, message, details}}.
 void write_result(const fs::path& file, const json& meta, const geometry::TriangleMesh* mesh) {
   std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  const std::string text = meta.dump();
+  // Header strings (a series' description in Latin-1) need not be UTF-8: replaced, not thrown.
+  const std::string text = meta.dump(-1, ' ', false, json::error_handler_t::replace);
   auto u64 = [&](uint64_t v) { out.write(reinterpret_cast<const char*>(&v), sizeof v); };
   u64(text.size());
   out.write(text.data(), static_cast<std::streamsize>(text.size()));

@@ -31,7 +31,8 @@ double Path::turn_rad_per_mm(double s, size_t* hint) const {
 }
 
 size_t Path::segment(double s, size_t* hint) const {
-  size_t i = hint && *hint < points_.size() ? *hint : 0;
+  // A hint is a segment's first point: the last point starts none.
+  size_t i = hint && *hint + 1 < points_.size() ? *hint : 0;
   if (i == 0 || points_[i].s_mm > s) {
     // From the start: the first segment whose end reaches s, found by bisection (a spiral has
     // thousands of points, and the executor asks without a hint every cycle).

@@ -69,7 +69,7 @@ Eigen::Matrix3d check_metaimage_header(const std::filesystem::path& path) {
     } else if (key == "TransformMatrix" || key == "Rotation" || key == "Orientation") {
       value_in.imbue(std::locale::classic());
       for (double v; value_in >> v;) transform.push_back(v);
-      if (!value_in.eof() && !value_in.fail()) transform.clear();
+      if (!value_in.eof()) transform.clear();  // stopped before the end: not all numbers
     }
     if (key == "ElementDataFile") break;  // the header ends here
   }
@@ -137,13 +137,14 @@ void nifti_frame(vtkNIFTIImageReader* reader, const double vtk_origin[3], Image*
       read(q, &r, &t);
       found = orthonormal(r);
     }
-  if (found) {
+  if (found && t.allFinite()) {
     const Eigen::Matrix3d ras_to_lps = Eigen::Vector3d(-1, -1, 1).asDiagonal();
     out->direction = ras_to_lps * r;
     out->origin_patient =
         ras_to_lps * (r * Eigen::Vector3d(vtk_origin[0], vtk_origin[1], vtk_origin[2]) + t);
   }
-  if (reader->GetRescaleSlope() != 0) {  // scl_slope 0: no scaling (NIfTI-1)
+  if (reader->GetRescaleSlope() != 0 && std::isfinite(reader->GetRescaleSlope()) &&
+      std::isfinite(reader->GetRescaleIntercept())) {  // scl_slope 0: no scaling (NIfTI-1)
     out->slope = reader->GetRescaleSlope();
     out->intercept = reader->GetRescaleIntercept();
   }

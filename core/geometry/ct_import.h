@@ -35,8 +35,8 @@ struct ScalarVolume {
 
 // Reads the volume at `path` (a file, or for DICOM a folder: GDCM, dicom_series.h) in the
 // patient frame (mm): a DICOM series' orientation and a MetaImage's TransformMatrix are its
-// direction; NIfTI's qform/sform is not read yet (identity). `series_uid` picks one of several
-// DICOM series. Throws MeshIoError or DicomError.
+// direction, and a NIfTI file's sform/qform (RAS turned into LPS) with its rescale applied.
+// `series_uid` picks one of several DICOM series. Throws MeshIoError or DicomError.
 ScalarVolume read_volume(const std::filesystem::path& path, VolumeFormat format,
                          const std::string& series_uid = "");
 

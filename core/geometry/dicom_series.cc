@@ -23,7 +23,7 @@ namespace fs = std::filesystem;
 const gdcm::Tag kSeriesUid(0x0020, 0x000e), kPosition(0x0020, 0x0032), kOrientation(0x0020, 0x0037),
     kPixelSpacing(0x0028, 0x0030), kModality(0x0008, 0x0060), kDescription(0x0008, 0x103e),
     kPatientId(0x0010, 0x0020), kPatientName(0x0010, 0x0010), kStudyUid(0x0020, 0x000d),
-    kStudyDate(0x0008, 0x0020);
+    kStudyDate(0x0008, 0x0020), kFrames(0x0028, 0x0008);
 
 // The largest volume read (as for the other formats, ct_import.cc): 512³ voxels.
 constexpr int64_t kMaxVoxels = int64_t{512} * 512 * 512;
@@ -59,7 +59,7 @@ void scan(const fs::path& dir, Scan* out) {
   gdcm::Directory directory;
   directory.Load(dir.string(), true);
   for (const auto& tag : {kSeriesUid, kPosition, kOrientation, kPixelSpacing, kModality,
-                          kDescription, kPatientId, kPatientName, kStudyUid, kStudyDate})
+                          kDescription, kPatientId, kPatientName, kStudyUid, kStudyDate, kFrames})
     out->scanner.AddTag(tag);
   if (directory.GetFilenames().empty() || !out->scanner.Scan(directory.GetFilenames()))
     throw DicomError("not_dicom", "the upload holds no DICOM file");
@@ -100,11 +100,22 @@ void read_slice(const Slice& slice, unsigned cols, unsigned rows, float* out) {
       image.GetPhotometricInterpretation() != gdcm::PhotometricInterpretation::MONOCHROME2)
     throw DicomError("unsupported_dicom",
                      "slice '" + name + "' is not a grey-scale (MONOCHROME2) image");
+  const size_t n = size_t{cols} * rows;
+  // Uncompressed pixel data must hold the declared pixels: GDCM's buffer length is computed
+  // from the declared size, and a short element would be padded (or over-read).
+  if (const gdcm::ByteValue* raw = image.GetDataElement().GetByteValue();
+      raw && raw->GetLength() < n * pf.GetPixelSize())
+    throw DicomError("unsupported_dicom", "slice '" + name + "' holds " +
+                                              std::to_string(raw->GetLength()) +
+                                              " bytes of pixels; its size needs " +
+                                              std::to_string(n * pf.GetPixelSize()));
   std::vector<char> buffer(image.GetBufferLength());
   if (!image.GetBuffer(buffer.data()))
     throw DicomError("unsupported_dicom", "slice '" + name + "': its pixel data cannot be decoded");
-  const size_t n = size_t{cols} * rows;
   const double slope = image.GetSlope(), intercept = image.GetIntercept();
+  if (!std::isfinite(slope) || !std::isfinite(intercept) || slope == 0)
+    throw DicomError("unsupported_dicom",
+                     "slice '" + name + "' has no usable Rescale Slope / Intercept");
   auto convert = [&](auto sample) {
     using T = decltype(sample);
     if (buffer.size() < n * sizeof(T))
@@ -114,6 +125,8 @@ void read_slice(const Slice& slice, unsigned cols, unsigned rows, float* out) {
       T v;
       std::memcpy(&v, buffer.data() + i * sizeof(T), sizeof(T));
       out[i] = static_cast<float>(slope * static_cast<double>(v) + intercept);
+      if (!std::isfinite(out[i]))
+        throw DicomError("unsupported_dicom", "slice '" + name + "' holds a non-finite value");
     }
   };
   switch (pf.GetScalarType()) {
@@ -190,6 +203,16 @@ ScalarVolume read_dicom_series(const fs::path& dir, const std::string& series_ui
                      {{"field", "series_uid"}});
   const std::vector<std::string>& files = found->second;
   auto name_of = [](const std::string& f) { return fs::path(f).filename().string(); };
+  // An Enhanced CT is one multi-frame file whose positions live in functional groups: say so
+  // before asking it for a per-slice position it does not have.
+  for (const auto& f : files) {
+    const auto frames = numbers(s.scanner.GetValue(f.c_str(), kFrames), 1);
+    if (!frames.empty() && frames[0] > 1)
+      throw DicomError("unsupported_dicom",
+                       "'" + name_of(f) + "' is multi-frame (" + std::to_string(int(frames[0])) +
+                           " frames, an Enhanced CT): not read yet; export the series as "
+                           "single-frame slices");
+  }
 
   // One orientation for the whole series; rows along r, columns along c, slices along r × c.
   const std::vector<double> iop = numbers(s.scanner.GetValue(files[0].c_str(), kOrientation), 6);
@@ -238,8 +261,16 @@ ScalarVolume read_dicom_series(const fs::path& dir, const std::string& series_ui
   }
   // A tilted gantry puts each slice's origin sideways of the previous one's normal: the volume
   // is sheared, and reading it as a box would move the bone.
-  const Eigen::Vector3d run = slices.back().position - slices.front().position;
-  const Eigen::Vector3d sideways = run - run.dot(n) * n;
+  // Every slice against the first (a single shifted slice is a tilt too).
+  Eigen::Vector3d run = Eigen::Vector3d::Zero(), sideways = Eigen::Vector3d::Zero();
+  for (const Slice& sl : slices) {
+    const Eigen::Vector3d r_k = sl.position - slices.front().position;
+    const Eigen::Vector3d side_k = r_k - r_k.dot(n) * n;
+    if (side_k.norm() - 0.01 * r_k.norm() > sideways.norm() - 0.01 * run.norm()) {
+      run = r_k;
+      sideways = side_k;
+    }
+  }
   if (sideways.norm() > 0.01 * run.norm() + 0.01) {
     const double tilt_deg = std::atan2(sideways.norm(), std::abs(run.dot(n))) * 180 / M_PI;
     throw DicomError("gantry_tilt",
@@ -252,6 +283,12 @@ ScalarVolume read_dicom_series(const fs::path& dir, const std::string& series_ui
   if (ps.empty() || !(ps[0] > 0) || !(ps[1] > 0))
     throw DicomError("inconsistent_series",
                      "slice '" + name_of(slices[0].file) + "' has no valid Pixel Spacing");
+  for (const Slice& sl : slices) {
+    const auto p = numbers(s.scanner.GetValue(sl.file.c_str(), kPixelSpacing), 2);
+    if (p.empty() || std::abs(p[0] - ps[0]) > 1e-4 || std::abs(p[1] - ps[1]) > 1e-4)
+      throw DicomError("inconsistent_series", "slice '" + name_of(sl.file) +
+                                                  "' has a Pixel Spacing other than the first's");
+  }
 
   gdcm::ImageReader first;
   first.SetFileName(slices[0].file.c_str());
@@ -261,10 +298,9 @@ ScalarVolume read_dicom_series(const fs::path& dir, const std::string& series_ui
   const unsigned cols = first.GetImage().GetDimension(0), rows = first.GetImage().GetDimension(1);
   const int64_t voxels = int64_t{cols} * rows * static_cast<int64_t>(slices.size());
   if (cols < 2 || rows < 2 || voxels > kMaxVoxels)
-    throw DicomError("unsupported_dicom", "the series is " + std::to_string(cols) + "×" +
-                                              std::to_string(rows) + "×" +
-                                              std::to_string(slices.size()) +
-                                              " voxels; the limit is 512³ and at least 2 a side");
+    throw DicomError("too_large", "the series is " + std::to_string(cols) + "×" +
+                                      std::to_string(rows) + "×" + std::to_string(slices.size()) +
+                                      " voxels; the limit is 512³ and at least 2 a side");
   ScalarVolume v;
   v.dims = {static_cast<int>(cols), static_cast<int>(rows), static_cast<int>(slices.size())};
   v.origin_mm = slices[0].position;

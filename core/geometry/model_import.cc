@@ -167,7 +167,11 @@ std::optional<fs::path> unzip(std::string_view bytes, const fs::path& dir,
     std::unique_ptr<zip_file_t, ZipFileCloser> f(
         zip_fopen_index(archive.get(), static_cast<zip_uint64_t>(i), 0));
     if (!f) throw ImportError("parse_failed", "cannot read '" + entry + "' from the .zip");
-    std::ofstream out(dir / base, std::ios::binary);
+    // Series exported folder by folder reuse file names (IM000001 in each): a name already
+    // taken gets the entry's index, so no slice overwrites another's.
+    fs::path target = dir / base;
+    if (fs::exists(target)) target = dir / (std::to_string(i) + "-" + base);
+    std::ofstream out(target, std::ios::binary);
     for (;;) {
       const zip_int64_t got = zip_fread(f.get(), chunk.data(), chunk.size());
       if (got < 0) throw ImportError("parse_failed", "cannot read '" + entry + "' from the .zip");

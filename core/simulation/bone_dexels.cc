@@ -78,7 +78,7 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
   const float z_it = line.col.z_inner_table, z_ot = line.col.z_outer_table;
   // A sliver within one layer (most cuts): the one piece the split below would leave, with
   // the same arithmetic.
-  if (a >= z_ot || b <= z_it || (a >= z_it && b <= z_ot)) {
+  if (!reference_ && (a >= z_ot || b <= z_it || (a >= z_it && b <= z_ot))) {
     const double len = b - a;
     if (len <= 0) return;
     const double mid = 0.5 * (a + b);
@@ -122,7 +122,7 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
   // The common case in milling: the ball takes the top of the highest interval (intervals are
   // kept in ascending order) and nothing below it. In place, the same arithmetic as below.
   Interval& top = line.iv[static_cast<size_t>(count - 1)];
-  if (lo > top.lo && lo < top.hi && hi >= top.hi &&
+  if (!reference_ && lo > top.lo && lo < top.hi && hi >= top.hi &&
       (count == 1 || line.iv[static_cast<size_t>(count - 2)].hi <= lo)) {
     // lo > top.lo ≥ z_inner: this cut does not reach the inner surface.
     const double cut_here = top.hi - lo;
@@ -175,6 +175,12 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
   // Locals: stores into the lines could alias the members as far as the compiler knows.
   const double h = spec_.spacing_mm, hw = spec_.half_width_mm, r2 = radius * radius;
   const bool reference = reference_;
+  // The per-line density cache belongs to one field: another one (a caller that swaps fields)
+  // starts it afresh.
+  if (&density != cached_density_) {
+    for (Line& line : lines_) line.rho_cell = -1;
+    cached_density_ = &density;
+  }
   Cut cut{density, {}, h * h, {}, 0};
   for (size_t l = 0; l < 4; ++l)
     cut.uniform_g_cm3[l] = reference ? std::numeric_limits<double>::quiet_NaN()
@@ -186,8 +192,9 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
     const double x = -hw + i * h;
     const double dx2 = (x - cx) * (x - cx);
     if (dx2 >= r2) continue;
-    // Only the chord of the disc on this row (one line of slack each side for rounding).
-    const double half = std::sqrt(r2 - dx2);
+    // Only the chord of the disc on this row (one line of slack each side for rounding); the
+    // reference path scans the square round the disc, as before.
+    const double half = reference ? radius : std::sqrt(r2 - dx2);
     const int j0 = std::max(0, static_cast<int>(std::floor((cy - half + hw) / h)));
     const int j1 = std::min(n - 1, static_cast<int>(std::ceil((cy + half + hw) / h)));
     const size_t row = static_cast<size_t>(i) * static_cast<size_t>(n);

@@ -67,8 +67,9 @@ class BoneDexels {
              const std::function<Column(const Eigen::Vector3d&)>& column_at);
 
   // Removes the part of a ball (centre in mm, radius in mm) that overlaps bone. Allocation-free.
-  // A line holds at most kMaxIntervals pieces; a ball always cuts from one side in milling,
-  // so a split beyond that (not seen in practice) would drop the smallest piece.
+  // A line holds at most kMaxIntervals pieces; a ball always cuts from one side in milling, so
+  // a split beyond that is not seen in practice — if it happened, the highest piece would be
+  // dropped without being counted as removed (both paths alike).
   Engagement remove_ball(const Eigen::Vector3d& centre_mm, double radius_mm,
                          const DensityField& density);
 
@@ -130,6 +131,7 @@ class BoneDexels {
   int n_ = 0;
   std::vector<Line> lines_;
   std::vector<float> top_, z_inner_;
+  const DensityField* cached_density_ = nullptr;  // whose values the lines' rho hold
   bool reference_ = false;
   double max_penetration_mm_ = 0;
   bool dura_exposed_ = false;

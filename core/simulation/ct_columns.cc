@@ -1,12 +1,6 @@
 #include "simulation/ct_columns.h"
 
-#include <vtkDataArray.h>
-#include <vtkImageData.h>
-#include <vtkImageReader2.h>
-#include <vtkMetaImageReader.h>
-#include <vtkNIFTIImageReader.h>
-#include <vtkPointData.h>
-#include <vtkSmartPointer.h>
+#include "geometry/ct_import.h"
 
 #include <algorithm>
 #include <cmath>
@@ -34,30 +28,25 @@ CtVolume::CtVolume(std::array<int, 3> dims, const Eigen::Vector3d& origin_mm,
 }
 
 CtVolume CtVolume::read(const std::filesystem::path& file) {
+  // The same reader and frame as the model's import (patient frame: a MetaImage's
+  // TransformMatrix, NIfTI's sform/qform and rescale), so truth and plan agree.
   const std::string name = file.string();
-  vtkSmartPointer<vtkImageReader2> reader;
+  geometry::VolumeFormat format;
   if (name.ends_with(".mha") || name.ends_with(".mhd"))
-    reader = vtkSmartPointer<vtkMetaImageReader>::New();
-  else if (name.ends_with(".nii") || name.ends_with(".nii.gz"))
-    reader = vtkSmartPointer<vtkNIFTIImageReader>::New();
+    format = geometry::VolumeFormat::kMetaImage;
+  else if (name.ends_with(".nii"))
+    format = geometry::VolumeFormat::kNifti;
+  else if (name.ends_with(".nii.gz"))
+    format = geometry::VolumeFormat::kNiftiGz;
   else
     throw std::runtime_error("CT truth: " + name + " is not .mha, .mhd, .nii or .nii.gz");
-  if (!reader->CanReadFile(name.c_str())) throw std::runtime_error("CT truth: cannot read " + name);
-  reader->SetFileName(name.c_str());
-  reader->Update();
-  vtkImageData* img = reader->GetOutput();
-  if (!img || !img->GetPointData()->GetScalars())
-    throw std::runtime_error("CT truth: " + name + " has no voxels");
-  CtVolume v;
-  img->GetDimensions(v.dims_.data());
-  img->GetOrigin(v.origin_.data());
-  img->GetSpacing(v.spacing_.data());
-  v.to_index_ = Eigen::Matrix3d(v.spacing_.asDiagonal()).inverse();
-  auto* scalars = img->GetPointData()->GetScalars();
-  v.voxels_.resize(static_cast<size_t>(scalars->GetNumberOfTuples()));
-  for (vtkIdType i = 0; i < scalars->GetNumberOfTuples(); ++i)
-    v.voxels_[static_cast<size_t>(i)] = static_cast<float>(scalars->GetComponent(i, 0));
-  return v;
+  geometry::ScalarVolume v;
+  try {
+    v = geometry::read_volume(file, format);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("CT truth: " + name + ": " + e.what());
+  }
+  return CtVolume(v.dims, v.origin_mm, v.spacing_mm, v.direction, std::move(v.values));
 }
 
 double CtVolume::value_at(const Eigen::Vector3d& p) const {
@@ -66,7 +55,7 @@ double CtVolume::value_at(const Eigen::Vector3d& p) const {
   const Eigen::Vector3d index = to_index_ * (p - origin_);
   for (int k = 0; k < 3; ++k) {
     const double x = index[k];
-    if (x < 0 || x > dims_[k] - 1) return 0;
+    if (!(x >= 0 && x <= dims_[k] - 1)) return 0;  // outside, or not a number
     i0[k] = std::min(static_cast<int>(x), dims_[k] - 2);
     f[k] = x - i0[k];
   }

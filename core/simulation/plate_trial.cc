@@ -25,13 +25,13 @@ class PlateDensity : public DensityField {
       struts_.push_back(z_bottom + (z_top - z_bottom) * (0.2 + 0.6 * u(rng)));
   }
   double uniform_g_cm3(Layer layer) const override {
-    if (layer == Layer::kOuterCortical) return 1.9;
+    if (layer == Layer::kOuterCortical) return 1.9;  // outer table denser [C Peterson 2002]
     if (layer == Layer::kInnerCortical) return 1.8;
     return std::numeric_limits<double>::quiet_NaN();
   }
   double at(const Eigen::Vector3d& p, Layer layer) const override {
-    if (layer == Layer::kOuterCortical) return 1.9;  // outer table denser [C Peterson 2002]
-    if (layer == Layer::kInnerCortical) return 1.8;
+    // The tables' constants live in uniform_g_cm3 alone, so removal's shortcut is this.
+    if (const double u = uniform_g_cm3(layer); !std::isnan(u)) return u;
     double rho = mean_;
     for (const auto& w : waves_) rho *= 1 + w[0] * std::sin(w[1] * p.z() + w[2]);
     for (double z : struts_)

@@ -43,8 +43,8 @@ class SkullDensity : public DensityField {
     return std::numeric_limits<double>::quiet_NaN();
   }
   double at(const Eigen::Vector3d& p, Layer layer) const override {
-    if (layer == Layer::kOuterCortical) return 1.9;
-    if (layer == Layer::kInnerCortical) return 1.8;
+    // The tables' constants live in uniform_g_cm3 alone, so removal's shortcut is this.
+    if (const double u = uniform_g_cm3(layer); !std::isnan(u)) return u;
     double rho = mean_;
     for (const auto& w : waves_) {
       const double arg = w.k.dot(p) + w.phase;

@@ -81,7 +81,12 @@ json create_model(Services& s, std::optional<int64_t> token_id, const std::strin
   }
   json options_json = {{"unit", options.unit ? json(*options.unit) : json()},
                        {"scale_to_mm", model.scale_to_mm}};
-  if (model.kind == "ct") options_json["iso_hu"] = options.iso_hu;
+  if (model.kind == "ct") {
+    options_json["iso_hu"] = options.iso_hu;
+    // Since 2026-12-18 a CT's mesh and voxels are in the patient frame; older CT models are
+    // not reused for the same bytes (their DICOM or NIfTI frame was another).
+    options_json["frame"] = "patient";
+  }
   if (!options.series_uid.empty()) options_json["series_uid"] = options.series_uid;
   const auto stats = geometry::compute_stats(model.mesh);
   json info = {{"stats", stats_json(stats)}};

@@ -196,6 +196,16 @@ void SessionManager::set_cell(plugins::PluginInstance& hardware,
   CranioVolume volume{};
   std::shared_ptr<const geometry::ScalarVolume> voxels;
   if (src.model.kind == "ct") {
+    // A DICOM or NIfTI model imported before CT volumes were read in the patient frame has its
+    // mesh (and plans) in another frame than its voxels would now be: milling it would cut
+    // bone the plan never saw.
+    if (!src.model.import_options.contains("frame") &&
+        (src.model.format == "dicom-zip" || src.model.format == "nii" ||
+         src.model.format == "nii.gz"))
+      throw ApiError(http::status::conflict, "model_frame_outdated",
+                     "model " + std::to_string(src.model.id) +
+                         " was imported before CT volumes were read in the patient frame "
+                         "(2026-12-18): upload its file again and plan on the new model");
     try {
       voxels = models_.volume(src.model.source_hash, src.model.name,
                               src.model.import_options.value("series_uid", std::string()));

@@ -96,7 +96,9 @@ std::optional<ModelRow> CatalogStore::model_from_source(const std::string& sourc
     auto st = db.prepare(std::string("SELECT ") + kModelColumns +
                          " FROM models WHERE source_hash = ? AND json_extract(import_options, "
                          "'$.unit') IS ? AND (kind = 'mesh' OR json_extract(import_options, "
-                         "'$.iso_hu') = ?) AND json_extract(import_options, '$.series_uid') IS ?");
+                         "'$.iso_hu') = ?) AND json_extract(import_options, '$.series_uid') IS ? "
+                         "AND (kind = 'mesh' OR json_extract(import_options, '$.frame') = "
+                         "'patient')");
     st.bind(1, source_hash);
     if (unit)
       st.bind(2, *unit);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "phantom/phantom_skull.h"
 #include "simulation/phantom_columns.h"
@@ -102,31 +103,42 @@ TEST(BoneDexels, SidewaysCutSplitsNothingAndKeepsTheFloor) {
   EXPECT_FALSE(bone.dura_exposed());
 }
 
-// A diploë whose density changes along the line and sideways, like the simulator's waves.
+// A diploë whose density changes along the line and sideways, like the simulator's waves; the
+// tables uniform, as the phantom's (the fast path takes them from uniform_g_cm3).
 struct WavyDensity : DensityField {
+  double uniform_g_cm3(Layer layer) const override {
+    return layer == Layer::kCancellous ? std::numeric_limits<double>::quiet_NaN() : 1.85;
+  }
   double at(const Eigen::Vector3d& p, Layer layer) const override {
     if (layer != Layer::kCancellous) return 1.85;
     return 0.6 * (1 + 0.15 * std::sin(3.0 * p.z() + 1.0)) * (1 + 0.1 * std::sin(2.0 * p.x()));
   }
 };
 
-// The fast path (lines out of reach skipped, the top of an interval cut in place, the
-// density sampled per 0.02 mm cell) against the reference path on the same ball motion: a
-// spiral groove that deepens, crosses itself, plunges through the inner surface and goes
-// back over cut bone — the cut itself must be the same bit for bit.
-TEST(BoneDexels, TheFastPathCutsExactlyWhatTheReferenceCuts) {
-  auto g = grid(0.1);
+// The slab with a foramen: lines near (1.5, −1) miss the bone.
+Column slab_with_hole(const Eigen::Vector3d& p) {
+  if (Eigen::Vector2d(p.x() - 1.5, p.y() + 1.0).norm() < 0.6) return {0, 0, 0, 0, false};
+  return slab(p);
+}
+
+// The fast path (lines out of reach skipped, the top of an interval cut in place, a one-layer
+// sliver as one piece, the density sampled per 0.02 mm cell) against the reference path (the
+// code before: every line of the square round the ball, the general split) on the same ball
+// motion: a spiral groove that deepens, crosses itself and a foramen, plunges through the inner
+// surface and goes back over cut bone. The cut must be the same bit for bit.
+void expect_same_cut(double spacing_mm, double dt) {
+  auto g = grid(spacing_mm);
   g.origin_mm = {0.3, -0.2, 0.1};
   g.a = Eigen::Vector3d(1, 0.2, 0).normalized();
   g.c = Eigen::Vector3d(0.1, 0, 1).normalized();
   g.b = g.c.cross(g.a).normalized();
-  BoneDexels fast(g, slab), reference(g, slab);
+  BoneDexels fast(g, slab_with_hole), reference(g, slab_with_hole);
   reference.set_reference_path(true);
   const WavyDensity density;
   const double r = 2.0;
   int steps = 0, cutting = 0;
   double worst_density = 0;
-  for (double t = 0; t < 40; t += 0.002, ++steps) {
+  for (double t = 0; t < 40; t += dt, ++steps) {
     const double radius = 3.0 - 0.05 * t, phi = 1.3 * t;
     // Down 0.2 mm a turn, then a plunge through the inner surface at z = −6.
     const double lowest = t < 30 ? 0.3 - 0.03 * t : -0.6 - 0.6 * (t - 30);
@@ -145,16 +157,28 @@ TEST(BoneDexels, TheFastPathCutsExactlyWhatTheReferenceCuts) {
                    std::abs(a.mean_density_g_cm3 - b.mean_density_g_cm3) / b.mean_density_g_cm3);
     }
   }
-  EXPECT_GT(cutting, 10000);
+  EXPECT_GT(cutting, 5000);
   EXPECT_TRUE(reference.dura_exposed());
   EXPECT_GT(reference.max_penetration_mm(), 0.5);
   // 0.01 mm from the cell centre at most, on a field changing 0.27 /mm: under 0.5 %.
   EXPECT_LT(worst_density, 0.005);
-  for (double x = -5.5; x <= 5.5; x += 0.1)
-    for (double y = -5.5; y <= 5.5; y += 0.1) {
+  // Every line's bone, and the layer at depths through it (the intervals, not only their sum).
+  for (double x = -5.5; x <= 5.5; x += spacing_mm)
+    for (double y = -5.5; y <= 5.5; y += spacing_mm) {
       const Eigen::Vector3d p = g.origin_mm + x * g.a + y * g.b;
       ASSERT_EQ(fast.remaining_mm(p), reference.remaining_mm(p)) << x << ", " << y;
+      for (double z = 0.2; z > -6.5; z -= 0.37)
+        ASSERT_EQ(fast.layer_at(p + z * g.c), reference.layer_at(p + z * g.c)) << x << ", " << y;
     }
+}
+
+TEST(BoneDexels, TheFastPathCutsExactlyWhatTheReferenceCuts) {
+  expect_same_cut(0.1, 0.002);
+}
+
+// 0.04 mm lines: a row under the ball spans two of the scan's 64-line chunks.
+TEST(BoneDexels, TheFastPathCutsExactlyWhatTheReferenceCutsOnAFinerGrid) {
+  expect_same_cut(0.04, 0.004);
 }
 
 TEST(PhantomColumns, MatchThePhantomsThicknessAndLayers) {

@@ -101,18 +101,26 @@ class PatientFrame : public ::testing::Test {
     VolumeInfo info;
     const TriangleMesh mesh = ct_isosurface(dir_, VolumeFormat::kDicomFolder, 300, &info);
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
-    double nub_gap = 1e9;
+    // The nub's point nearest the centre lies in soft tissue, 12.4 mm from C: a surface vertex
+    // is there only if the nub is; its mirror images (y or z negated about C) must have none.
+    const Eigen::Vector3d u = (kNub - kCentre).normalized();
+    const Eigen::Vector3d tip = kNub - 6 * u;
+    const Eigen::Vector3d tip_y = kCentre + Eigen::Vector3d(1, -1, 1).cwiseProduct(tip - kCentre);
+    const Eigen::Vector3d tip_z = kCentre + Eigen::Vector3d(1, 1, -1).cwiseProduct(tip - kCentre);
+    double at_tip = 1e9, at_mirror = 1e9;
     for (const auto& p : mesh.vertices_mm) {
       lo = lo.cwiseMin(p);
       hi = hi.cwiseMax(p);
-      nub_gap = std::min(nub_gap, std::abs((p - kNub).norm() - 6));
+      at_tip = std::min(at_tip, (p - tip).norm());
+      at_mirror = std::min({at_mirror, (p - tip_y).norm(), (p - tip_z).norm()});
     }
     for (int a = 0; a < 3; ++a) {
       // The shell's outer surface is at 29 mm round C; the nub (to 6 + 14/12 mm) stays inside it.
       EXPECT_NEAR(lo[a], kCentre[a] - 29, 0.5) << "axis " << a;
       EXPECT_NEAR(hi[a], kCentre[a] + 29, 0.5) << "axis " << a;
     }
-    EXPECT_LT(nub_gap, 0.5);
+    EXPECT_LT(at_tip, 0.5) << "the nub's surface is where the patient's nub is";
+    EXPECT_GT(at_mirror, 2.0) << "no surface where a mirror image would put the nub";
   }
   fs::path dir_;
 };
