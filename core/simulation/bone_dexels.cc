@@ -78,7 +78,7 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
   const float z_it = line.col.z_inner_table, z_ot = line.col.z_outer_table;
   // A sliver within one layer (most cuts): the one piece the split below would leave, with
   // the same arithmetic.
-  if (!reference_ && (a >= z_ot || b <= z_it || (a >= z_it && b <= z_ot))) {
+  if (!cut->reference && (a >= z_ot || b <= z_it || (a >= z_it && b <= z_ot))) {
     const double len = b - a;
     if (len <= 0) return;
     const double mid = 0.5 * (a + b);
@@ -122,7 +122,7 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
   // The common case in milling: the ball takes the top of the highest interval (intervals are
   // kept in ascending order) and nothing below it. In place, the same arithmetic as below.
   Interval& top = line.iv[static_cast<size_t>(count - 1)];
-  if (!reference_ && lo > top.lo && lo < top.hi && hi >= top.hi &&
+  if (!cut->reference && lo > top.lo && lo < top.hi && hi >= top.hi &&
       (count == 1 || line.iv[static_cast<size_t>(count - 2)].hi <= lo)) {
     // lo > top.lo ≥ z_inner: this cut does not reach the inner surface.
     const double cut_here = top.hi - lo;
@@ -181,7 +181,7 @@ Engagement BoneDexels::remove_ball(const Eigen::Vector3d& centre, double radius,
     for (Line& line : lines_) line.rho_cell = -1;
     cached_density_ = &density;
   }
-  Cut cut{density, {}, h * h, {}, 0};
+  Cut cut{density, {}, h * h, reference, {}, 0};
   for (size_t l = 0; l < 4; ++l)
     cut.uniform_g_cm3[l] = reference ? std::numeric_limits<double>::quiet_NaN()
                                      : density.uniform_g_cm3(static_cast<Layer>(l));

@@ -118,6 +118,7 @@ class BoneDexels {
     const DensityField& density;
     std::array<double, 4> uniform_g_cm3;  // by Layer, NaN where it varies
     double cell_mm2;
+    bool reference;  // reference_, in a local: a store into a line could alias the member
     Engagement e;
     double mass = 0;
   };
