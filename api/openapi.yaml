@@ -401,7 +401,7 @@ paths:
       responses:
         "201": { description: "Armed; warnings lists what the server assumed", content: { application/json: { schema: { $ref: "#/components/schemas/Session" } } } }
         "403": { $ref: "#/components/responses/Forbidden" }
-        "409": { description: "session_live, session_arming (another create is arming), unacknowledged_fault, estopped (an e-stop came while arming), plan_corrupt (the plan's stored trajectory fails its hash)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+        "409": { description: "session_live, session_arming (another create is arming), unacknowledged_fault, estopped (an e-stop came while arming), plan_corrupt (the plan's stored trajectory fails its hash), model_frame_outdated (a DICOM or NIfTI model imported before CT volumes were read in the patient frame: upload it again)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
         "422": { description: "validation_failed (details.field: also hardware when the plugin cannot work on the model, hardware_config for a refused key), arming_failed (details.session_id)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
         "503": { description: "robot_description_missing (no cell URDF), busy (workers saturated; Retry-After)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
   /api/v1/sessions/{id}:
