@@ -73,37 +73,33 @@ inline Layer BoneDexels::layer_of(const Column& c, double z) {
   return line.rho;
 }
 
+// One piece [a, b] of a single layer: its volume to that layer, its mass to the sums.
+[[gnu::always_inline]] inline void BoneDexels::add_piece(Line& line, float a, float b, double x,
+                                                         double y, Cut* cut) {
+  const double len = b - a;
+  if (len <= 0) return;
+  const double mid = 0.5 * (a + b);
+  const Layer layer = layer_of(line.col, mid);
+  const double vol = len * cut->cell_mm2;
+  cut->e.removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
+  const double uniform = cut->uniform_g_cm3[static_cast<size_t>(layer)];
+  cut->mass += vol * (!std::isnan(uniform) ? uniform
+                                           : density_on_line(line, x, y, mid, layer, cut->density));
+}
+
 [[gnu::always_inline]] inline void BoneDexels::account(Line& line, float a, float b, double x,
                                                        double y, Cut* cut) {
   const float z_it = line.col.z_inner_table, z_ot = line.col.z_outer_table;
   // A sliver within one layer (most cuts): the one piece the split below would leave, with
   // the same arithmetic.
   if (!cut->reference && (a >= z_ot || b <= z_it || (a >= z_it && b <= z_ot))) {
-    const double len = b - a;
-    if (len <= 0) return;
-    const double mid = 0.5 * (a + b);
-    const Layer layer = layer_of(line.col, mid);
-    const double vol = len * cut->cell_mm2;
-    cut->e.removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
-    const double uniform = cut->uniform_g_cm3[static_cast<size_t>(layer)];
-    cut->mass +=
-        vol *
-        (!std::isnan(uniform) ? uniform : density_on_line(line, x, y, mid, layer, cut->density));
+    add_piece(line, a, b, x, y, cut);
     return;
   }
   // Layer mix of the removed piece [a, b], split at the table boundaries.
   const float bounds[] = {a, std::clamp(z_it, a, b), std::clamp(z_ot, a, b), b};
   for (int q = 0; q < 3; ++q) {
-    const double len = bounds[q + 1] - bounds[q];
-    if (len <= 0) continue;
-    const double mid = 0.5 * (bounds[q] + bounds[q + 1]);
-    const Layer layer = layer_of(line.col, mid);
-    const double vol = len * cut->cell_mm2;
-    cut->e.removed_by_layer_mm3[static_cast<size_t>(layer)] += vol;
-    const double uniform = cut->uniform_g_cm3[static_cast<size_t>(layer)];
-    cut->mass +=
-        vol *
-        (!std::isnan(uniform) ? uniform : density_on_line(line, x, y, mid, layer, cut->density));
+    add_piece(line, bounds[q], bounds[q + 1], x, y, cut);
   }
 }
 

@@ -122,6 +122,7 @@ class BoneDexels {
     Engagement e;
     double mass = 0;
   };
+  void add_piece(Line& line, float a, float b, double x, double y, Cut* cut);
   void account(Line& line, float a, float b, double x, double y, Cut* cut);
   void cut_line(size_t k, double x, double y, double cz, double room_mm2, Cut* cut);
   bool index_of(const Eigen::Vector3d& p, int* i, int* j) const;
