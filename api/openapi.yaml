@@ -460,7 +460,7 @@ paths:
   /api/v1/sessions/{id}/events:
     get:
       summary: The session's events in order (role viewer)
-      description: "started, phase, layer, breakthrough_detected (xi, p_breakthrough_mm, delta_mm), t_aux_started, t_mod_started, completion_pass (pass, arc_offset_max_mm), flap_free_sensed, paused, resumed, trip (reason), estop, aborted, done, fault_acknowledged, recording_failed, samples_truncated, frames_dropped (frames, from_cycle, to_cycle), control_thread_stuck"
+      description: "started, phase, layer, breakthrough_detected (xi, p_breakthrough_mm, delta_mm), t_aux_started, t_mod_started, completion_pass (pass, arc_offset_max_mm), flap_free_sensed, breakthrough_refused (xi, refused_calls: perception's call before the gate opened, its lock released), paused, resumed, trip (reason), estop, aborted, done, fault_acknowledged, recording_failed, samples_truncated, frames_dropped (frames, from_cycle, to_cycle), control_thread_stuck"
       parameters:
         - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
         - { name: after, in: query, required: false, schema: { type: integer, description: "only events with a larger id" } }
@@ -593,7 +593,7 @@ components:
         name: { type: string, example: craniod }
         version: { type: string }
         api_version: { type: integer, example: 1 }
-        plugin_abi: { type: string, example: "1.1" }
+        plugin_abi: { type: string, example: "1.2" }
         vocabulary:
           type: object
           description: "the names the live telemetry and recordings use, in code order (core/execution/vocabulary.h)"

@@ -6,8 +6,9 @@
 //
 //   cranio-experiment [--trials N] [--seed S] [--executors projection,stop,open_loop]
 //                     [--perception oracle|MODEL.cpm] [--radius-min R] [--radius-max R] [--json]
-//                     [--skull phantom|anatomical|FILE.mha] [--skulls K]
-// --skull anatomical: K anatomical phantoms (seeds 1..K, each CT made once), window sites over
+//                     [--skull phantom|anatomical|FILE.mha] [--skulls K] [--skull-seed S]
+// --skull anatomical: K anatomical phantoms (seeds S..S+K−1, S = 1 unless given; each CT made
+// once), window sites over
 // their vaults where a surgeon would accept one; FILE: a CT's bone (--iso-hu).
 #include <algorithm>
 #include <array>
@@ -98,6 +99,7 @@ simulation::PerceptionFn make_perception(const std::string& spec,
     cs.audio_count = s.audio->size();
     cs.progress = s.progress;
     cs.T_base_tcp = s.T_base_tcp;
+    if (s.rearm) st->pipeline.rearm();
     const int state = st->pipeline.step(cs);
     return simulation::PerceptionReading(state, st->pipeline.raw()[4]);
   };
@@ -145,6 +147,7 @@ int main(int argc, char** argv) {
       ("radius-max", po::value<double>()->default_value(10.0), "largest window radius, mm")
       ("skull", po::value<std::string>()->default_value("phantom"), "phantom, anatomical, or a CT file")
       ("skulls", po::value<int>()->default_value(10), "anatomical: how many different skulls")
+      ("skull-seed", po::value<uint64_t>()->default_value(1), "anatomical: the first skull's seed (training data on skulls the evaluation never sees)")
       ("iso-hu", po::value<double>()->default_value(300.0), "a CT file's bone threshold")
       ("template", po::value<std::string>()->default_value(CRANIO_DEFAULT_SKULL_MESH), "the anatomical phantoms' outer surface")
       ("pitch", po::value<double>()->default_value(0.5), "depth per turn, mm")
@@ -206,9 +209,9 @@ int main(int argc, char** argv) {
       for (int t = 0; t < std::max(1, vm["threads"].as<int>()); ++t)
         makers.emplace_back([&, t] {
           for (int i = t; i < k; i += std::max(1, vm["threads"].as<int>())) try {
-              skulls[size_t(i)] = simulation::TrialSkull::make(skull_spec, uint64_t(i + 1),
-                                                               vm["template"].as<std::string>(),
-                                                               vm["iso-hu"].as<double>());
+              skulls[size_t(i)] = simulation::TrialSkull::make(
+                  skull_spec, vm["skull-seed"].as<uint64_t>() + uint64_t(i),
+                  vm["template"].as<std::string>(), vm["iso-hu"].as<double>());
             } catch (const std::exception& e) {
               std::lock_guard lock(error_mutex);
               error = e.what();
@@ -328,6 +331,13 @@ int main(int argc, char** argv) {
              {"residual_planned_circle_max_mm", t.residual_planned_circle_max_mm},
              {"breakthrough_time_s", t.breakthrough_time_s},
              {"detected_time_s", t.detected_time_s},
+             {"detected_xi", t.detected_xi},
+             {"detected_delta_n_mm", t.detected_delta_n_mm},
+             {"detected_bone_below_mm", std::isfinite(t.detected_bone_below_mm)
+                                            ? nlohmann::json(t.detected_bone_below_mm)
+                                            : nlohmann::json()},
+             {"detected_label", t.detected_label},
+             {"refused_calls", t.refused_calls},
              {"duration_s", t.duration_s},
              {"finished", t.finished}});
         if (!o.error.empty()) {

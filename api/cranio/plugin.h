@@ -36,7 +36,7 @@ extern "C" {
 #endif
 
 #define CRANIO_ABI_VERSION_MAJOR 1
-#define CRANIO_ABI_VERSION_MINOR 1
+#define CRANIO_ABI_VERSION_MINOR 2
 
 /* The one symbol every plugin exports. Type: CranioPluginEntryFn. */
 #define CRANIO_PLUGIN_ENTRY_NAME "cranio_plugin_entry"
@@ -203,6 +203,12 @@ typedef struct CranioPerceptionApi {
   /* [control path] One 10 ms cycle. */
   CranioStatus (*step)(void* instance, const CranioSensorFrame* frame,
                        CranioPerceptionOutput* output, CranioError* error);
+  /* Since 1.2, may be NULL (check struct_size). [control path] The executor refused the
+   * breakthrough lock (declared before the bone could be cut through: its gate was closed):
+   * release the lock and go on from a layer above the inner table, keeping the temporal
+   * context of the signals (not a reset), so that a new lock needs fresh evidence. Called
+   * between two step()s, at most once a cycle. */
+  CranioStatus (*rearm)(void* instance, CranioError* error);
 } CranioPerceptionApi;
 
 /* ------------------------------------------------------------------------------------------ */
@@ -236,9 +242,9 @@ typedef struct CranioCellContext {
   uint32_t struct_size;
   CranioModelKind model_kind;
   int64_t model_id;
-  const char* model_name;  /* NUL-terminated */
-  const char* model_json;  /* the model's stored metadata, a JSON object, NUL-terminated */
-  const CranioMesh* surface; /* the model's surface(s), model frame, mm; never NULL */
+  const char* model_name;     /* NUL-terminated */
+  const char* model_json;     /* the model's stored metadata, a JSON object, NUL-terminated */
+  const CranioMesh* surface;  /* the model's surface(s), model frame, mm; never NULL */
   const CranioVolume* volume; /* CT models: the volume; otherwise NULL */
   double window_center_mm[3]; /* the plan's o, model frame */
   double window_axis[3];      /* the plan's n̂, unit, pointing out of the skull, model frame */
@@ -349,6 +355,10 @@ typedef struct CranioExecutorOutput {
   int32_t sensed_free; /* a whole loop heard no bone: the flap is free */
   int32_t reserved2;
   double arc_offset_max_mm; /* the deepest arc below T_mod (or T_aux) */
+  /* Since 1.2 (check struct_size): non-zero asks the host to re-arm perception before the
+   * next cycle (CranioPerceptionApi.rearm): its breakthrough was refused by the gate. */
+  int32_t rearm_perception;
+  int32_t refused_calls; /* breakthrough calls refused so far this run */
 } CranioExecutorOutput;
 
 /* Since 1.1: bounds the host's monitors need from an executor, valid after load(). */

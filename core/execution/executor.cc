@@ -121,6 +121,8 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   contact_sensor_.reset();
   contact_s_ = 0;
   inner_cycles_ = 0;
+  rearm_ = false;
+  refused_calls_ = 0;
   approached_ = approach_started_ = false;
   approach_s_ = approach_len_ = 0;
   have_last_q_ = have_last_p_ = false;
@@ -345,8 +347,14 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   contact_ = sensed_ && contact_sensor_.in_contact(*in.force_n, *in.sound_rms);
   if (contact_) contact_s_ += dt;
   if (in.perception_state && *in.perception_state == 3) ++inner_cycles_;
-  const bool reported =
-      watches && !breakthrough_ && in.perception_state && *in.perception_state == 4 && gate_open();
+  const bool says_break =
+      watches && !breakthrough_ && in.perception_state && *in.perception_state == 4;
+  const bool gate = says_break && gate_open();
+  const bool reported = says_break && gate;
+  // A lock the gate refuses is released, not kept for when the gate opens.
+  const bool refuse = says_break && !gate;
+  if (refuse && !rearm_) ++refused_calls_;
+  rearm_ = refuse;
   if (phase_ == Phase::kMain) {
     main_step(in, reported, dt);
   } else if (phase_ == Phase::kResidual) {
@@ -375,6 +383,8 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   out->contact = contact_;
   out->sensed_free = sensed_free_;
   out->arc_offset_max_mm = arcs_.max_offset_mm();
+  out->rearm_perception = rearm_;
+  out->refused_calls = refused_calls_;
 }
 
 }  // namespace cranio::execution

@@ -15,7 +15,9 @@
 //
 // No declaration without bone: a breakthrough from perception counts only after sustained
 // contact (gate_contact_s of cutting heard) and evidence of the inner table (perception in the
-// inner cortical state, or ξ ≥ gate_xi); before that it is ignored by construction.
+// inner cortical state, or ξ ≥ gate_xi); before that it is refused by construction, and the
+// executor asks the host to re-arm perception (rearm_perception): a lock held until the gate
+// opened was taken there, with 2–6 mm of bone still under the tip (docs/execution.md).
 // Trajectories come in the model frame and are mapped with T_base_model (= T_reg) at load.
 // step() allocates nothing; it throws std::invalid_argument for a non-finite measured pose.
 #pragma once
@@ -105,6 +107,11 @@ struct ExecutorOutput {
   bool contact = false;          // bone heard this cycle
   bool sensed_free = false;      // a whole loop heard no bone: the flap is free
   double arc_offset_max_mm = 0;  // the deepest arc below the base path
+  // Perception said "through" while the gate was closed: the host releases its lock before the
+  // next cycle (a perception that cannot is asked again each cycle; its lock then counts once
+  // the gate opens, as before re-arming existed).
+  bool rearm_perception = false;
+  int refused_calls = 0;  // locks refused so far (each counted once)
 };
 
 class ClosedLoopExecutor {
@@ -166,6 +173,8 @@ class ClosedLoopExecutor {
   ArcMap arcs_;
   ContactSensor contact_sensor_;
   double contact_s_ = 0;  // cutting heard so far (the gate)
+  bool rearm_ = false;    // asked last cycle
+  int refused_calls_ = 0;
   int inner_cycles_ = 0;  // perception in the inner cortical state (the gate)
   bool approached_ = false, approach_started_ = false;
   double approach_s_ = 0, approach_len_ = 0;

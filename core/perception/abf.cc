@@ -89,6 +89,12 @@ void AdaptiveBayesianFilter::reset() {
   locked_ = false;
 }
 
+void AdaptiveBayesianFilter::rearm() {
+  b_ = {0, 0, 1, 0, 0};
+  o_bar_ = b_;
+  locked_ = false;
+}
+
 int AdaptiveBayesianFilter::step(const Belief& o) {
   if (locked_) return kBreak;  // b stays e_5 and Ō stays as it was
   const int s_prev = argmax(b_);

@@ -42,6 +42,10 @@ class AdaptiveBayesianFilter {
  public:
   explicit AdaptiveBayesianFilter(const AbfParams& params = {});
   void reset();
+  // Releases a breakthrough lock the executor refused (declared before the bone could be
+  // through): the filter goes on from the diploë, belief and smoothed evidence alike, so a new
+  // lock needs fresh evidence through the inner table — not the evidence that made the old one.
+  void rearm();
   // One cycle: O_t in, s_t out; belief() and smoothed() hold b_t and Ō_t afterwards.
   int step(const Belief& observation);
 

@@ -23,6 +23,8 @@ class CmaPipeline {
     engine_.reset();
     abf_.reset();
   }
+  // The executor refused the lock: the filter only (the network keeps its history).
+  void rearm() { abf_.rearm(); }
   // Returns s_t; raw() and filter() hold O_t and the ABF afterwards.
   int step(const CycleSamples& samples) {
     features_.push(samples, frame_.data());

@@ -97,11 +97,14 @@ inline ModelFile load_model_for(const std::string& path, const std::string& kind
   return model;
 }
 
-// The perception table for a plugin class T with reset() and step(frame, out, error).
+// The perception table for a plugin class T with reset(), rearm() and step(frame, out, error).
 template <typename T>
 struct PerceptionTrampolines {
   static CranioStatus reset(void* self, CranioError* error) {
     return cranio::plugin::guard(error, [&] { cranio::plugin::self<T>(self).reset(); });
+  }
+  static CranioStatus rearm(void* self, CranioError* error) {
+    return cranio::plugin::guard(error, [&] { cranio::plugin::self<T>(self).rearm(); });
   }
   // [control path] Behind guard like every entry point (a try block costs nothing until
   // something throws): an exception becomes a status the control loop trips on.
@@ -110,7 +113,7 @@ struct PerceptionTrampolines {
     return cranio::plugin::guard(
         error, [&] { return cranio::plugin::self<T>(self).step(frame, out, error); });
   }
-  static constexpr CranioPerceptionApi api = {sizeof(CranioPerceptionApi), reset, step};
+  static constexpr CranioPerceptionApi api = {sizeof(CranioPerceptionApi), reset, step, rearm};
 };
 
 }  // namespace cranio::perception

@@ -235,6 +235,7 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
   double force_sum = 0;
   uint8_t label = 0;
   bool burst = false, tip_through = false;
+  double bone_below_tip_mm = std::numeric_limits<double>::quiet_NaN();
   uint8_t local_label = 0;
   const Eigen::Vector3d cycle_start_tip = last_tip_;
   for (int s = 0; s < kSubsteps; ++s) {
@@ -281,6 +282,8 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
     const Eigen::Vector3d lowest = tip_in_skull - r * y - r * spec.c;
     const Column* col = bone_->column(lowest);
     tip_through = col && col->bone && (lowest - spec.origin_mm).dot(spec.c) < col->z_inner;
+    bone_below_tip_mm = col && col->bone ? (lowest - spec.origin_mm).dot(spec.c) - col->z_inner
+                                         : std::numeric_limits<double>::quiet_NaN();
     // As sticky within the cycle as the label: the last substep that said something.
     if (tip_through)
       local_label = 4;
@@ -317,6 +320,7 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
   out->truth_label = label;
   out->tip_through = tip_through;
   out->local_label = local_label;
+  out->bone_below_tip_mm = bone_below_tip_mm;
 }
 
 }  // namespace cranio::simulation

@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -73,6 +74,9 @@ struct CellFeedback {
   // cuts (0 when it cuts nothing). Before the first exposure it equals truth_label; what a
   // network must learn to give completion by sensing its per-arc through-signal.
   uint8_t local_label = 0;
+  // Bone left under the ball's lowest point (mm to the inner surface there; ≤ 0 once through,
+  // NaN off the bone): how early or late a declared breakthrough was, for the reports.
+  double bone_below_tip_mm = std::numeric_limits<double>::quiet_NaN();
 };
 
 class SimCell {

@@ -208,6 +208,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
       cs.T_base_tcp = fb.T_base_tcp;
       cs.truth_label = fb.truth_label;
       cs.tip_through = fb.tip_through;
+      cs.rearm = out.rearm_perception;
       const PerceptionReading r = sp.perception(cs);
       x.perception_state = r.state;
       x.through_p = r.through_p;
@@ -228,7 +229,10 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
       c.missed += !says && fb.tip_through;
     }
     const int pass_before = out.pass;
+    const int refused_before = out.refused_calls;
     executor.step(x, &out);
+    if (out.refused_calls != refused_before)
+      rec.events.push_back({fb.time_s, "breakthrough_refused", {{"xi", out.xi}}});
     if (out.pass != pass_before && out.phase == execution::Phase::kResidual)
       rec.events.push_back({fb.time_s,
                             "pass",
@@ -237,6 +241,10 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
                              {"arc_offset_max_mm", out.arc_offset_max_mm}}});
     if (out.breakthrough && detected_s < 0) {
       detected_s = fb.time_s;
+      t.detected_xi = out.xi;
+      t.detected_delta_n_mm = out.delta_mm.dot(T.linear() * plan.n);
+      t.detected_bone_below_mm = fb.bone_below_tip_mm;
+      t.detected_label = fb.local_label;
       rec.events.push_back(
           {fb.time_s,
            "breakthrough_detected",
@@ -261,6 +269,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   t.duration_s = cell.time_s();
   t.finished = out.phase == execution::Phase::kDone;
   t.detected_time_s = detected_s;
+  t.refused_calls = out.refused_calls;
   t.delta_mm = out.delta_mm;
   t.dural_injury = cell.dural_injury();
   t.skull = skull ? skull->name() : "phantom-" + std::to_string(sp.seed);
@@ -282,6 +291,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
                            {"duration_s", t.duration_s},
                            {"finished", t.finished},
                            {"detected_time_s", t.detected_time_s},
+                           {"refused_calls", t.refused_calls},
                            {"delta_mm", {t.delta_mm.x(), t.delta_mm.y(), t.delta_mm.z()}}};
   if (truth_out) *truth_out = t;
   return rec;

@@ -7,6 +7,7 @@
 #include <array>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <optional>
 
 #include "execution/executor.h"
@@ -26,6 +27,9 @@ struct CycleSensing {
   Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
   uint8_t truth_label = 0;   // for oracle perception in experiments only
   bool tip_through = false;  // … and the local truth behind it (CellFeedback::tip_through)
+  // The executor refused perception's lock last cycle: release it before this step
+  // (ExecutorOutput::rearm_perception).
+  bool rearm = false;
 };
 // What perception says each cycle: s_t, and (optionally) its own unfiltered evidence that the
 // tip is past the bone (ExecutorInput::through_p). An int converts: a state alone.
@@ -86,6 +90,12 @@ struct SpiralTruth {
   double breakthrough_time_s = -1, max_penetration_mm = 0, overshoot_mm = 0;
   double detected_time_s = -1;  // when the executor latched a breakthrough (−1: never)
   Eigen::Vector3d delta_mm = Eigen::Vector3d::Zero();
+  // At the latch: ξ, δ along n̂ (> 0: the tip above T_aux), the bone left under the tip by the
+  // truth (NaN: never latched, or off the bone) and the local truth label there.
+  double detected_xi = -1, detected_delta_n_mm = 0;
+  double detected_bone_below_mm = std::numeric_limits<double>::quiet_NaN();
+  int detected_label = -1;
+  int refused_calls = 0;  // locks the executor's gate refused (re-armed)
   bool dural_injury = false;
   double residual_mean_mm = 0, residual_max_mm = 0;  // under the groove (SimCell::ContourTruth)
   double residual_planned_circle_max_mm = 0;         // on the planned circle

@@ -141,11 +141,15 @@ class Executor {
     out->progress = y.xi;
     out->breakthrough = y.breakthrough;
     for (int i = 0; i < 3; ++i) out->delta_mm[i] = y.delta_mm[i];
-    if (out->struct_size >= sizeof(CranioExecutorOutput)) {
+    if (out->struct_size >= offsetof(CranioExecutorOutput, rearm_perception)) {  // 1.1
       out->pass = y.pass;
       out->contact = y.contact;
       out->sensed_free = y.sensed_free;
       out->arc_offset_max_mm = y.arc_offset_max_mm;
+    }
+    if (out->struct_size >= sizeof(CranioExecutorOutput)) {  // 1.2
+      out->rearm_perception = y.rearm_perception;
+      out->refused_calls = y.refused_calls;
     }
     return CRANIO_OK;
   }

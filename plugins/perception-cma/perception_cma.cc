@@ -35,6 +35,7 @@ class CmaPerception {
   }
 
   void reset() { pipeline_->reset(); }
+  void rearm() { pipeline_->rearm(); }
 
   CranioStatus step(const CranioSensorFrame* f, CranioPerceptionOutput* out, CranioError* error) {
     if (const CranioStatus st = check_step(f, out, pipeline_->features(), error); st != CRANIO_OK)

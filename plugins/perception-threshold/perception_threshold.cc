@@ -34,6 +34,7 @@ class ThresholdPerception {
     frame_.resize(static_cast<size_t>(sensors.frame_dim()));
   }
 
+  void rearm() { detector_.rearm(); }
   void reset() {
     detector_.reset();
     features_->reset();

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 
 namespace cranio::session {
@@ -357,6 +358,24 @@ bool ControlLoop::perceive(bool sensing, CranioPerceptionOutput* po, Trip* trip)
   return monitors_.check_perception(*po, trip);
 }
 
+bool ControlLoop::rearm_perception(Trip* trip) {
+  // A 1.0/1.1 perception has no rearm: its lock stays, and the executor takes it once its gate
+  // opens (as before 1.2).
+  const CranioPerceptionApi* pc = perception_ ? perception_->perception() : nullptr;
+  if (!pc || pc->struct_size < offsetof(CranioPerceptionApi, rearm) + sizeof pc->rearm ||
+      !pc->rearm)
+    return true;
+  enter(Call::kPerception);
+  const CranioStatus st = pc->rearm(perception_->get(), &err_);
+  if (!leave(trip) || ended()) return false;
+  if (st != CRANIO_OK) {
+    trip->what = "perception rearm failed";
+    std::snprintf(trip->detail.data(), trip->detail.size(), "%s", err_.message);
+    return false;
+  }
+  return true;
+}
+
 bool ControlLoop::execute(const CranioPerceptionOutput* po, CranioExecutorOutput* eo, Trip* trip) {
   CranioExecutorInput in{};
   in.struct_size = sizeof in;
@@ -376,6 +395,7 @@ bool ControlLoop::execute(const CranioPerceptionOutput* po, CranioExecutorOutput
     return false;
   }
   if (!monitors_.check_command(*eo, fb_.T_base_tcp, in.dt_s, trip)) return false;
+  if (eo->rearm_perception && po && !rearm_perception(trip)) return false;
   last_progress_ = eo->progress;
   last_phase_ = eo->phase;
   cmd_.active = 1;
@@ -422,6 +442,7 @@ void ControlLoop::publish(int k, bool paused, bool sensing, double lateness_ms,
   t.contact = eo.contact;
   t.sensed_free = eo.sensed_free;
   t.arc_offset_max_mm = eo.arc_offset_max_mm;
+  t.refused_calls = eo.refused_calls;
   t.lateness_ms = lateness_ms;
   if (!ring_.push(t)) ++dropped_;
   ++cycles_;

@@ -59,7 +59,8 @@ struct TelemetryFrame {
   std::array<double, 3> delta_mm{};
   int32_t pass = 0, contact = 0, sensed_free = 0;  // completion by sensing
   double arc_offset_max_mm = 0;
-  double lateness_ms = 0;  // how late this cycle started against its 10 ms slot
+  int32_t refused_calls = 0;  // breakthrough calls the executor's gate refused (re-armed)
+  double lateness_ms = 0;     // how late this cycle started against its 10 ms slot
 };
 
 struct LoopStats {
@@ -116,6 +117,8 @@ class ControlLoop {
   bool sense(Trip* trip);
   bool perceive(bool sensing, CranioPerceptionOutput* po, Trip* trip);
   bool execute(const CranioPerceptionOutput* po, CranioExecutorOutput* eo, Trip* trip);
+  // The executor refused perception's lock: release it (ABI 1.2; a no-op for older plugins).
+  bool rearm_perception(Trip* trip);
   void publish(int k, bool paused, bool sensing, double lateness_ms,
                const CranioPerceptionOutput& po, const CranioExecutorOutput& eo);
   // The first of the control thread and the watchdog to end the loop wins; the other's end

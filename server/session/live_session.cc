@@ -289,6 +289,7 @@ json LiveSession::frame_json(const TelemetryFrame& f) const {
           {"contact", f.contact != 0},
           {"sensed_free", f.sensed_free != 0},
           {"arc_offset_max_mm", f.arc_offset_max_mm},
+          {"refused_calls", f.refused_calls},
           {"lateness_ms", f.lateness_ms},
           {"paused", f.paused}};
 }
@@ -377,6 +378,9 @@ void LiveSession::handle(const TelemetryFrame& f) {
   if (f.sensed_free && !last_sensed_free_)
     emit(&f, "flap_free_sensed", {{"pass", f.pass}, {"arc_offset_max_mm", f.arc_offset_max_mm}});
   last_sensed_free_ = f.sensed_free;
+  if (f.refused_calls > last_refused_calls_)
+    emit(&f, "breakthrough_refused", {{"xi", f.progress}, {"refused_calls", f.refused_calls}});
+  last_refused_calls_ = f.refused_calls;
   // The breakthrough state shows for at least the cycle it was latched in.
   set_state(latched_now && !f.paused ? "breakthrough" : running_state(f));
   send_frame(f);

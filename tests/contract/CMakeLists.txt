@@ -25,6 +25,7 @@ set(CRANIO_FIXTURES ${CRANIO_FIXTURES} PARENT_SCOPE)
 set(FAKE_DIR ${CMAKE_CURRENT_BINARY_DIR}/fake)
 cranio_add_plugin(fake_hardware SOURCES fixtures/fake_hardware.cc OUTPUT_DIRECTORY ${FAKE_DIR})
 cranio_add_plugin(wild_executor SOURCES fixtures/wild_executor.cc OUTPUT_DIRECTORY ${FAKE_DIR})
+cranio_add_plugin(locked_perception SOURCES fixtures/locked_perception.cc OUTPUT_DIRECTORY ${FAKE_DIR})
 # Not a shared object at all.
 file(WRITE ${FIXTURE_DIR}/not_elf.so "this is not an ELF file\n")
 
@@ -37,7 +38,7 @@ target_compile_definitions(contract_tests PRIVATE
   CRANIO_FIXTURE_DIR="${FIXTURE_DIR}"
   CRANIO_FAKE_DIR="${FAKE_DIR}"
   CRANIO_PLUGIN_DIR="${CRANIO_PLUGIN_OUTPUT_DIR}")
-add_dependencies(contract_tests fake_hardware wild_executor hardware_sim planner_spiral perception_cma perception_threshold
+add_dependencies(contract_tests fake_hardware wild_executor locked_perception hardware_sim planner_spiral perception_cma perception_threshold
   executor_projection executor_stop executor_open_loop ${CRANIO_FIXTURES})
 gtest_discover_tests(contract_tests DISCOVERY_TIMEOUT 30)
 

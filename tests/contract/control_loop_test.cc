@@ -229,6 +229,50 @@ class FakeHardwareLoop : public ::testing::Test {
   std::unique_ptr<plugins::PluginHost> host_;
 };
 
+// ABI 1.2: when the executor refuses perception's lock it asks for a re-arm, and the host calls
+// perception's rearm() before the next cycle — once per request, never without one.
+TEST(RearmLoop, TheHostRearmsPerceptionWhenTheExecutorAsksAndOnlyThen) {
+  plugins::PluginHost host(std::filesystem::temp_directory_path());
+  for (const char* so : {"fake_hardware.so", "wild_executor.so", "locked_perception.so"})
+    ASSERT_TRUE(host.load_file(std::string(CRANIO_FAKE_DIR) + "/" + so)) << so;
+  auto find = [&](const std::string& name) -> const plugins::LoadedPlugin& {
+    for (const auto& p : host.loaded())
+      if (p.name == name) return p;
+    throw std::runtime_error("not loaded: " + name);
+  };
+  plugins::PluginInstance hw(find("fixture-fake-hardware"), "");
+  plugins::PluginInstance ex(find("fixture-wild-executor"), "");
+  plugins::PluginInstance pc(find("fixture-locked-perception"), "");
+  CranioWaypoint w{};
+  w.pose = {{0, 0, 100}, {0, 1, 0, 0}};
+  const CranioTrajectory t{&w, 1};
+  const double T[16] = {1, 0, 0, 550, 0, 1, 0, 0, 0, 0, 1, 150, 0, 0, 0, 1};
+  const std::string params = R"({"rearm_after": 10, "done_after": 40})";
+  CranioError err{};
+  ASSERT_EQ(ex.executor()->load(ex.get(), &t, &t, T, params.data(), params.size(), &err), CRANIO_OK)
+      << err.message;
+  LoopOptions o;
+  o.realtime = false;
+  ControlLoop loop(hw, &pc, ex, sim_limits(), o);
+  loop.start();
+  std::vector<TelemetryFrame> frames;
+  TelemetryFrame f;
+  while (loop.state() == LoopState::kRunning || loop.state() == LoopState::kPaused)
+    while (loop.pop(&f)) frames.push_back(f);
+  loop.join();
+  while (loop.pop(&f)) frames.push_back(f);
+  ASSERT_EQ(loop.state(), LoopState::kDone) << loop.reason();
+  ASSERT_GT(frames.size(), 30u);
+  for (const auto& x : frames) {
+    if (x.state < 0) continue;  // before perception runs
+    // Asked from the executor's step 10 (cycle 10) on, every cycle: the perception is locked
+    // until then, and has seen exactly one re-arm per request before each later cycle.
+    const long rearms = std::lround(x.raw[1]);
+    EXPECT_EQ(rearms, std::max(0L, long(x.cycle) - 10)) << "cycle " << x.cycle;
+    EXPECT_EQ(x.locked, x.cycle <= 10 ? 1 : 0) << "cycle " << x.cycle;
+  }
+}
+
 TEST_F(FakeHardwareLoop, EveryDeviceProblemEndsInASafeStopWithItsReason) {
   std::string reason;
   long stops = 0;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstddef>
 #include <cstdlib>
 #include <fstream>
 
@@ -135,6 +136,49 @@ TEST_F(PerceptionPlugin, CmaFindsTheBreakthroughAfterItHappensWithoutAllocating)
   EXPECT_EQ(allocations, 0) << "heap allocations in step() after warm-up";
   // reset() starts a new run: the same trial gives the same answer.
   EXPECT_EQ(run(cma, &allocations), first);
+}
+
+// ABI 1.2: the executor refuses a lock its gate finds too early and asks for a re-arm; the
+// lock is released, the filter cannot lock again on the very next cycle (it restarts above the
+// inner table), and the network's context is kept: the breakthrough is found again.
+TEST_F(PerceptionPlugin, RearmReleasesTheLockWithoutAllocatingAndTheBreakthroughIsFoundAgain) {
+  PluginInstance cma(plugin("cma"), "");
+  const auto* api = cma.perception();
+  ASSERT_GE(api->struct_size, offsetof(CranioPerceptionApi, rearm) + sizeof api->rearm);
+  ASSERT_NE(api->rearm, nullptr);
+  CranioError err{};
+  ASSERT_EQ(api->reset(cma.get(), &err), CRANIO_OK);
+  long first = -1, again = -1;
+  bool released = false;
+  for (size_t k = 0; k < rec_.cycles.size() && again < 0; ++k) {
+    CranioSensorFrame f = frame(k);
+    CranioPerceptionOutput out{};
+    out.struct_size = sizeof out;
+    ASSERT_EQ(api->step(cma.get(), &f, &out, &err), CRANIO_OK) << err.message;
+    if (first >= 0 && !released) {
+      released = true;
+      EXPECT_EQ(out.locked, 0) << "the lock survived rearm";
+      EXPECT_NE(out.state, CRANIO_STATE_BREAKTHROUGH);
+    } else if (first >= 0 && out.locked) {
+      again = long(k);
+    }
+    if (first < 0 && out.locked) {
+      first = long(k);
+      g_counting = true;
+      ASSERT_EQ(api->rearm(cma.get(), &err), CRANIO_OK) << err.message;
+      g_counting = false;
+      EXPECT_EQ(g_allocations.exchange(0), 0) << "rearm allocated";
+    }
+  }
+  ASSERT_GE(first, 0);
+  EXPECT_GT(again, first + 1) << "the breakthrough was not found again after rearm";
+  EXPECT_LT((again - first) * 0.01, 1.0)
+      << "found again only " << (again - first) * 0.01 << " s later";
+
+  PluginInstance threshold(plugin("force-threshold"), "");
+  const auto* t = threshold.perception();
+  ASSERT_NE(t->rearm, nullptr);
+  EXPECT_EQ(t->rearm(threshold.get(), &err), CRANIO_OK);
 }
 
 TEST_F(PerceptionPlugin, TheAllocationCounterCounts) {

@@ -83,6 +83,26 @@ TEST(Abf, ALoneSpikeDoesNotLockButASustainedBreakthroughDoes) {
   EXPECT_LE(cycles, 3) << "sustained breakthrough evidence should lock within a few cycles";
 }
 
+TEST(Abf, ARearmedFilterNeedsFreshEvidenceThroughTheInnerTableToLockAgain) {
+  AbfParams p;
+  p.b0 = {0, 0, 0, 1, 0};
+  AdaptiveBayesianFilter f(p);
+  const Belief breakthrough = {0, 0, 0, 0.1, 0.9};
+  while (f.step(breakthrough) != kBreak) {
+  }
+  ASSERT_TRUE(f.locked());
+  f.rearm();
+  EXPECT_FALSE(f.locked());
+  expect_belief(f.belief(), {0, 0, 1, 0, 0});
+  expect_belief(f.smoothed(), {0, 0, 1, 0, 0});
+  // From the diploë A has no way to breakthrough in one cycle, whatever the evidence.
+  EXPECT_NE(f.step(breakthrough), kBreak);
+  int cycles = 1;
+  while (f.step(breakthrough) != kBreak) ASSERT_LT(++cycles, 200);
+  EXPECT_GE(cycles, 2);
+  EXPECT_TRUE(f.locked());
+}
+
 TEST(Abf, NeverGoesBackALayer) {
   AdaptiveBayesianFilter f;
   for (int i = 0; i < 50; ++i) f.step({0, 0.05, 0.9, 0.05, 0});

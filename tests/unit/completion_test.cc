@@ -115,13 +115,20 @@ Trace run(Skull& skull, State state_of, ExecutorParams params = scripted()) {
   Trace r;
   Eigen::Isometry3d measured = helix().pose_at(0);
   measured.translation().z() += 5;  // start in air above T_main
+  bool rearm = false;
   for (long k = 0; k < 400000; ++k) {
     const bool cutting = skull.cut(measured.translation());
     ExecutorInput in;
     in.T_base_tcp = measured;
     in.force_n = cutting ? 4.0 : 0.3 + 0.05 * std::sin(0.37 * double(k));
     in.sound_rms = cutting ? 0.2 : 0.03;
-    const auto call = state_of(measured.translation(), cutting, k);
+    // A perception that honours the executor's re-arm request takes a fourth argument.
+    const auto call = [&] {
+      if constexpr (std::is_invocable_v<State, const Eigen::Vector3d&, bool, long, bool>)
+        return state_of(measured.translation(), cutting, k, rearm);
+      else
+        return state_of(measured.translation(), cutting, k);
+    }();
     if constexpr (std::is_same_v<std::decay_t<decltype(call)>, std::pair<int, double>>) {
       in.perception_state = call.first;
       in.through_p = call.second;
@@ -130,6 +137,7 @@ Trace run(Skull& skull, State state_of, ExecutorParams params = scripted()) {
     }
     ExecutorOutput o;
     e.step(in, &o);
+    rearm = o.rearm_perception;
     if (o.breakthrough && r.latched_at < 0) r.latched_at = k;
     r.out.push_back(o);
     measured = o.T_base_target;  // ideal tracking
@@ -244,6 +252,51 @@ TEST(Completion, ABreakthroughCallBeforeAnyBoneIsIgnoredByConstruction) {
   const auto& at = r.out[size_t(r.latched_at)];
   EXPECT_GT(at.xi, 0.3) << "latched at ξ " << at.xi;
   EXPECT_LE(skull.worst_residual(), 1e-6);
+}
+
+// The closed loop's commonest failure on anatomical skulls (docs/execution.md): the filter
+// locks in the diploë, the gate holds the call, and until re-arming existed the held lock was
+// taken the moment the gate opened (ξ = 0.6), with 2–6 mm of bone under the tip.
+auto locks_in_the_diploe(const Skull& skull, int* rearms) {
+  return [&skull, rearms, locked = false, through = false](const Eigen::Vector3d& p, bool, long,
+                                                           bool rearm) mutable {
+    if (rearm && locked) {
+      locked = false;
+      ++*rearms;
+    }
+    if (p.z() > -1.5 && p.z() <= -1.0) locked = true;  // a burst in the diploë: a false lock
+    const bool here = p.z() <= skull.underside(Skull::bin(p));
+    through = through || here;
+    // After the real breakthrough, where the tip is through (as local_truth).
+    return through ? (here ? 4 : 3) : locked ? 4 : 2;
+  };
+}
+
+TEST(Completion, ALockTheGateRefusesIsReleasedAndTheRealBreakthroughIsTheOneLatched) {
+  Skull skull;
+  int rearms = 0;
+  const Trace r = run(skull, locks_in_the_diploe(skull, &rearms));
+  ASSERT_GE(r.latched_at, 0);
+  const auto& at = r.out[size_t(r.latched_at)];
+  EXPECT_GE(rearms, 1);
+  EXPECT_EQ(at.refused_calls, 1);  // one false call, however many cycles it was re-made
+  // Latched at the underside (T_main reaches −6 at ξ = 1), not where the gate opened.
+  EXPECT_GT(at.xi, 0.95) << "latched at ξ " << at.xi;
+  EXPECT_LE(skull.worst_residual(), 1e-6);
+  EXPECT_FALSE(r.out.back().rearm_perception);
+}
+
+TEST(Completion, APerceptionThatCannotBeRearmedIsTakenWhenTheGateOpensAsBefore) {
+  Skull skull;
+  // The same false lock, from a perception that ignores the request (an older plugin).
+  const Trace r = run(skull, [&, locked = false](const Eigen::Vector3d& p, bool, long) mutable {
+    if (p.z() > -1.5 && p.z() <= -1.0) locked = true;
+    return locked ? 4 : 2;
+  });
+  ASSERT_GE(r.latched_at, 0);
+  const auto& at = r.out[size_t(r.latched_at)];
+  EXPECT_EQ(at.refused_calls, 1);  // asked every cycle, counted once
+  EXPECT_NEAR(at.xi, 0.6, 0.01);
 }
 
 TEST(Completion, APerceptionThatNeverSaysThroughGoesNoDeeperThanTheCap) {
