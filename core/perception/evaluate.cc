@@ -83,7 +83,8 @@ namespace {
 
 // How close the filter came to a premature lock: the largest breakthrough belief before the
 // true breakthrough, over all trials. Settings that stay far from it generalise better.
-double premature_margin(const std::vector<Trial>& val, const std::vector<TrialRun>& runs, const AbfParams& p) {
+double premature_margin(const std::vector<Trial>& val, const std::vector<TrialRun>& runs,
+                        const AbfParams& p) {
   AdaptiveBayesianFilter filter(p);
   double worst = 0;
   for (size_t i = 0; i < runs.size(); ++i) {
@@ -168,16 +169,29 @@ ReplayResult replay_recording(const ModelFile& model, const recording::Recording
   if (first < lag || first >= rec.cycles.size())
     throw std::invalid_argument(name + ": no live perception states to replay");
   const Trial t = make_trial(rec, features, name, first - lag, false);
-  const auto runs = run_detector(model, {t}, abf_params(model));
+  // Where the live run re-armed the filter (the executor refused its lock, ABI 1.2): the
+  // recorded cycle whose state came first from the re-armed filter.
+  std::vector<bool> rearmed(rec.cycles.size(), false);
+  for (const auto& e : rec.events)
+    if (e.type == "perception_rearmed" && e.details.contains("cycle") &&
+        e.details["cycle"].is_number_unsigned() &&
+        e.details["cycle"].get<size_t>() < rearmed.size())
+      rearmed[e.details["cycle"].get<size_t>()] = true;
+  CmaEngine engine(model);
+  AdaptiveBayesianFilter filter(abf_params(model));
   ReplayResult r;
-  for (size_t k = 0; k < runs[0].abf_state.size() && first + k < rec.cycles.size(); ++k) {
+  for (size_t k = 0; k < t.cycles() && first + k < rec.cycles.size(); ++k) {
+    Belief o;
+    engine.step(t.frame(k), o.data());
+    if (rearmed[first + k]) filter.rearm();
+    const int replayed = filter.step(o);
     const int live = rec.cycles[first + k].state;
     if (live < 0) continue;
     ++r.compared;
-    r.equal += live == runs[0].abf_state[k];
+    r.equal += live == replayed;
     if (r.recorded_breakthrough_cycle < 0 && live == 4)
       r.recorded_breakthrough_cycle = static_cast<long>(first + k);
-    if (r.replayed_breakthrough_cycle < 0 && runs[0].abf_state[k] == 4)
+    if (r.replayed_breakthrough_cycle < 0 && replayed == 4)
       r.replayed_breakthrough_cycle = static_cast<long>(first + k);
   }
   return r;

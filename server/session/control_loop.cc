@@ -297,13 +297,16 @@ bool ControlLoop::cycle(int k, double lateness_ms) {
   // The perception starts with T_main (at the bone surface), as in training: the approach
   // through air from wherever the tool was would shift its depth prior.
   const bool sensing = perception_ && last_phase_ != CRANIO_PHASE_IDLE;
+  const bool rearmed = rearmed_;
   if (!paused) {
+    rearmed_ = false;
     if (!perceive(sensing, &po, &trip) || !execute(perception_ ? &po : nullptr, &eo, &trip)) {
       end(LoopState::kFault, trip.what, trip.detail.data());
       return false;
     }
   }
   frame_.perception_progress = sent_progress;
+  frame_.rearmed = rearmed && !paused;
   publish(k, paused, sensing, lateness_ms, po, eo);
   if (!paused && eo.phase == CRANIO_PHASE_DONE) {
     end(LoopState::kDone, nullptr, nullptr);
@@ -373,6 +376,7 @@ bool ControlLoop::rearm_perception(Trip* trip) {
     std::snprintf(trip->detail.data(), trip->detail.size(), "%s", err_.message);
     return false;
   }
+  rearmed_ = true;
   return true;
 }
 

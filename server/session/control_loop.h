@@ -60,6 +60,7 @@ struct TelemetryFrame {
   int32_t pass = 0, contact = 0, sensed_free = 0;  // completion by sensing
   double arc_offset_max_mm = 0;
   int32_t refused_calls = 0;  // breakthrough calls the executor's gate refused (re-armed)
+  bool rearmed = false;       // this cycle's perception step ran on a re-armed filter
   double lateness_ms = 0;     // how late this cycle started against its 10 ms slot
 };
 
@@ -159,6 +160,7 @@ class ControlLoop {
   double lateness_max_ms_ = 0;
   bool realtime_priority_ = false;
   uint64_t cycles_ = 0, dropped_ = 0;
+  bool rearmed_ = false;  // rearm() called after the last executor step
   double last_progress_ = 0;
   int last_phase_ = CRANIO_PHASE_IDLE;
   TelemetryFrame frame_;

@@ -322,7 +322,11 @@ void LiveSession::record(const TelemetryFrame& f) {
     c.joints_rad = f.joints_rad;
     c.phase = f.phase;
     c.state = f.state;
+    // The recording only (not the event store: it may be every cycle of a refused call): a
+    // replay re-arms its filter where the live one was.
+    if (f.rearmed) writer_->event({f.time_s, "perception_rearmed", {{"cycle", recorded_cycles_}}});
     writer_->cycle(c);
+    ++recorded_cycles_;
   } catch (const std::exception& e) {
     recording_failed_ = true;
     emit(&f, "recording_failed", {{"reason", e.what()}, {"at_cycle", f.cycle}});

@@ -125,6 +125,7 @@ class LiveSession {
   int last_phase_ = -1, last_perception_state_ = -1, last_pass_ = 0;
   bool last_sensed_free_ = false;
   int32_t last_refused_calls_ = 0;
+  uint64_t recorded_cycles_ = 0;
   bool last_breakthrough_ = false, last_paused_ = false;
   std::optional<uint64_t> last_cycle_;
   uint64_t frames_seen_ = 0, truncated_frames_ = 0, gap_frames_ = 0;

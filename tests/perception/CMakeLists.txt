@@ -4,6 +4,7 @@ add_executable(perception_tests
   blocks_test.cc
   cma_engine_test.cc
   features_test.cc
+  replay_test.cc
   shipped_model_test.cc
   training_test.cc)
 target_link_libraries(perception_tests PRIVATE cranio::perception_train GTest::gtest_main)
