@@ -101,7 +101,9 @@ simulation::PerceptionFn make_perception(const std::string& spec,
     cs.T_base_tcp = s.T_base_tcp;
     if (s.rearm) st->pipeline.rearm();
     const int state = st->pipeline.step(cs);
-    return simulation::PerceptionReading(state, st->pipeline.raw()[4]);
+    simulation::PerceptionReading r(state, st->pipeline.raw()[4]);
+    r.rearmed = s.rearm;
+    return r;
   };
 }
 

@@ -206,8 +206,9 @@ typedef struct CranioPerceptionApi {
   /* Since 1.2, may be NULL (check struct_size). [control path] The executor refused the
    * breakthrough lock (declared before the bone could be cut through: its gate was closed):
    * release the lock and go on from a layer above the inner table, keeping the temporal
-   * context of the signals (not a reset), so that a new lock needs fresh evidence. Called
-   * between two step()s, at most once a cycle. */
+   * context of the signals (not a reset), so that a new lock needs fresh evidence — and a real
+   * breakthrough must still be found after it: a perception that cannot promise that leaves
+   * this NULL (it keeps its lock). Called between two step()s, at most once a cycle. */
   CranioStatus (*rearm)(void* instance, CranioError* error);
 } CranioPerceptionApi;
 

@@ -70,6 +70,10 @@ AbfParams AbfParams::from_json(const nlohmann::json& j, const AbfParams& base) {
       if (k < i && a > 0)
         throw std::invalid_argument("abf.A row " + std::to_string(i) +
                                     " goes back a layer: bone-layer progression is one-way");
+      // One layer at a time: a re-armed filter (diploë) cannot lock on its next cycle.
+      if (k > i + 1 && a > 0)
+        throw std::invalid_argument("abf.A row " + std::to_string(i) +
+                                    " skips a layer: the chain moves one layer deeper at most");
       sum += a;
     }
     if (std::abs(sum - 1) > 1e-6)

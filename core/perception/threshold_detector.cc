@@ -45,11 +45,6 @@ void ThresholdDetector::reset() {
   contact_ = locked_ = started_ = false;
 }
 
-void ThresholdDetector::rearm() {
-  locked_ = false;
-  peak_ = filtered_;
-}
-
 int ThresholdDetector::step(double force_n) {
   if (locked_) return 4;
   const double previous = filtered_;

@@ -24,8 +24,6 @@ class ThresholdDetector {
  public:
   explicit ThresholdDetector(const ThresholdParams& p = {}) : p_(p) {}
   void reset();
-  // Releases a refused lock: the drop must be seen afresh from the force as it is now.
-  void rearm();
   // force_n: this cycle's mean |F| (feature force_norm_N). Returns 0, 1 or 4.
   int step(double force_n);
   bool locked() const { return locked_; }

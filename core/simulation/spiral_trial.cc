@@ -209,10 +209,10 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
       cs.truth_label = fb.truth_label;
       cs.tip_through = fb.tip_through;
       cs.rearm = out.rearm_perception;
-      // For a replay: the state recorded with this cycle comes from the re-armed filter.
-      if (cs.rearm)
-        rec.events.push_back({fb.time_s, "perception_rearmed", {{"cycle", rec.cycles.size()}}});
       const PerceptionReading r = sp.perception(cs);
+      // For a replay: the state recorded with this cycle comes from the re-armed filter.
+      if (r.rearmed)
+        rec.events.push_back({fb.time_s, "perception_rearmed", {{"cycle", rec.cycles.size()}}});
       x.perception_state = r.state;
       x.through_p = r.through_p;
     }

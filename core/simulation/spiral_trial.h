@@ -38,6 +38,7 @@ struct PerceptionReading {
   PerceptionReading(int s, double p) : state(s), through_p(p) {}
   int state;
   std::optional<double> through_p;
+  bool rearmed = false;  // it released its lock as CycleSensing::rearm asked (an oracle does not)
 };
 using PerceptionFn = std::function<PerceptionReading(const CycleSensing&)>;
 

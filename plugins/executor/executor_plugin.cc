@@ -5,12 +5,16 @@
 // skull in the model frame (the plan's n); without it, the normal of T_aux's best-fit plane,
 // turned to the side T_main starts on.
 #include <cranio/plugin.hpp>
+#include <cstddef>
 
 #include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
 #include "execution/executor.h"
 #include "robot/abi_pose.h"
+
+// The 1.1 layout ended where the 1.2 fields begin (the size checks in step() rely on it).
+static_assert(offsetof(CranioExecutorOutput, rearm_perception) == 136);
 
 namespace {
 

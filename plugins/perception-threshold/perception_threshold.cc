@@ -34,7 +34,6 @@ class ThresholdPerception {
     frame_.resize(static_cast<size_t>(sensors.frame_dim()));
   }
 
-  void rearm() { detector_.rearm(); }
   void reset() {
     detector_.reset();
     features_->reset();

@@ -382,9 +382,12 @@ void LiveSession::handle(const TelemetryFrame& f) {
   if (f.sensed_free && !last_sensed_free_)
     emit(&f, "flap_free_sensed", {{"pass", f.pass}, {"arc_offset_max_mm", f.arc_offset_max_mm}});
   last_sensed_free_ = f.sensed_free;
-  if (f.refused_calls > last_refused_calls_)
-    emit(&f, "breakthrough_refused", {{"xi", f.progress}, {"refused_calls", f.refused_calls}});
-  last_refused_calls_ = f.refused_calls;
+  // A paused frame carries no executor output (its counts read 0).
+  if (!f.paused) {
+    if (f.refused_calls > last_refused_calls_)
+      emit(&f, "breakthrough_refused", {{"xi", f.progress}, {"refused_calls", f.refused_calls}});
+    last_refused_calls_ = f.refused_calls;
+  }
   // The breakthrough state shows for at least the cycle it was latched in.
   set_state(latched_now && !f.paused ? "breakthrough" : running_state(f));
   send_frame(f);

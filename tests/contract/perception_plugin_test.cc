@@ -175,10 +175,10 @@ TEST_F(PerceptionPlugin, RearmReleasesTheLockWithoutAllocatingAndTheBreakthrough
   EXPECT_LT((again - first) * 0.01, 1.0)
       << "found again only " << (again - first) * 0.01 << " s later";
 
+  // The force-drop detector could not see its drop again after a release: it has no rearm and
+  // keeps its lock (the executor then takes it when the gate opens, as in ABI 1.1).
   PluginInstance threshold(plugin("force-threshold"), "");
-  const auto* t = threshold.perception();
-  ASSERT_NE(t->rearm, nullptr);
-  EXPECT_EQ(t->rearm(threshold.get(), &err), CRANIO_OK);
+  EXPECT_EQ(threshold.perception()->rearm, nullptr);
 }
 
 TEST_F(PerceptionPlugin, TheAllocationCounterCounts) {
