@@ -172,6 +172,36 @@ struct HardwareTrampolines {
     return a;
   }
 };
+// The C-ABI glue of a perception plugin, for a class T with
+//   void reset();  CranioStatus step(const CranioSensorFrame*, CranioPerceptionOutput*,
+//   CranioError*);
+// and, optionally (ABI 1.2), void rearm() — only if T can release a refused breakthrough lock
+// and still find a real breakthrough after it; without it the table's rearm is NULL and the
+// lock stays. Every entry point is behind guard() (a try block costs nothing until something
+// throws: on the control path an exception becomes a status the control loop trips on):
+//
+//   const CranioPerceptionApi kApi = cranio::plugin::PerceptionTrampolines<MyFilter>::api();
+template <typename T>
+struct PerceptionTrampolines {
+  static CranioStatus reset(void* s, CranioError* e) noexcept {
+    return guard(e, [&] { self<T>(s).reset(); });
+  }
+  static CranioStatus step(void* s, const CranioSensorFrame* f, CranioPerceptionOutput* out,
+                           CranioError* e) noexcept {
+    return guard(e, [&] { return self<T>(s).step(f, out, e); });
+  }
+  static CranioStatus rearm(void* s, CranioError* e) noexcept {
+    return guard(e, [&] { self<T>(s).rearm(); });
+  }
+  static constexpr CranioPerceptionApi api() {
+    CranioPerceptionApi a{};
+    a.struct_size = sizeof(CranioPerceptionApi);
+    a.reset = reset;
+    a.step = step;
+    if constexpr (requires(T & t) { t.rearm(); }) a.rearm = rearm;
+    return a;
+  }
+};
 #endif
 
 }  // namespace cranio::plugin

@@ -349,10 +349,9 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   if (in.perception_state && *in.perception_state == 3) ++inner_cycles_;
   const bool says_break =
       watches && !breakthrough_ && in.perception_state && *in.perception_state == 4;
-  const bool gate = says_break && gate_open();
-  const bool reported = says_break && gate;
+  const bool reported = says_break && gate_open();
   // A lock the gate refuses is released, not kept for when the gate opens.
-  const bool refuse = says_break && !gate;
+  const bool refuse = says_break && !reported;
   if (refuse && !rearm_) ++refused_calls_;
   rearm_ = refuse;
   if (phase_ == Phase::kMain) {

@@ -53,14 +53,18 @@ std::vector<TrialRun> run_detector(const ModelFile& model, const std::vector<Tri
   return runs;
 }
 
-std::vector<std::vector<int>> refilter(const std::vector<TrialRun>& runs, const AbfParams& abf) {
+std::vector<std::vector<int>> refilter(const std::vector<TrialRun>& runs, const AbfParams& abf,
+                                       const std::vector<std::vector<bool>>* rearm_before) {
   std::vector<std::vector<int>> states;
   AdaptiveBayesianFilter filter(abf);
-  for (const auto& r : runs) {
+  for (size_t i = 0; i < runs.size(); ++i) {
     filter.reset();
     std::vector<int> s;
-    s.reserve(r.raw.size());
-    for (const auto& o : r.raw) s.push_back(filter.step(o));
+    s.reserve(runs[i].raw.size());
+    for (size_t k = 0; k < runs[i].raw.size(); ++k) {
+      if (rearm_before && k < (*rearm_before)[i].size() && (*rearm_before)[i][k]) filter.rearm();
+      s.push_back(filter.step(runs[i].raw[k]));
+    }
     states.push_back(std::move(s));
   }
   return states;
@@ -170,21 +174,19 @@ ReplayResult replay_recording(const ModelFile& model, const recording::Recording
     throw std::invalid_argument(name + ": no live perception states to replay");
   const Trial t = make_trial(rec, features, name, first - lag, false);
   // Where the live run re-armed the filter (the executor refused its lock, ABI 1.2): the
-  // recorded cycle whose state came first from the re-armed filter.
-  std::vector<bool> rearmed(rec.cycles.size(), false);
+  // recorded cycle whose state came first from the re-armed filter, as trial cycle k.
+  std::vector<std::vector<bool>> rearm_before(1, std::vector<bool>(t.cycles(), false));
   for (const auto& e : rec.events)
     if (e.type == "perception_rearmed" && e.details.contains("cycle") &&
-        e.details["cycle"].is_number_unsigned() &&
-        e.details["cycle"].get<size_t>() < rearmed.size())
-      rearmed[e.details["cycle"].get<size_t>()] = true;
-  CmaEngine engine(model);
-  AdaptiveBayesianFilter filter(abf_params(model));
+        e.details["cycle"].is_number_unsigned()) {
+      const size_t c = e.details["cycle"].get<size_t>();
+      if (c >= first && c - first < t.cycles()) rearm_before[0][c - first] = true;
+    }
+  const auto runs = run_detector(model, {t}, abf_params(model));
+  const std::vector<int> states = refilter(runs, abf_params(model), &rearm_before)[0];
   ReplayResult r;
-  for (size_t k = 0; k < t.cycles() && first + k < rec.cycles.size(); ++k) {
-    Belief o;
-    engine.step(t.frame(k), o.data());
-    if (rearmed[first + k]) filter.rearm();
-    const int replayed = filter.step(o);
+  for (size_t k = 0; k < states.size() && first + k < rec.cycles.size(); ++k) {
+    const int replayed = states[k];
     const int live = rec.cycles[first + k].state;
     if (live < 0) continue;
     ++r.compared;

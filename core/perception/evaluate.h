@@ -31,8 +31,11 @@ AbfParams abf_params(const ModelFile& model);
 std::vector<TrialRun> run_detector(const ModelFile& model, const std::vector<Trial>& trials,
                                    const AbfParams& abf);
 
-// Re-filters the raw posteriors of `runs` with another ABF setting.
-std::vector<std::vector<int>> refilter(const std::vector<TrialRun>& runs, const AbfParams& abf);
+// Re-filters the raw posteriors of `runs` with another ABF setting; `rearm_before[i][k]`, when
+// given, re-arms run i's filter before its cycle k (where a live executor refused the lock).
+std::vector<std::vector<int>> refilter(
+    const std::vector<TrialRun>& runs, const AbfParams& abf,
+    const std::vector<std::vector<bool>>* rearm_before = nullptr);
 
 // Re-runs a CMA model and its ABF on a live recording (a session's or cranio-experiment's)
 // and compares every cycle's state with the one recorded live. metadata.state_lag_cycles says

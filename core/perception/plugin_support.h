@@ -97,32 +97,4 @@ inline ModelFile load_model_for(const std::string& path, const std::string& kind
   return model;
 }
 
-// The perception table for a plugin class T with reset() and step(frame, out, error), and
-// rearm() if T can release a refused lock and still find a real breakthrough after it (the
-// force-threshold detector cannot: its drop is gone once seen, so it keeps its lock, as 1.1).
-template <typename T>
-struct PerceptionTrampolines {
-  static CranioStatus reset(void* self, CranioError* error) {
-    return cranio::plugin::guard(error, [&] { cranio::plugin::self<T>(self).reset(); });
-  }
-  static CranioStatus rearm(void* self, CranioError* error) {
-    return cranio::plugin::guard(error, [&] { cranio::plugin::self<T>(self).rearm(); });
-  }
-  // [control path] Behind guard like every entry point (a try block costs nothing until
-  // something throws): an exception becomes a status the control loop trips on.
-  static CranioStatus step(void* self, const CranioSensorFrame* frame, CranioPerceptionOutput* out,
-                           CranioError* error) {
-    return cranio::plugin::guard(
-        error, [&] { return cranio::plugin::self<T>(self).step(frame, out, error); });
-  }
-  static constexpr CranioStatus (*rearm_or_null())(void*, CranioError*) {
-    if constexpr (requires(T & t) { t.rearm(); })
-      return &rearm;
-    else
-      return nullptr;
-  }
-  static constexpr CranioPerceptionApi api = {sizeof(CranioPerceptionApi), reset, step,
-                                              rearm_or_null()};
-};
-
 }  // namespace cranio::perception

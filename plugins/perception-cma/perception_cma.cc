@@ -53,7 +53,7 @@ class CmaPerception {
   std::unique_ptr<CmaPipeline> pipeline_;
 };
 
-const CranioPerceptionApi kApi = PerceptionTrampolines<CmaPerception>::api;
+const CranioPerceptionApi kApi = cranio::plugin::PerceptionTrampolines<CmaPerception>::api();
 
 const CranioPluginDescriptor kDescriptor = {
     sizeof(CranioPluginDescriptor),

@@ -56,7 +56,7 @@ class ThresholdPerception {
   std::vector<float> frame_;
 };
 
-const CranioPerceptionApi kApi = PerceptionTrampolines<ThresholdPerception>::api;
+const CranioPerceptionApi kApi = cranio::plugin::PerceptionTrampolines<ThresholdPerception>::api();
 
 const CranioPluginDescriptor kDescriptor = {
     sizeof(CranioPluginDescriptor),

@@ -19,6 +19,18 @@ namespace {
 using plugins::PluginHost;
 using plugins::PluginInstance;
 
+// Starts the loop and keeps every telemetry frame it publishes until it ends.
+std::vector<TelemetryFrame> run_collecting(ControlLoop& loop) {
+  loop.start();
+  std::vector<TelemetryFrame> frames;
+  TelemetryFrame f;
+  while (loop.state() == LoopState::kRunning || loop.state() == LoopState::kPaused)
+    while (loop.pop(&f)) frames.push_back(f);
+  loop.join();
+  while (loop.pop(&f)) frames.push_back(f);
+  return frames;
+}
+
 // A simulation shares the CPU with whatever else runs (parallel tests on a 2-core CI machine):
 // its plugin budget is a simulator's 1 s of CPU time, as sessions give it (50 ms of wall time
 // is a real robot's).
@@ -91,13 +103,7 @@ TEST_F(ControlLoopTest, AnOpenLoopRunCompletesWithTelemetryForEveryCycle) {
   LoopOptions o;
   o.realtime = false;
   ControlLoop loop(*sim_, nullptr, *ex, sim_limits(), o);
-  loop.start();
-  std::vector<TelemetryFrame> frames;
-  TelemetryFrame f;
-  while (loop.state() == LoopState::kRunning || loop.state() == LoopState::kPaused)
-    while (loop.pop(&f)) frames.push_back(f);
-  loop.join();
-  while (loop.pop(&f)) frames.push_back(f);
+  const std::vector<TelemetryFrame> frames = run_collecting(loop);
   ASSERT_EQ(loop.state(), LoopState::kDone) << loop.reason();
   const auto s = loop.stats();
   EXPECT_EQ(frames.size() + s.dropped_frames, s.cycles);
@@ -254,13 +260,7 @@ TEST(RearmLoop, TheHostRearmsPerceptionWhenTheExecutorAsksAndOnlyThen) {
   LoopOptions o;
   o.realtime = false;
   ControlLoop loop(hw, &pc, ex, sim_limits(), o);
-  loop.start();
-  std::vector<TelemetryFrame> frames;
-  TelemetryFrame f;
-  while (loop.state() == LoopState::kRunning || loop.state() == LoopState::kPaused)
-    while (loop.pop(&f)) frames.push_back(f);
-  loop.join();
-  while (loop.pop(&f)) frames.push_back(f);
+  const std::vector<TelemetryFrame> frames = run_collecting(loop);
   ASSERT_EQ(loop.state(), LoopState::kDone) << loop.reason();
   ASSERT_GT(frames.size(), 30u);
   for (const auto& x : frames) {
