@@ -33,9 +33,9 @@ struct Linear {
     w = l.matrix(name + ".weight", out, in);
     b = l.vector(name + ".bias", out);
   }
-  // y = W x + b for every column of x.
+  // y = W x + b for every column of x (y may be a block of a preallocated matrix).
   template <typename In, typename Out>
-  void apply(const In& x, Out& y) const {
+  void apply(const In& x, Out&& y) const {
     y.noalias() = w * x;
     y.colwise() += b;
   }
@@ -47,7 +47,8 @@ struct LayerNorm {
     gamma = l.vector(name + ".weight", d);
     beta = l.vector(name + ".bias", d);
   }
-  void apply_columns(MatrixXf& x) const {
+  template <typename M>
+  void apply_columns(M&& x) const {
     for (Eigen::Index c = 0; c < x.cols(); ++c) {
       auto col = x.col(c);
       const float mean = col.mean();
@@ -94,9 +95,6 @@ struct StreamConv {
 };
 
 void relu(VectorXf& v) {
-  v = v.cwiseMax(0.0f);
-}
-void relu(MatrixXf& v) {
   v = v.cwiseMax(0.0f);
 }
 
@@ -157,38 +155,40 @@ struct AttentionBlock {
     hidden.resize(ffn, window);
     scores.resize(window, window);
   }
-  // a attends over b (columns are frames); the result is left in x.
-  void run(const MatrixXf& a, const MatrixXf& b) {
-    const Eigen::Index d = a.rows(), T = a.cols(), dh = d / heads;
-    q.apply(a, Q);
+  // a attends over b (columns are frames); the outputs of the queries first_query … T − 1 are
+  // left in x's first T − first_query columns. Attention is causal, so a query's output needs
+  // only the keys up to it: computing a tail of queries gives those columns exactly.
+  void run(const MatrixXf& a, const MatrixXf& b, Eigen::Index first_query = 0) {
+    const Eigen::Index d = a.rows(), T = a.cols(), dh = d / heads, nq = T - first_query;
+    q.apply(a.rightCols(nq), Q.leftCols(nq));
     k.apply(b, K);
     v.apply(b, V);
     const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
     for (int h = 0; h < heads; ++h) {
-      // scores(j, i) = k_j · q_i: column i holds query i's weights over the keys j ≤ i.
-      scores.noalias() = K.middleRows(h * dh, dh).transpose() * Q.middleRows(h * dh, dh);
-      for (Eigen::Index i = 0; i < T; ++i) {
-        auto col = scores.col(i);
-        float top = -INFINITY;
-        for (Eigen::Index j = 0; j <= i; ++j) top = std::max(top, col(j) * scale);
-        float sum = 0;
-        for (Eigen::Index j = 0; j <= i; ++j) {
-          col(j) = std::exp(col(j) * scale - top);
-          sum += col(j);
-        }
-        for (Eigen::Index j = 0; j <= i; ++j) col(j) /= sum;
-        for (Eigen::Index j = i + 1; j < T; ++j) col(j) = 0;
+      // scores(j, c) = k_j · q_(first_query + c): column c holds that query's weights over the
+      // keys j ≤ first_query + c.
+      scores.leftCols(nq).noalias() =
+          K.middleRows(h * dh, dh).transpose() * Q.middleRows(h * dh, dh).leftCols(nq);
+      for (Eigen::Index c = 0; c < nq; ++c) {
+        const Eigen::Index keys = first_query + c + 1;
+        auto col = scores.col(c);
+        auto live = col.head(keys).array();
+        live *= scale;
+        live = (live - live.maxCoeff()).exp();  // Eigen's vectorised exp
+        live /= live.sum();
+        col.tail(T - keys).setZero();
       }
-      mixed.middleRows(h * dh, dh).noalias() = V.middleRows(h * dh, dh) * scores;
+      mixed.middleRows(h * dh, dh).leftCols(nq).noalias() =
+          V.middleRows(h * dh, dh) * scores.leftCols(nq);
     }
-    o.apply(mixed, y);
-    x = a + y;
-    norm1.apply_columns(x);
-    ff1.apply(x, hidden);
-    relu(hidden);
-    ff2.apply(hidden, y);
-    x += y;
-    norm2.apply_columns(x);
+    o.apply(mixed.leftCols(nq), y.leftCols(nq));
+    x.leftCols(nq) = a.rightCols(nq) + y.leftCols(nq);
+    norm1.apply_columns(x.leftCols(nq));
+    ff1.apply(x.leftCols(nq), hidden.leftCols(nq));
+    hidden.leftCols(nq) = hidden.leftCols(nq).cwiseMax(0.0f);
+    ff2.apply(hidden.leftCols(nq), y.leftCols(nq));
+    x.leftCols(nq) += y.leftCols(nq);
+    norm2.apply_columns(x.leftCols(nq));
   }
 };
 
@@ -418,12 +418,14 @@ void CmaEngine::attend(double* posterior) {
           m.g3.topRows(d).array() * (1.0f + (-m.g3.bottomRows(d).array()).exp()).inverse();
   m.grn_norm.apply_columns(m.seq);
   m.seq += m.position;
-  for (auto& layer : m.encoder) {
-    layer.run(m.seq, m.seq);
-    m.seq = layer.x;
+  // Eq. (4) below reads only the newest td_kernel frames: the last layer computes just those.
+  const int k = net_.td_kernel;
+  for (size_t i = 0; i < m.encoder.size(); ++i) {
+    const Eigen::Index first = i + 1 == m.encoder.size() ? std::max(0, T - k) : 0;
+    m.encoder[i].run(m.seq, m.seq, first);
+    m.seq.rightCols(T - first) = m.encoder[i].x.leftCols(T - first);
   }
   // Eq. (4) at the last frame: causal taps over the newest td_kernel frames.
-  const int k = net_.td_kernel;
   m.td_out = m.td_bias;
   for (int j = 0; j < k; ++j) {
     const int col = T - 1 - (k - 1 - j);

@@ -13,11 +13,8 @@
 namespace cranio::perception {
 namespace {
 
-class EngineMatchesNetwork : public ::testing::TestWithParam<Modalities> {};
-
-TEST_P(EngineMatchesNetwork, OnEveryCycleOfAStream) {
+void expect_engine_matches_network(const NetConfig& c) {
   torch::manual_seed(3);
-  NetConfig c = small_net(GetParam());
   FeatureConfig f;
   train::CmaNet net(c, f.force_dim(), f.sound_dim(), f.prior_dim());
   randomize_batchnorm(net);
@@ -59,6 +56,21 @@ TEST_P(EngineMatchesNetwork, OnEveryCycleOfAStream) {
   fresh.step(raw.data(), first);
   engine.step(raw.data(), again);
   for (int s = 0; s < kNumStates; ++s) EXPECT_EQ(first[s], again[s]);
+}
+
+class EngineMatchesNetwork : public ::testing::TestWithParam<Modalities> {};
+
+TEST_P(EngineMatchesNetwork, OnEveryCycleOfAStream) {
+  expect_engine_matches_network(small_net(GetParam()));
+}
+
+// Only the last encoder layer computes a tail of queries; the ones before it feed it the whole
+// window, which this checks.
+TEST(EngineMatchesNetworkWithTwoEncoderLayers, OnEveryCycleOfAStream) {
+  NetConfig c = small_net(Modalities::kFused);
+  c.transformer_layers = 2;
+  c.td_kernel = 4;
+  expect_engine_matches_network(c);
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, EngineMatchesNetwork,
