@@ -18,6 +18,17 @@ set(CRANIO_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
 set(CRANIO_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models" CACHE PATH
     "Where the shipped perception models are (the plugins' default model files)")
 option(CRANIO_WERROR "Treat warnings as errors" OFF)
+# Off by default: the shipped figures (docs/BENCHMARKS.md, docs/execution.md) are reproduced
+# bit for bit only with the generic x86-64 code; -march=native (FMA) changes float rounding, so
+# trial outcomes then agree statistically, not trial by trial. See docs/BENCHMARKS.md for the gain.
+option(CRANIO_NATIVE_ARCH "Compile for the build machine's CPU (-march=native)" OFF)
+if(CRANIO_NATIVE_ARCH)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native CRANIO_HAS_MARCH_NATIVE)
+  if(CRANIO_HAS_MARCH_NATIVE)
+    add_compile_options(-march=native)
+  endif()
+endif()
 
 set(CRANIO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
     -Wunused -Woverloaded-virtual -Wformat=2)
@@ -56,6 +67,16 @@ find_path(OPENCV_INCLUDE_DIR opencv2/calib3d.hpp PATH_SUFFIXES opencv4 REQUIRED)
 find_library(OPENCV_CORE_LIBRARY opencv_core REQUIRED)
 find_library(OPENCV_CALIB3D_LIBRARY opencv_calib3d REQUIRED)
 find_package(Torch REQUIRED)  # libtorch-dev: training only (cranio-train, its tests)
+# The thickness map's ray queries need exact predicates (GMP behind CGAL's Epick kernel).
+find_package(CGAL 5 REQUIRED)
+# Navigation (3D Slicer): OpenIGTLink's messages and their CRC-64. Debian's config file defines
+# no target, so one is made here.
+find_path(OPENIGTLINK_INCLUDE_DIR igtlTransformMessage.h PATH_SUFFIXES openigtlink REQUIRED)
+find_library(OPENIGTLINK_LIBRARY OpenIGTLink REQUIRED)
+add_library(cranio::openigtlink INTERFACE IMPORTED)
+set_target_properties(cranio::openigtlink PROPERTIES
+  INTERFACE_INCLUDE_DIRECTORIES ${OPENIGTLINK_INCLUDE_DIR}
+  INTERFACE_LINK_LIBRARIES ${OPENIGTLINK_LIBRARY})
 
 # The cell description (the robot's URDF, with its licence) where craniod finds it: in the
 # build tree, and installed as share/cranio/cell next to bin/.

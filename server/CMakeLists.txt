@@ -20,6 +20,8 @@ add_library(cranio_server STATIC
   http/url.cc
   http/websocket_session.cc
   http/worker_pool.cc
+  igtl/igtl_messages.cc
+  igtl/igtl_server.cc
   plugin_host/plugin_host.cc
   session/control_loop.cc
   session/live_session.cc
@@ -45,6 +47,7 @@ target_include_directories(cranio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_compile_definitions(cranio_server PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW
   PRIVATE CRANIO_BUILD_CELL_DIR="${CRANIO_BUILD_CELL_DIR}")
 target_link_libraries(cranio_server PUBLIC cranio::core cranio::registration Boost::headers Boost::program_options
+  cranio::openigtlink
   nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS} Threads::Threads)
 target_compile_options(cranio_server PRIVATE ${CRANIO_WARNINGS})
 cranio_precompile(cranio_server BEAST)

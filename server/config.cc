@@ -112,6 +112,10 @@ void apply_config_file(const std::filesystem::path& file, Config& c) {
       c.cell_dir = resolve(get_string(value, key, file));
     else if (key == "log_level")
       c.log_level = get_string(value, key, file);
+    else if (key == "igtl_port")
+      c.igtl_port = get_number<uint16_t>(value, key, file, 0, 65535);
+    else if (key == "igtl_bind")
+      c.igtl_bind = get_string(value, key, file);
     else
       throw ConfigError(file.string() + ": unknown key '" + key + "'");
   }
@@ -148,6 +152,8 @@ ParsedArgs parse_args(int argc, char** argv) {
       ("max-queued-requests", po::value<int>(), "requests waiting for a worker before 503 (default 64)")
       ("cell-dir", po::value<std::string>(), "folder with the robot description iiwa14.urdf")
       ("log-level", po::value<std::string>(), "debug, info, warn or error (default info)")
+      ("igtl-port", po::value<int>(), "OpenIGTLink port for 3D Slicer (default 18944; 0 = off)")
+      ("igtl-bind", po::value<std::string>(), "OpenIGTLink address (default: that of --bind)")
       ("seed-phantom", "add the built-in phantom skull as a model when there is none")
       ("ready-file", po::value<std::string>(), "write the bound port here once listening")
       ("initial-token-file", po::value<std::string>(),
@@ -206,6 +212,13 @@ ParsedArgs parse_args(int argc, char** argv) {
   if (vm.count("max-queued-requests")) c.max_queued_requests = vm["max-queued-requests"].as<int>();
   if (vm.count("cell-dir")) c.cell_dir = vm["cell-dir"].as<std::string>();
   if (vm.count("log-level")) c.log_level = vm["log-level"].as<std::string>();
+  if (vm.count("igtl-port")) {
+    const int p = vm["igtl-port"].as<int>();
+    if (p < 0 || p > 65535)
+      throw ConfigError("--igtl-port must be in [0, 65535] (0 = off), got " + std::to_string(p));
+    c.igtl_port = static_cast<uint16_t>(p);
+  }
+  if (vm.count("igtl-bind")) c.igtl_bind = vm["igtl-bind"].as<std::string>();
   if (vm.count("seed-phantom")) c.seed_phantom = true;
   if (vm.count("ready-file")) c.ready_file = vm["ready-file"].as<std::string>();
   if (vm.count("initial-token-file"))

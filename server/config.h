@@ -40,6 +40,10 @@ struct Config {
   // (../share/cranio/cell) or in the build tree.
   std::filesystem::path cell_dir;
   std::string log_level = "info";
+  // OpenIGTLink (navigation, 3D Slicer): the port it streams on, 0 = off; its address is
+  // bind_address unless igtl_bind is set. See docs/slicer.md.
+  uint16_t igtl_port = 18944;
+  std::string igtl_bind;
   // On start, when no model exists yet, add the built-in phantom skull (the demo uses it).
   bool seed_phantom = false;
   // After listening, the bound port is written here (tests and scripts use port 0).

@@ -17,6 +17,7 @@
 #include "config.h"
 #include "cranio/version.h"
 #include "http/http_server.h"
+#include "igtl/igtl_server.h"
 #include "log.h"
 #include "model_import_child.h"
 
@@ -92,6 +93,21 @@ int run(int argc, char** argv) {
     app->seed_phantom_model();
   } catch (const std::exception& e) {
     log::error("model.seed_failed", {{"reason", e.what()}});
+  }
+
+  // Navigation before HTTP: a session created by the first request already streams.
+  std::shared_ptr<IgtlServer> igtl;
+  if (config.igtl_port != 0) {
+    const std::string at = config.igtl_bind.empty() ? config.bind_address : config.igtl_bind;
+    try {
+      igtl = std::make_shared<IgtlServer>(at, config.igtl_port);
+    } catch (const std::exception& e) {
+      log::error("server.start_failed", {{"reason", e.what()}});
+      std::cerr << "craniod: error: " << e.what() << " (--igtl-port 0 turns it off)\n";
+      return 1;
+    }
+    app->sessions().set_navigation_feed(igtl);
+    log::info("igtl.listening", {{"address", at}, {"port", igtl->bound_port()}});
   }
 
   HttpServer server(*app,

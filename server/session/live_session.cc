@@ -39,11 +39,24 @@ constexpr auto kExitWait = std::chrono::seconds(3);
 }  // namespace
 
 LiveSession::LiveSession(SessionSetup setup, std::unique_ptr<plugins::PluginInstance> hardware,
-                         SessionStore& store)
-    : setup_(std::move(setup)), store_(store), hardware_(std::move(hardware)) {
+                         SessionStore& store, std::shared_ptr<NavigationFeed> navigation)
+    : setup_(std::move(setup)),
+      store_(store),
+      navigation_(std::move(navigation)),
+      hardware_(std::move(hardware)) {
   if (!hardware_ || !hardware_->hardware())
     throw std::invalid_argument("a session needs a hardware instance");
   hardware_for_estop_.store(hardware_.get(), std::memory_order_release);
+}
+
+template <typename Call>
+void LiveSession::tell_navigation(Call call) noexcept {
+  if (!navigation_) return;
+  try {
+    call(*navigation_);
+  } catch (const std::exception& e) {
+    log::error("session.navigation_failed", {{"session_id", setup_.id}, {"reason", e.what()}});
+  }
 }
 
 LiveSession::~LiveSession() {
@@ -88,6 +101,9 @@ void LiveSession::arm() {
     below_aux_mm = l.max_depth_below_aux_mm;
   }
   set_depth_floor(&setup_, below_aux_mm, setup_.depth_margin_mm);
+  tell_navigation([&](NavigationFeed& n) {
+    n.plan(setup_.id, setup_.main_path, setup_.aux_path, setup_.T_base_model);
+  });
   set_state("armed");
 }
 
@@ -172,6 +188,7 @@ void LiveSession::close_unstarted(const std::string& state, const std::string& e
     log::error("session.store_failed", {{"session_id", setup_.id}, {"reason", e.what()}});
   }
   set_state(state, reason);
+  tell_navigation([&](NavigationFeed& n) { n.ended(setup_.id); });
   release_devices();
   ended_.store(true, std::memory_order_release);
 }
@@ -207,6 +224,7 @@ void LiveSession::set_state(const std::string& state, const std::string& reason)
     }
   }
   broadcast(json{{"type", "state"}, {"state", state}, {"reason", reason}}.dump());
+  tell_navigation([&](NavigationFeed& n) { n.state(setup_.id, state, reason); });
 }
 
 void LiveSession::subscribe(const std::shared_ptr<server::WebSocketSession>& ws, double rate_hz) {
@@ -264,6 +282,7 @@ void LiveSession::emit(const TelemetryFrame* f, const std::string& type, const j
     }
   }
   broadcast(json{{"type", "event"}, {"event", event_json(e)}}.dump());
+  tell_navigation([&](NavigationFeed& n) { n.event(setup_.id, type, details); });
 }
 
 json LiveSession::frame_json(const TelemetryFrame& f) const {
@@ -335,6 +354,7 @@ void LiveSession::record(const TelemetryFrame& f) {
 
 void LiveSession::handle(const TelemetryFrame& f) {
   ++frames_seen_;
+  tell_navigation([&](NavigationFeed& n) { n.tool(setup_.id, f.tcp); });
   // A full ring dropped frames: say where, in the events and in the recording.
   if (last_cycle_ && f.cycle != *last_cycle_ + 1) {
     const uint64_t lost = f.cycle - *last_cycle_ - 1;
@@ -507,6 +527,7 @@ void LiveSession::finish() {
     log::error("session.store_failed", {{"session_id", setup_.id}, {"reason", e.what()}});
   }
   set_state(final_state, reason);
+  tell_navigation([&](NavigationFeed& n) { n.ended(setup_.id); });
   say_goodbye();
   if (exited) {
     release_devices();

@@ -25,6 +25,7 @@
 #include "plugin_host/plugin_host.h"
 #include "recording/recording.h"
 #include "session/control_loop.h"
+#include "session/navigation_feed.h"
 #include "session/session_setup.h"
 #include "session/session_store.h"
 #include "session/sound_bands.h"
@@ -34,8 +35,9 @@ namespace cranio::session {
 class LiveSession {
  public:
   // `hardware` is the instance the manager created, described and gave the cell context.
+  // `navigation` (may be null) is told the plan, the tool pose, the states and the events.
   LiveSession(SessionSetup setup, std::unique_ptr<plugins::PluginInstance> hardware,
-              SessionStore& store);
+              SessionStore& store, std::shared_ptr<NavigationFeed> navigation = nullptr);
   ~LiveSession();
   LiveSession(const LiveSession&) = delete;
   LiveSession& operator=(const LiveSession&) = delete;
@@ -90,6 +92,9 @@ class LiveSession {
   // the session.
   void emit(const TelemetryFrame* f, const std::string& type, const json& details);
   void set_state(const std::string& state, const std::string& reason = "");
+  // A navigation feed that fails (out of memory) loses its message, never the session.
+  template <typename Call>
+  void tell_navigation(Call call) noexcept;
   void broadcast(const std::string& text);  // never dropped by a slow client
   void finish();
   void emit_end(const TelemetryFrame& last, LoopState s, const std::string& reason, bool exited);
@@ -103,6 +108,7 @@ class LiveSession {
 
   SessionSetup setup_;
   SessionStore& store_;
+  std::shared_ptr<NavigationFeed> navigation_;
   std::unique_ptr<plugins::PluginInstance> hardware_, perception_, executor_;
   std::unique_ptr<ControlLoop> loop_;
   std::thread pump_thread_;

@@ -199,9 +199,7 @@ void SessionManager::set_cell(plugins::PluginInstance& hardware,
     // A DICOM or NIfTI model imported before CT volumes were read in the patient frame has its
     // mesh (and plans) in another frame than its voxels would now be: milling it would cut
     // bone the plan never saw.
-    if (!src.model.import_options.contains("frame") &&
-        (src.model.format == "dicom-zip" || src.model.format == "nii" ||
-         src.model.format == "nii.gz"))
+    if (ct_frame_outdated(src.model))
       throw ApiError(http::status::conflict, "model_frame_outdated",
                      "model " + std::to_string(src.model.id) +
                          " was imported before CT volumes were read in the patient frame "
@@ -284,7 +282,8 @@ SessionManager::Created SessionManager::create(const json& body, const Caller& c
   stored["simulated"] = info.simulated;
   setup.id = store_.create(request.plan_id, request.registration_id, stored, caller.token_id);
   setup.recording_file = recordings_dir_ / ("session-" + std::to_string(setup.id) + ".crec");
-  auto live = std::make_shared<LiveSession>(std::move(setup), std::move(hardware), store_);
+  auto live =
+      std::make_shared<LiveSession>(std::move(setup), std::move(hardware), store_, navigation_);
   {
     std::lock_guard lock(mutex_);
     sessions_[live->id()] = live;

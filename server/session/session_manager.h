@@ -21,6 +21,7 @@
 #include "model_cache.h"
 #include "plugin_host/plugin_host.h"
 #include "session/live_session.h"
+#include "session/navigation_feed.h"
 #include "session/session_store.h"
 #include "storage/blob_store.h"
 #include "storage/database.h"
@@ -55,6 +56,12 @@ class SessionManager {
   // then waits up to `wait` for their records to be written.
   void shutdown(std::chrono::milliseconds wait);
 
+  // Sessions created from now on tell `feed` (may be null) what they do; see
+  // session/navigation_feed.h. Call before serving requests.
+  void set_navigation_feed(std::shared_ptr<session::NavigationFeed> feed) {
+    navigation_ = std::move(feed);
+  }
+
   session::SessionStore& store() { return store_; }
   const CellDescription& cell() const { return cell_; }
   // The live session with this id, or null if it is not live (ended or unknown).
@@ -82,6 +89,7 @@ class SessionManager {
   std::filesystem::path recordings_dir_;
   CellDescription cell_;
   session::SessionStore store_;
+  std::shared_ptr<session::NavigationFeed> navigation_;
   std::mutex mutex_;  // sessions_, ended_, arming_ — never taken by estop()
   std::map<int64_t, std::shared_ptr<session::LiveSession>> sessions_;
   std::vector<std::shared_ptr<session::LiveSession>> ended_;

@@ -7,6 +7,7 @@ add_executable(integration_tests
   auth_test.cc
   limits_test.cc
   hostile_input_test.cc
+  igtl_test.cc
   abuse_test.cc
   lifecycle_test.cc
   motion_safety_test.cc
@@ -17,7 +18,7 @@ add_executable(integration_tests
   websocket_test.cc)
 find_package(ZLIB REQUIRED)
 target_link_libraries(integration_tests PRIVATE cranio_server GTest::gtest_main ZLIB::ZLIB
-  PkgConfig::LIBZIP gdcmMSFF)
+  PkgConfig::LIBZIP gdcmMSFF cranio::openigtlink)
 cranio_precompile(integration_tests GTEST BEAST)
 target_compile_options(integration_tests PRIVATE ${CRANIO_WARNINGS})
 target_compile_definitions(integration_tests PRIVATE

@@ -62,6 +62,9 @@ Craniod::Craniod(fs::path data_dir, std::vector<std::string> extra_args,
                                    "debug"};
   if (std::find(extra_args.begin(), extra_args.end(), "--port") == extra_args.end())
     args.insert(args.end(), {"--port", "0"});
+  // Tests run side by side: OpenIGTLink's fixed default port only where a test asks for it.
+  if (std::find(extra_args.begin(), extra_args.end(), "--igtl-port") == extra_args.end())
+    args.insert(args.end(), {"--igtl-port", "0"});
   args.insert(args.end(), extra_args.begin(), extra_args.end());
   const fs::path out = log_dir_ / "stdout.log", err = log_dir_ / "stderr.log";
   pid_ = fork();

@@ -5,7 +5,7 @@ craniod=$1 examples=$2 plugins=$3 camera=$4
 work=$(mktemp -d)
 cleanup() { [ -n "${pid:-}" ] && kill "$pid" 2>/dev/null; wait 2>/dev/null; rm -rf "$work"; }
 trap cleanup EXIT
-"$craniod" --port 0 --data-dir "$work/data" --ready-file "$work/ready" \
+"$craniod" --port 0 --igtl-port 0 --data-dir "$work/data" --ready-file "$work/ready" \
   --initial-token-file "$work/token" --plugin-dir "$plugins" --seed-phantom \
   >"$work/out" 2>"$work/log" &
 pid=$!

@@ -1,9 +1,10 @@
 // End-to-end test of the browser UI in Debian's Chromium (headless, driven by playwright-core)
 // against a real craniod with the simulated robot: sign in, see the phantom, pick on the skull,
 // plan and see the trajectory drawn, a refusal shown next to its field, a whole simulated
-// craniotomy to its truth, and E-STOP stopping a second run. Screenshots go to the artefacts
-// folder; any console error fails the test.
-//   node tests/ui/ui_test.mjs CRANIOD PLUGIN_DIR WEB_DIST ARTEFACTS_DIR UI_PACKAGE_JSON CRANIO_CAMERA
+// craniotomy to its truth, and E-STOP stopping a second run; then the surgeon's views on a real
+// CT (headsq.mha): the three slices with the plan and the tool on them, and the thickness
+// colour map. Screenshots go to the artefacts folder; any console error fails the test.
+//   node tests/ui/ui_test.mjs CRANIOD PLUGIN_DIR WEB_DIST ARTEFACTS_DIR UI_PACKAGE_JSON CRANIO_CAMERA SHARED_DATA
 import { spawn, execFileSync } from 'node:child_process';
 import { createRequire } from 'node:module';
 import fs from 'node:fs';
@@ -11,7 +12,7 @@ import os from 'node:os';
 import path from 'node:path';
 import assert from 'node:assert/strict';
 
-const [craniod, plugins, web, artefacts, uiPackage, camera] = process.argv.slice(2);
+const [craniod, plugins, web, artefacts, uiPackage, camera, sharedData] = process.argv.slice(2);
 const { chromium } = createRequire(path.resolve(uiPackage))('playwright-core');
 fs.mkdirSync(artefacts, { recursive: true });
 const work = fs.mkdtempSync(path.join(os.tmpdir(), 'cranio-ui-'));
@@ -25,7 +26,7 @@ async function waitFor(pred, ms, what) {
   throw new Error(`timed out waiting for ${what}`);
 }
 
-const server = spawn(craniod, ['--port', '0', '--data-dir', path.join(work, 'data'), '--plugin-dir', plugins,
+const server = spawn(craniod, ['--port', '0', '--igtl-port', '0', '--data-dir', path.join(work, 'data'), '--plugin-dir', plugins,
   '--web-root', web, '--seed-phantom', '--ready-file', path.join(work, 'ready'),
   '--initial-token-file', path.join(work, 'token')], { stdio: ['ignore', 'ignore', 'pipe'] });
 let serverLog = '';
@@ -94,6 +95,8 @@ try {
   assert.ok(Number(await page.getAttribute('#scene', 'data-main-points')) > 100);
   assert.ok(Number(await page.getAttribute('#scene', 'data-aux-points')) > 10);
   assert.ok(Number(await page.getAttribute('#chart-thickness', 'data-samples')) > 10);
+  assert.equal(await page.getAttribute('#scene', 'data-zoomed-to'), '0.0,0.0,71.3', 'the view went to the window');
+  assert.ok(await page.locator('#slices').isHidden(), 'a mesh model has no slice views');
   const [download] = await Promise.all([page.waitForEvent('download'), page.click('text=T_main CSV')]);
   const csv = fs.readFileSync(await download.path(), 'utf8');
   assert.ok(csv.startsWith('x_mm,y_mm,z_mm'), `the CSV download: ${csv.slice(0, 40)}`);
@@ -114,6 +117,8 @@ try {
   // Landmarks instead of the guess: four points picked on the skull, their camera positions
   // typed (the truth from the camera JSON plus a millimetre of picking error).
   const truth = JSON.parse(fs.readFileSync(viewJson, 'utf8')).T_camera_model;
+  await page.click('#view-all');  // the plan turned the view to the window; landmarks need the whole head
+  assert.equal(await page.getAttribute('#scene', 'data-zoomed-to'), null);
   await page.click('#landmarks-box summary');
   await page.check('#lm-pick');
   const offsets = [[-40, -10], [40, -10], [0, 35], [0, -45], [-70, 20], [70, 20], [25, 25], [-25, -30]];
@@ -150,6 +155,7 @@ try {
   assert.equal(await page.evaluate(() => document.body.dataset.sessionState), 'done');
   assert.equal(await page.evaluate(() => document.body.dataset.truth), 'ok', 'flap free without injury');
   assert.ok((await page.locator('#timeline .st').count()) >= 3, 'an ABF state timeline');
+  assert.ok(Number(await page.getAttribute('#chart-raw', 'data-frames')) > 10, 'the raw posterior beside the belief');
   await shot('4-done');
 
   // A second run, stopped by E-STOP.
@@ -173,6 +179,55 @@ try {
   assert.ok((await page.locator('#timeline .st').count()) >= 3, 'the replay drew the state timeline');
   await page.waitForSelector('.ev-breakthrough_detected');
   await shot('6-replay');
+
+  // The surgeon's views on a real CT: VTK's head CT, uploaded at its bone threshold.
+  const up = await fetch(`${url}api/v1/models?name=headsq.mha&iso_hu=1150`, {
+    method: 'POST', headers: { Authorization: `Bearer ${token}`, 'Content-Type': 'application/octet-stream' },
+    body: fs.readFileSync(path.join(sharedData, 'ct', 'headsq.mha')),
+  });
+  assert.ok(up.ok, `headsq upload: ${up.status}`);
+  const ct = await up.json();
+  await page.reload();  // signed in again from the tab's token; the new model is listed
+  await page.waitForFunction((id) => [...document.querySelectorAll('#model option')].some((o) => o.value === String(id)), ct.id);
+  await page.selectOption('#model', String(ct.id));
+  await page.waitForFunction(() => document.getElementById('slices').dataset.drawn === '3');
+  assert.ok(await page.locator('#slices').isVisible());
+  // The upper frontal surface, where the planner plans on headsq (tests/unit/model_import_test).
+  await page.fill('#center', '128.548, 20.6398, 16.0');
+  await page.fill('#axis', '');
+  await page.fill('#radius', '4');
+  await page.fill('#pitch', '1.5');
+  await page.click('#plan-btn');
+  await page.waitForFunction(() => ['axial', 'coronal', 'sagittal']
+    .reduce((n, a) => n + Number(document.getElementById(`slice-${a}`).dataset.planPoints || 0), 0) > 20, null, { timeout: 30000 })
+    .catch(async (e) => { throw new Error(`no plan on the slices: ${await page.textContent('#plan-error')} (${e.message})`); });
+  // The slices went through the window's centre: the sagittal one is at x ≈ 128.5 mm.
+  const idx = await page.evaluate(() => ['axial', 'coronal', 'sagittal'].map((a) => Number(document.getElementById(`slice-${a}-index`).value)));
+  assert.ok(idx.every((i) => i > 0), `slice indices ${idx}`);
+  for (const a of ['axial', 'coronal', 'sagittal']) await page.locator(`#slice-${a}`).screenshot({ path: path.join(artefacts, `7-slice-${a}.png`) });
+  // Walk a slice with its slider: a new image comes.
+  const walked = Math.max(0, idx[0] - 10);
+  await page.evaluate((i) => {
+    const r = document.getElementById('slice-axial-index');
+    r.value = String(i);
+    r.dispatchEvent(new Event('input'));
+  }, walked);
+  await page.waitForFunction((i) => document.querySelector('#slice-axial ~ figcaption').textContent.startsWith(`axial ${i + 1}/`), walked);
+  await page.check('#thickness');
+  await page.waitForSelector('#scene[data-thickness-colored]', { state: 'attached', timeout: 60000 });
+  assert.ok(Number(await page.getAttribute('#scene', 'data-thickness-colored')) > 1000);
+  await shot('8-thickness');
+  // A session on the CT: the tool tip drawn on the slices (stopped while it mills).
+  await page.fill('#speed', '2');
+  await page.click('#create-btn');
+  await page.waitForFunction(() => document.body.dataset.sessionState === 'armed', null, { timeout: 30000 })
+    .catch(async (e) => { throw new Error(`no session on the CT: ${await page.textContent('#session-error')} (${e.message})`); });
+  await page.click('#start-btn');
+  await page.waitForSelector('#slice-coronal[data-tool]', { state: 'attached', timeout: 30000 });
+  await page.waitForTimeout(1500);
+  await page.locator('#slices').screenshot({ path: path.join(artefacts, '9-slices-tool.png') });
+  await page.click('#abort-btn');
+  await page.waitForFunction(() => document.body.dataset.sessionState === 'aborted', null, { timeout: 10000 });
 
   assert.deepEqual(errors, [], 'no console errors');
   console.log('ui e2e: all passed; screenshots in', artefacts);
