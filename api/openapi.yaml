@@ -225,6 +225,58 @@ paths:
       responses:
         "200": { description: Binary STL, content: { model/stl: { schema: { type: string, format: binary } } } }
         "404": { $ref: "#/components/responses/NotFound" }
+  /api/v1/models/{id}/thickness:
+    get:
+      summary: "The bone thickness at each corner of each triangle of the model's STL, for a colour map (role viewer)"
+      description: >
+        Little-endian float32, 3 per triangle in the order of GET /api/v1/models/{id}/mesh, in mm:
+        along the vertex normal, either way, the distance to the nearest other crossing of the
+        mesh within 20 mm; NaN where there is none (a mesh with one surface, an open edge).
+        Computed on first request (seconds for a CT's mesh) and kept in memory.
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+      responses:
+        "200": { description: float32 values, content: { application/octet-stream: { schema: { type: string, format: binary } } } }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /api/v1/models/{id}/slice:
+    get:
+      summary: "One CT slice for the surgeon's views: 8-bit pixels and where they are in the model frame (role viewer)"
+      description: >
+        Along the volume's own voxel axes: axial (k fixed), coronal (j), sagittal (i), in the
+        radiological convention (patient left to the right, anterior/superior up). Pixel (c, r)
+        is at corner_mm + c·u_mm + r·v_mm in the model frame (LPS, mm). Thinned to max_px by
+        taking every stride-th voxel; lo_hu → 0 and hi_hu → 255.
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: integer, minimum: 1 } }
+        - { name: axis, in: query, schema: { type: string, enum: [axial, coronal, sagittal], default: axial } }
+        - { name: index, in: query, description: "slice index, default the middle", schema: { type: integer, minimum: 0 } }
+        - { name: max_px, in: query, schema: { type: integer, minimum: 16, maximum: 1024, default: 256 } }
+        - { name: lo_hu, in: query, schema: { type: integer, default: -200 } }
+        - { name: hi_hu, in: query, schema: { type: integer, default: 1600 } }
+      responses:
+        "200":
+          description: The slice
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [model_id, axis, index, count, width, height, corner_mm, u_mm, v_mm, pixels]
+                properties:
+                  model_id: { type: integer }
+                  axis: { type: string }
+                  index: { type: integer }
+                  count: { type: integer, description: slices along this axis }
+                  width: { type: integer }
+                  height: { type: integer }
+                  stride: { type: integer }
+                  window_hu: { type: array, items: { type: integer } }
+                  corner_mm: { type: array, items: { type: number } }
+                  u_mm: { type: array, items: { type: number } }
+                  v_mm: { type: array, items: { type: number } }
+                  pixels: { type: string, format: byte, description: "width × height bytes, row by row, base64" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { description: "not_a_ct (a mesh model), model_frame_outdated, model_unreadable", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+        "422": { description: "validation_failed: details.parameter names axis, index, max_px, lo_hu or hi_hu", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
   /api/v1/plans:
     get:
       summary: Plans, newest first, with their summaries (role viewer)
@@ -705,6 +757,8 @@ components:
         volume: { type: object, nullable: true, description: "CT only: dims, spacing_mm, value_range, iso_hu" }
         created_at: { type: string, format: date-time }
         mesh_href: { type: string }
+        thickness_href: { type: string }
+        slice_href: { type: string, nullable: true, description: "the slice route, for a CT model (null for a mesh)" }
     PlanRequest:
       type: object
       additionalProperties: false

@@ -13,6 +13,8 @@ add_library(cranio_core STATIC
   geometry/model_import.cc
   geometry/ply_header.cc
   geometry/triangle_mesh.cc
+  geometry/volume_slice.cc
+  geometry/thickness_map.cc
   perception/abf.cc
   perception/cma_engine.cc
   perception/dataset.cc
@@ -71,7 +73,7 @@ add_library(cranio_core STATIC
 add_library(cranio::core ALIAS cranio_core)
 target_include_directories(cranio_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cranio_core PUBLIC cranio::api Eigen3::Eigen nlohmann_json::nlohmann_json
-  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PkgConfig::FFTW PRIVATE PkgConfig::SNDFILE ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES} gdcmMSFF)
+  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PkgConfig::FFTW PRIVATE CGAL::CGAL PkgConfig::SNDFILE ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES} gdcmMSFF)
 target_compile_options(cranio_core PRIVATE ${CRANIO_WARNINGS})
 cranio_precompile(cranio_core)
 

@@ -2,6 +2,7 @@
 
 #include "geometry/mesh_io.h"
 #include "geometry/model_import.h"
+#include "geometry/thickness_map.h"
 
 namespace cranio::server {
 namespace {
@@ -50,6 +51,28 @@ std::shared_ptr<const FlatMesh> ModelCache::get(const std::string& mesh_hash) {
     flat->triangles.insert(flat->triangles.end(), t.begin(), t.end());
   std::lock_guard lock(mutex_);
   return remember<FlatMesh>(entries_, mesh_hash, flat, capacity_);
+}
+
+std::shared_ptr<const std::vector<float>> ModelCache::thickness(const std::string& mesh_hash) {
+  {
+    std::lock_guard lock(mutex_);
+    if (auto cached = lookup(thickness_, mesh_hash)) return cached;
+  }
+  const std::shared_ptr<const FlatMesh> flat = get(mesh_hash);
+  geometry::TriangleMesh mesh;
+  mesh.vertices_mm.reserve(flat->vertices_mm.size() / 3);
+  for (size_t i = 0; i + 2 < flat->vertices_mm.size(); i += 3)
+    mesh.vertices_mm.emplace_back(flat->vertices_mm[i], flat->vertices_mm[i + 1],
+                                  flat->vertices_mm[i + 2]);
+  mesh.triangles.reserve(flat->triangles.size() / 3);
+  for (size_t i = 0; i + 2 < flat->triangles.size(); i += 3)
+    mesh.triangles.push_back({flat->triangles[i], flat->triangles[i + 1], flat->triangles[i + 2]});
+  const std::vector<float> per_vertex = geometry::vertex_thickness_mm(mesh);
+  auto corners = std::make_shared<std::vector<float>>();
+  corners->reserve(flat->triangles.size());
+  for (uint32_t v : flat->triangles) corners->push_back(per_vertex[v]);
+  std::lock_guard lock(mutex_);
+  return remember<std::vector<float>>(thickness_, mesh_hash, corners, capacity_);
 }
 
 std::shared_ptr<const registration::SurfaceModel> ModelCache::surface(

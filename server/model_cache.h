@@ -33,6 +33,10 @@ class ModelCache {
   // `file_name`; `series_uid` the DICOM series chosen at upload, if any): what a simulator
   // mills. The last two stay in memory (a head CT is tens of MB).
   // Throws geometry::ImportError or storage::StorageError.
+  // The bone thickness (mm, NaN where none; geometry/thickness_map.h) at each corner of each
+  // triangle of the mesh under `mesh_hash`, in the order of its STL (3 per triangle): what
+  // the UI colours the skull with. Kept as long as the mesh is; seconds for a CT's mesh.
+  std::shared_ptr<const std::vector<float>> thickness(const std::string& mesh_hash);
   std::shared_ptr<const geometry::ScalarVolume> volume(const std::string& source_hash,
                                                        const std::string& file_name,
                                                        const std::string& series_uid = "");
@@ -44,6 +48,7 @@ class ModelCache {
   std::list<std::pair<std::string, std::shared_ptr<const FlatMesh>>> entries_;  // newest first
   std::list<std::pair<std::string, std::shared_ptr<const registration::SurfaceModel>>> surfaces_;
   std::list<std::pair<std::string, std::shared_ptr<const geometry::ScalarVolume>>> volumes_;
+  std::list<std::pair<std::string, std::shared_ptr<const std::vector<float>>>> thickness_;
 };
 
 }  // namespace cranio::server

@@ -1,4 +1,4 @@
-// Content hashing and secure random tokens (OpenSSL).
+// Content hashing, secure random tokens and base64 (OpenSSL).
 #pragma once
 
 #include <string>
@@ -25,5 +25,8 @@ class Sha256 {
 
 // `byte_count` bytes from the OS CSPRNG, hex-encoded. Throws std::runtime_error on failure.
 std::string random_hex(size_t byte_count);
+
+// Standard base64 (RFC 4648, padded) of `bytes`.
+std::string base64(std::string_view bytes);
 
 }  // namespace cranio

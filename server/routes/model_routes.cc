@@ -4,11 +4,13 @@
 
 #include "geometry/mesh_io.h"
 #include "geometry/model_import.h"
+#include "geometry/volume_slice.h"
 #include "model_cache.h"
 #include "model_import_child.h"
 #include "services.h"
 #include "store/catalog_store.h"
 #include "util/clock.h"
+#include "util/coded_error.h"
 #include "util/hash.h"
 
 namespace cranio::server {
@@ -42,6 +44,70 @@ std::string file_name(const RequestContext& ctx) {
   return name;
 }
 
+// ?key= as an integer in [lo, hi], else `fallback`; 422 naming the parameter otherwise.
+int int_param(const RequestContext& ctx, const std::string& key, int fallback, int lo, int hi) {
+  const auto text = ctx.query_param(key);
+  if (!text) return fallback;
+  int v = 0;
+  const auto [end, ec] = std::from_chars(text->data(), text->data() + text->size(), v);
+  if (ec != std::errc() || end != text->data() + text->size() || v < lo || v > hi)
+    throw ApiError(
+        http::status::unprocessable_entity, "validation_failed",
+        key + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]",
+        {{"parameter", key}, {"value", text->substr(0, 40)}});
+  return v;
+}
+
+// One CT slice for the surgeon's views: 8-bit pixels (base64) and where they are in the model
+// frame (see geometry/volume_slice.h).
+json slice_json(Services& s, const RequestContext& ctx, const ModelRow& m) {
+  if (m.kind != "ct")
+    throw ApiError(http::status::conflict, "not_a_ct",
+                   "model " + std::to_string(m.id) + " is a mesh (" + m.format +
+                       "): slices exist only for CT models",
+                   {{"id", m.id}, {"kind", m.kind}});
+  if (ct_frame_outdated(m))
+    throw ApiError(http::status::conflict, "model_frame_outdated",
+                   "model " + std::to_string(m.id) +
+                       " was imported before CT volumes were read in the patient frame: upload "
+                       "its file again");
+  const std::string axis_name = ctx.query_param("axis").value_or("axial");
+  const auto axis = geometry::parse_slice_axis(axis_name);
+  if (!axis)
+    throw ApiError(http::status::unprocessable_entity, "validation_failed",
+                   "axis must be axial, coronal or sagittal",
+                   {{"parameter", "axis"}, {"value", axis_name.substr(0, 40)}});
+  std::shared_ptr<const geometry::ScalarVolume> volume;
+  try {
+    volume = s.models.volume(m.source_hash, m.name, m.import_options.value("series_uid", ""));
+  } catch (const CodedError& e) {
+    throw ApiError(http::status::conflict, "model_unreadable",
+                   "model " + std::to_string(m.id) + ": its CT cannot be read again: " + e.what());
+  }
+  const int count = geometry::slice_count(*volume, *axis);
+  const int index = int_param(ctx, "index", count / 2, 0, count - 1);
+  const int max_px = int_param(ctx, "max_px", 256, 16, 1024);
+  const int lo_hu = int_param(ctx, "lo_hu", -200, -4000, 30000);
+  const int hi_hu = int_param(ctx, "hi_hu", 1600, -4000, 30000);
+  if (lo_hu >= hi_hu)
+    throw ApiError(http::status::unprocessable_entity, "validation_failed",
+                   "lo_hu must be below hi_hu", {{"parameter", "lo_hu"}});
+  const geometry::VolumeSlice sl =
+      geometry::slice_volume(*volume, *axis, index, max_px, lo_hu, hi_hu);
+  return {{"model_id", m.id},
+          {"axis", axis_name},
+          {"index", index},
+          {"count", count},
+          {"width", sl.width},
+          {"height", sl.height},
+          {"stride", sl.stride},
+          {"window_hu", {lo_hu, hi_hu}},
+          {"corner_mm", vec(sl.corner_mm)},
+          {"u_mm", vec(sl.u_mm)},
+          {"v_mm", vec(sl.v_mm)},
+          {"pixels", base64({reinterpret_cast<const char*>(sl.pixels.data()), sl.pixels.size()})}};
+}
+
 json model_json(const ModelRow& m) {
   return {{"id", m.id},
           {"name", m.name},
@@ -52,7 +118,10 @@ json model_json(const ModelRow& m) {
           {"stats", m.info.value("stats", json::object())},
           {"volume", m.info.value("volume", json())},
           {"created_at", m.created_at},
-          {"mesh_href", "/api/v1/models/" + std::to_string(m.id) + "/mesh"}};
+          {"mesh_href", "/api/v1/models/" + std::to_string(m.id) + "/mesh"},
+          {"thickness_href", "/api/v1/models/" + std::to_string(m.id) + "/thickness"},
+          {"slice_href", m.kind == "ct" ? json("/api/v1/models/" + std::to_string(m.id) + "/slice")
+                                        : json(nullptr)}};
 }
 
 }  // namespace
@@ -163,6 +232,21 @@ void register_model_routes(Router& router, Services& s) {
   router.add(
       http::verb::get, "/api/v1/models/{id}", auth::Role::kViewer,
       [find](RequestContext& ctx) { return ctx.reply(http::status::ok, model_json(find(ctx))); });
+
+  router.add(http::verb::get, "/api/v1/models/{id}/slice", auth::Role::kViewer,
+             [&s, find](RequestContext& ctx) {
+               return ctx.reply(http::status::ok, slice_json(s, ctx, find(ctx)));
+             });
+
+  router.add(http::verb::get, "/api/v1/models/{id}/thickness", auth::Role::kViewer,
+             [&s, find](RequestContext& ctx) {
+               const ModelRow m = find(ctx);
+               const auto t = s.models.thickness(m.mesh_hash);
+               std::string body(reinterpret_cast<const char*>(t->data()),
+                                t->size() * sizeof(float));
+               return bytes_response(ctx.request(), "application/octet-stream",
+                                     m.mesh_hash + "-thickness-1", std::move(body));
+             });
 
   router.add(http::verb::get, "/api/v1/models/{id}/mesh", auth::Role::kViewer,
              [&s, find](RequestContext& ctx) {

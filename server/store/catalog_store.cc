@@ -3,6 +3,12 @@
 #include "util/clock.h"
 
 namespace cranio::server {
+
+bool ct_frame_outdated(const ModelRow& m) {
+  return !m.import_options.contains("frame") &&
+         (m.format == "dicom-zip" || m.format == "nii" || m.format == "nii.gz");
+}
+
 namespace {
 
 constexpr const char* kModelColumns =

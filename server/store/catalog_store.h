@@ -20,6 +20,10 @@ struct ModelRow {
   json import_options = json::object(), info = json::object();
 };
 
+// A DICOM or NIfTI model imported before CT volumes were read in the patient frame
+// (2026-12-18): its mesh and plans are in another frame than its voxels would now be.
+bool ct_frame_outdated(const ModelRow& m);
+
 struct PlanRow {
   int64_t id = 0, model_id = 0;
   std::string planner, result_hash, created_at;

@@ -2,11 +2,14 @@
 // by cranio-phantom), VTK's real head CT headsq.mha, and the phantom's two-surface mesh are
 // uploaded, planned on, and milled in a session on the sim hardware with no warning; the truth
 // names the model it was computed on.
+#include <openssl/evp.h>
 #include <zip.h>
 
 #include <Eigen/Geometry>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <thread>
 
@@ -211,6 +214,102 @@ TEST_F(RealAnatomy, DicomOfHeadsqStraightOrObliquePlansTheBoneTheMhaPlans) {
       EXPECT_NEAR(p["summary"][key].get<double>(), reference["summary"][key].get<double>(), 0.3)
           << (oblique ? "oblique " : "straight ") << key;
   }
+}
+
+// The surgeon's slice views, through REST: every pixel of each orientation shows the voxel its
+// geometry says, windowed; a mesh model and bad parameters are refused by name.
+TEST_F(RealAnatomy, CtSlicesShowTheVoxelsTheirGeometryNames) {
+  const auto headsq = std::string(CRANIO_SHARED_DATA) + "/ct/headsq.mha";
+  const geometry::ScalarVolume v =
+      geometry::read_volume(headsq, geometry::VolumeFormat::kMetaImage);
+  const json model = upload(slurp(headsq), "name=headsq.mha&iso_hu=1150");
+  const std::string base = "/api/v1/models/" + std::to_string(model["id"].get<int64_t>());
+  EXPECT_EQ(model["slice_href"], base + "/slice");
+  const std::array<std::pair<const char*, int>, 3> axes = {
+      {{"axial", v.dims[2]}, {"coronal", v.dims[1]}, {"sagittal", v.dims[0]}}};
+  for (const auto& [axis, count] : axes) {
+    auto r = request(port(), http::verb::get,
+                     base + "/slice?axis=" + axis + "&index=" + std::to_string(count / 3) +
+                         "&max_px=128&lo_hu=0&hi_hu=3000",
+                     admin_);
+    ASSERT_EQ(r.status, 200) << r.body.substr(0, 300);
+    const json s = r.body_json();
+    EXPECT_EQ(s["count"], count) << axis;
+    const int w = s["width"], h = s["height"];
+    EXPECT_LE(std::max(w, h), 128);
+    const std::string b64 = s["pixels"];
+    std::vector<unsigned char> px(b64.size());
+    const int n = EVP_DecodeBlock(px.data(), reinterpret_cast<const unsigned char*>(b64.data()),
+                                  static_cast<int>(b64.size()));
+    ASSERT_GE(n, w * h);
+    const auto vec3 = [](const json& a) { return Eigen::Vector3d(a[0], a[1], a[2]); };
+    const Eigen::Vector3d corner = vec3(s["corner_mm"]), u = vec3(s["u_mm"]), vv = vec3(s["v_mm"]);
+    int bone = 0;
+    for (int row = 0; row < h; row += 7)
+      for (int c = 0; c < w; c += 5) {
+        const Eigen::Vector3d at = corner + c * u + row * vv;
+        const Eigen::Vector3d ijk =
+            (v.direction.transpose() * (at - v.origin_mm)).cwiseQuotient(v.spacing_mm);
+        const auto idx = [&](int a) { return static_cast<size_t>(std::lround(ijk[a])); };
+        ASSERT_LT(idx(0), size_t(v.dims[0]));
+        ASSERT_LT(idx(1), size_t(v.dims[1]));
+        ASSERT_LT(idx(2), size_t(v.dims[2]));
+        const float hu =
+            v.values[idx(0) + idx(1) * size_t(v.dims[0]) + idx(2) * size_t(v.dims[0] * v.dims[1])];
+        const double expect = std::clamp(hu / 3000.0 * 255.0, 0.0, 255.0);
+        EXPECT_NEAR(px[size_t(row * w + c)], expect, 0.51) << axis << " " << c << "," << row;
+        bone += hu > 1150;
+      }
+    EXPECT_GT(bone, 0) << axis << ": the slice shows bone";
+  }
+  // The colour map of the real CT's isosurface, flat triangles and all (CGAL asserted on
+  // them: a 500 until they were left out).
+  auto th = request(port(), http::verb::get, model["thickness_href"].get<std::string>(), admin_);
+  ASSERT_EQ(th.status, 200) << th.body.substr(0, 300);
+  EXPECT_EQ(th.body.size(), 3 * model["stats"]["triangles"].get<size_t>() * sizeof(float));
+  const auto refused = [&](const std::string& q, int status, const std::string& what) {
+    auto r = request(port(), http::verb::get, base + "/slice?" + q, admin_);
+    EXPECT_EQ(r.status, status) << q << ": " << r.body;
+    EXPECT_NE(r.body.find(what), std::string::npos) << r.body;
+  };
+  refused("axis=transverse", 422, "\"parameter\":\"axis\"");
+  refused("axis=axial&index=" + std::to_string(v.dims[2]), 422, "\"parameter\":\"index\"");
+  refused("max_px=4", 422, "\"parameter\":\"max_px\"");
+  refused("lo_hu=500&hi_hu=100", 422, "lo_hu must be below hi_hu");
+  const json mesh = upload(slurp(dir_->path() / "a3.stl"), "name=anatomical-3.stl&unit=mm");
+  auto r =
+      request(port(), http::verb::get,
+              "/api/v1/models/" + std::to_string(mesh["id"].get<int64_t>()) + "/slice", admin_);
+  EXPECT_EQ(r.status, 409) << r.body;
+  EXPECT_NE(r.body.find("not_a_ct"), std::string::npos) << r.body;
+}
+
+// The thickness colour map of the two-surface mesh: a value per STL corner, the vault's
+// thickness where the surfaces face each other.
+TEST_F(RealAnatomy, TheThicknessMapOfATwoSurfaceMeshReadsTheVault) {
+  const json mesh = upload(slurp(dir_->path() / "a3.stl"), "name=anatomical-3.stl&unit=mm");
+  const std::string href = mesh["thickness_href"];
+  const auto t0 = Clock::now();
+  auto r = request(port(), http::verb::get, href, admin_);
+  const double first_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  ASSERT_EQ(r.status, 200) << r.body.substr(0, 300);
+  const size_t triangles = mesh["stats"]["triangles"];
+  ASSERT_EQ(r.body.size(), 3 * triangles * sizeof(float));
+  std::vector<float> t(3 * triangles);
+  std::memcpy(t.data(), r.body.data(), r.body.size());
+  std::vector<float> known;
+  for (float x : t)
+    if (!std::isnan(x)) known.push_back(x);
+  EXPECT_GT(known.size(), t.size() * 8 / 10) << "most of a closed two-surface skull has a wall";
+  std::nth_element(known.begin(), known.begin() + known.size() / 2, known.end());
+  // The anatomical phantom's vault is 3–12 mm thick (docs/simulator.md).
+  EXPECT_GT(known[known.size() / 2], 3.0f);
+  EXPECT_LT(known[known.size() / 2], 12.0f);
+  std::cout << "thickness map: " << triangles << " triangles in " << first_s << " s, median "
+            << known[known.size() / 2] << " mm\n";
+  // Kept: the second request is the same bytes.
+  auto again = request(port(), http::verb::get, href, admin_);
+  EXPECT_EQ(again.body, r.body);
 }
 
 }  // namespace

@@ -6,6 +6,6 @@ if(NODE_EXECUTABLE)
     COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/ui_test.mjs $<TARGET_FILE:craniod>
             ${CRANIO_PLUGIN_OUTPUT_DIR} ${PROJECT_SOURCE_DIR}/web-static/dist
             ${CMAKE_CURRENT_BINARY_DIR}/artefacts ${PROJECT_SOURCE_DIR}/web-static/package.json
-            $<TARGET_FILE:cranio-camera>)
+            $<TARGET_FILE:cranio-camera> ${CRANIO_SHARED_DATA})
   set_tests_properties(ui_e2e PROPERTIES TIMEOUT 600)
 endif()

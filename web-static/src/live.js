@@ -1,5 +1,6 @@
 // Live telemetry: the session's WebSocket (auto-reconnect, dropped-frame banner) into uPlot
-// charts of force, sound and the five class beliefs, and an ABF state timeline.
+// charts of force, sound, the five class beliefs of the ABF and, beside them, the network's raw
+// posterior it filtered, and an ABF state timeline.
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
 import { getToken } from './api.js';
@@ -31,11 +32,13 @@ export class LiveView {
     this.sound = chart(els.sound, 'sound (dB FS)', [{ label: 'level', stroke: '#30a0e0' }]);
     this.belief = chart(els.belief, 'ABF belief',
       CLASSES.map((c, i) => ({ label: c, stroke: CLASS_COLORS[i] })));
+    this.raw = chart(els.raw, 'network posterior (raw, before the ABF)',
+      CLASSES.map((c, i) => ({ label: c, stroke: CLASS_COLORS[i] })));
     this.reset();
   }
 
   reset() {
-    this.data = { t: [], f: [], s: [], b: CLASSES.map(() => []) };
+    this.data = { t: [], f: [], s: [], b: CLASSES.map(() => []), r: CLASSES.map(() => []) };
     this.els.timeline.replaceChildren();
     this.lastState = null;
   }
@@ -92,10 +95,16 @@ export class LiveView {
     const d = this.data;
     d.t.push(f.time_s); d.f.push(f.force_n); d.s.push(f.sound_db);
     CLASSES.forEach((_, i) => d.b[i].push(f.belief[i]));
-    if (d.t.length > WINDOW) { d.t.shift(); d.f.shift(); d.s.shift(); d.b.forEach((a) => a.shift()); }
+    // A replay has no raw posterior (only the recorded state): its chart stays empty.
+    CLASSES.forEach((_, i) => d.r[i].push(f.raw ? f.raw[i] : null));
+    if (d.t.length > WINDOW) {
+      d.t.shift(); d.f.shift(); d.s.shift(); d.b.forEach((a) => a.shift()); d.r.forEach((a) => a.shift());
+    }
     this.force.setData([d.t, d.f]);
     this.sound.setData([d.t, d.s]);
     this.belief.setData([d.t, ...d.b]);
+    this.raw.setData([d.t, ...d.r]);
+    if (f.raw) this.els.raw.dataset.frames = String(Number(this.els.raw.dataset.frames || 0) + 1);
     if (f.state !== this.lastState) {
       const span = document.createElement('span');
       span.className = `st st-${f.state}`;

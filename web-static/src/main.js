@@ -5,6 +5,7 @@ import './style.css';
 import { api, ApiError, getToken, setToken } from './api.js';
 import { Viewer } from './viewer.js';
 import { LiveView, setVocabulary } from './live.js';
+import { SliceViews } from './slices.js';
 import uPlot from 'uplot';
 
 const $ = (id) => document.getElementById(id);
@@ -12,14 +13,19 @@ const ROLES = ['viewer', 'planner', 'operator', 'admin'];
 let role = null, modelId = null, planId = null, regId = null, session = null, T_model_base = null;
 
 const viewer = new Viewer($('scene'));
+const slices = new SliceViews($('slices'));
 const live = new LiveView(
-  { force: $('chart-force'), sound: $('chart-sound'), belief: $('chart-belief'), timeline: $('timeline') },
+  { force: $('chart-force'), sound: $('chart-sound'), belief: $('chart-belief'), raw: $('chart-raw'), timeline: $('timeline') },
   {
     banner, state: showState, event: logEvent, end: showEnd,
     frame: (f) => {
       $('xi').textContent = f.xi.toFixed(2);
       $('feed').textContent = f.feed_mm_s.toFixed(1);
-      if (T_model_base) viewer.setTool(apply(T_model_base, f.tcp));
+      if (T_model_base) {
+        const tip = apply(T_model_base, f.tcp);
+        viewer.setTool(tip);
+        slices.setTool(tip);
+      }
     },
   });
 
@@ -89,6 +95,8 @@ async function loadModels(select) {
 }
 
 async function selectModel(id) {
+  // A plan and a registration belong to their model: another model starts without them.
+  if (modelId !== Number(id)) { planId = null; regId = null; }
   modelId = Number(id);
   $('model').value = String(id);
   const m = await api('GET', `/api/v1/models/${id}`);
@@ -97,6 +105,24 @@ async function selectModel(id) {
     'open edges': m.stats.open_edges, components: m.stats.components,
   });
   viewer.setMesh(await api('GET', `/api/v1/models/${id}/mesh`));
+  thicknessFor = null;
+  await showThickness();
+  await slices.setModel(m);
+}
+
+// The colour map is fetched once per model, when first asked for (seconds for a CT's mesh).
+let thicknessFor = null;
+async function showThickness() {
+  const on = $('thickness').checked;
+  $('thickness-legend').hidden = !on;
+  if (on && thicknessFor !== modelId) {
+    const id = modelId;
+    const values = new Float32Array(await api('GET', `/api/v1/models/${id}/thickness`));
+    if (id !== modelId) return;  // another model was chosen meanwhile
+    viewer.setThickness(values);
+    thicknessFor = id;
+  }
+  viewer.showThickness(on);
 }
 
 async function upload(file) {
@@ -160,6 +186,7 @@ async function plan(ev) {
     planId = p.id;
     const full = await api('GET', `/api/v1/plans/${p.id}`);
     viewer.setPlan(full);
+    await slices.setPlan(full);
     const s = p.summary;
     dl($('plan-stats'), {
       plan: p.id, turns: s.n_turns, 'ΔH (mm)': fmt(s.delta_h_mm), 'thickness (mm)': `${fmt(s.thickness_min_mm)}–${fmt(s.thickness_max_mm)}`,
@@ -245,7 +272,13 @@ function setSessionButtons(state) {
   $('create-btn').disabled = !(op && !live);
 }
 
+// A command's reply can arrive after the live feed already said the session ended (an abort
+// answers "running": the loop stops at its next cycle): an ended session never shows live again.
+const ENDED = ['done', 'aborted', 'fault'];
+let shown = { id: null, state: null };
 function showState(state, record) {
+  if (shown.id === session && ENDED.includes(shown.state) && !ENDED.includes(state)) return;
+  shown = { id: session, state };
   $('state').textContent = state;
   document.body.dataset.sessionState = state;
   setSessionButtons(state);
@@ -351,6 +384,8 @@ $('estop').addEventListener('click', estop);
 $('history-btn').addEventListener('click', loadHistory);
 $('show-before').addEventListener('change', () => viewer.showCloud('before', $('show-before').checked));
 $('clip').addEventListener('input', () => viewer.setClip(Number($('clip').value) / 100));
+$('view-all').addEventListener('click', () => viewer.viewAll());
+$('thickness').addEventListener('change', () => showThickness().catch((e) => banner(`thickness: ${e.message}`)));
 window.addEventListener('keydown', (ev) => { if (ev.key === 'Escape' && role) estop(); });
 
 enableByRole();

@@ -1,6 +1,7 @@
-// The 3D view: the skull (STL from the API), a clip plane to see the tables, picking the
-// window centre with the surface normal, T_main coloured by turn, T_aux, the contours, tool
-// frames at a stride, and the live tool.
+// The 3D view: the skull (STL from the API), a clip plane to see the tables, the bone
+// thickness as a colour map, picking the window centre with the surface normal, T_main
+// coloured by turn, T_aux, the contours, tool frames at a stride, and the live tool. A plan
+// brings the camera to its window.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { STLLoader } from 'three/examples/jsm/loaders/STLLoader.js';
@@ -57,12 +58,47 @@ export class Viewer {
     });
     this.mesh = new THREE.Mesh(geometry, material);
     this.scene.add(this.mesh);
+    delete this.el.dataset.thicknessColored;
     this.stats.meshTriangles = geometry.attributes.position.count / 3;
     const box = geometry.boundingBox;
     this.zRange = [box.min.z, box.max.z];
-    const c = box.getCenter(new THREE.Vector3());
-    this.controls.target.copy(c);
+    this.home = box.getCenter(new THREE.Vector3());
+    this.viewAll();
     this.el.dataset.meshTriangles = String(this.stats.meshTriangles);
+  }
+
+  // The whole skull, from the front left above (landmarks are picked from here).
+  viewAll() {
+    if (!this.home) return;
+    this.controls.target.copy(this.home);
+    this.camera.position.copy(this.home).add(new THREE.Vector3(250, -250, 220));
+    this.controls.update();
+    delete this.el.dataset.zoomedTo;
+  }
+
+  // values: the model's thickness (GET /api/v1/models/{id}/thickness), one float per STL
+  // corner, NaN where unknown. Thin bone red, thick blue, unknown in the bone colour.
+  setThickness(values, maxMm = 12) {
+    const g = this.mesh && this.mesh.geometry;
+    if (!g || values.length !== g.attributes.position.count) return false;
+    const colors = new Float32Array(3 * values.length), c = new THREE.Color(), bone = new THREE.Color(0xe8dcc0);
+    let colored = 0;
+    for (let i = 0; i < values.length; ++i) {
+      const t = values[i];
+      if (Number.isNaN(t)) c.copy(bone);
+      else { c.setHSL(0.66 * Math.min(1, Math.max(0, (t - 1) / (maxMm - 1))), 0.85, 0.5); ++colored; }
+      colors.set([c.r, c.g, c.b], 3 * i);
+    }
+    g.setAttribute('color', new THREE.Float32BufferAttribute(colors, 3));
+    this.el.dataset.thicknessColored = String(colored);
+    return true;
+  }
+  showThickness(on) {
+    if (!this.mesh) return;
+    const m = this.mesh.material;
+    m.vertexColors = on && !!this.mesh.geometry.attributes.color;
+    m.color.set(m.vertexColors ? 0xffffff : 0xe8dcc0);
+    m.needsUpdate = true;
   }
 
   setClip(fraction) {  // 1: nothing clipped, -1: everything
@@ -129,8 +165,15 @@ export class Viewer {
     this.stats.auxPoints = aux.length;
     this.el.dataset.mainPoints = String(rows.length);
     this.el.dataset.auxPoints = String(aux.length);
-    const c = result.frame.origin_mm;
+    // To the window: looking down its axis from a few window widths away.
+    const c = result.frame.origin_mm, n = result.frame.n;
+    const oc = result.contours.outer, ox = oc.columns.indexOf('x_mm');
+    const radius = Math.max(3, ...oc.rows.map((r) => Math.hypot(r[ox] - c[0], r[ox + 1] - c[1], r[ox + 2] - c[2])));
+    const dist = Math.max(60, 14 * radius);
     this.controls.target.set(c[0], c[1], c[2]);
+    this.camera.position.set(c[0] + dist * n[0], c[1] + dist * n[1] + 0.3 * dist, c[2] + dist * n[2]);
+    this.controls.update();
+    this.el.dataset.zoomedTo = c.map((x) => x.toFixed(1)).join(',');
   }
 
   // A camera cloud (PCD bytes, `scale` to mm) drawn in the model frame through a 4x4
