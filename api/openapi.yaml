@@ -152,7 +152,7 @@ paths:
         "422": { $ref: "#/components/responses/Invalid" }
   /api/v1/blobs/{hash}:
     get:
-      summary: A blob's bytes, with the media type it was stored with (role viewer)
+      summary: A blob's bytes, with the media type it was stored with (role planner: a DICOM upload holds PHI)
       parameters:
         - { name: hash, in: path, required: true, schema: { type: string, pattern: "^[0-9a-f]{64}$" } }
       responses:
@@ -758,6 +758,9 @@ components:
         created_at: { type: string, format: date-time }
         mesh_href: { type: string }
         thickness_href: { type: string }
+        patient:
+          type: object
+          description: "A DICOM series only (PHI): patient_id, patient_name, study_uid, series_uid, study_date, modality for planners and above; {hidden: …} for a viewer"
         slice_href: { type: string, nullable: true, description: "the slice route, for a CT model (null for a mesh)" }
     PlanRequest:
       type: object

@@ -71,6 +71,7 @@ geometry::ImportedModel import_model_in_child(std::string_view bytes, const std:
   model.format = meta["format"];
   model.scale_to_mm = meta["scale_to_mm"];
   model.volume = meta["volume"];
+  model.patient = meta.value("patient", json());
   model.mesh.vertices_mm.resize(u64());
   for (auto& v : model.mesh.vertices_mm) in.read(reinterpret_cast<char*>(v.data()), 24);
   model.mesh.triangles.resize(u64());
@@ -100,7 +101,8 @@ int model_import_child_main(int argc, char** argv) {
                  {{"kind", model.kind},
                   {"format", model.format},
                   {"scale_to_mm", model.scale_to_mm},
-                  {"volume", model.volume}},
+                  {"volume", model.volume},
+                  {"patient", model.patient}},
                  &model.mesh);
     return 0;
   } catch (const ImportError& e) {

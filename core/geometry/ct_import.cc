@@ -164,9 +164,9 @@ vtkSmartPointer<vtkImageData> to_vtk(const ScalarVolume& v) {
 
 // The reader for `format`, run: the image, or MeshIoError.
 Image read_image(const std::filesystem::path& path, VolumeFormat format,
-                 const std::string& series_uid) {
+                 const std::string& series_uid, DicomIdentity* identity = nullptr) {
   if (format == VolumeFormat::kDicomFolder) {
-    const ScalarVolume v = read_dicom_series(path, series_uid);
+    const ScalarVolume v = read_dicom_series(path, series_uid, identity);
     Image out{to_vtk(v), v.direction, v.origin_mm};
     return out;
   }
@@ -240,7 +240,7 @@ ScalarVolume read_volume(const std::filesystem::path& path, VolumeFormat format,
 
 TriangleMesh ct_isosurface(const std::filesystem::path& path, VolumeFormat format, double iso_value,
                            VolumeInfo* info, const std::string& series_uid) {
-  const Image read = read_image(path, format, series_uid);
+  const Image read = read_image(path, format, series_uid, info ? &info->dicom : nullptr);
   const vtkSmartPointer<vtkImageData>& image = read.image;
   int dims[3];
   image->GetDimensions(dims);

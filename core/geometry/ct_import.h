@@ -15,12 +15,19 @@ namespace cranio::geometry {
 
 enum class VolumeFormat { kMetaImage, kNifti, kNiftiGz, kDicomFolder };
 
+// Who and what a DICOM series is of: protected health information, shown only to roles that
+// may see it (docs/security.md).
+struct DicomIdentity {
+  std::string patient_id, patient_name, study_uid, series_uid, study_date, modality;
+};
+
 struct VolumeInfo {
   int dims[3] = {0, 0, 0};
   double spacing_mm[3] = {0, 0, 0};
   double min_value = 0, max_value = 0;
   Eigen::Vector3d origin_mm = Eigen::Vector3d::Zero();
   Eigen::Matrix3d direction = Eigen::Matrix3d::Identity();  // the patient frame's axes
+  DicomIdentity dicom;                                      // a DICOM series only
 };
 
 // A CT volume as the simulator's truth needs it: voxel (i, j, k) sits at

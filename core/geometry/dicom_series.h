@@ -28,11 +28,6 @@ struct DicomSeriesSummary {
   int slices = 0;
 };
 
-// Who and what the series is of (shown only to roles that may see PHI).
-struct DicomIdentity {
-  std::string patient_id, patient_name, study_uid, series_uid, study_date, modality;
-};
-
 // Every series in `dir` (searched recursively), in a stable order.
 std::vector<DicomSeriesSummary> list_dicom_series(const std::filesystem::path& dir);
 

@@ -302,6 +302,12 @@ ImportedModel import_model(std::string_view bytes, std::string_view file_name,
                   info.direction(2, 0), info.direction(2, 1), info.direction(2, 2)}},
                 {"frame", "patient (DICOM LPS), mm"}};
   if (!options.series_uid.empty()) out.volume["series_uid"] = options.series_uid;
+  if (vf == VolumeFormat::kDicomFolder) {
+    const DicomIdentity& d = info.dicom;
+    out.patient = {{"patient_id", d.patient_id}, {"patient_name", d.patient_name},
+                   {"study_uid", d.study_uid},   {"series_uid", d.series_uid},
+                   {"study_date", d.study_date}, {"modality", d.modality}};
+  }
   return out;
 }
 

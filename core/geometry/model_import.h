@@ -43,6 +43,9 @@ struct ImportedModel {
   std::string format;  // "stl", "obj", "ply", "mha", "nii", "nii.gz", "dicom-zip"
   double scale_to_mm = 1.0;
   nlohmann::json volume;  // CT only: dims, spacing_mm, value range, iso_hu
+  // A DICOM series only: patient_id, patient_name, study_uid, series_uid, study_date,
+  // modality — PHI, kept apart from `volume` so that a route can leave it out.
+  nlohmann::json patient;
 };
 
 // Throws ImportError: "unsupported_format", "parse_failed", "unknown_unit", "bad_unit",

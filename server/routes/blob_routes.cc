@@ -75,7 +75,8 @@ void register_blob_routes(Router& router, Services& s) {
     return ctx.reply(http::status::ok, {{"items", items}});
   });
 
-  router.add(http::verb::get, "/api/v1/blobs/{hash}", auth::Role::kViewer,
+  // A planner's: an uploaded DICOM series holds its patient's identity in every header (PHI).
+  router.add(http::verb::get, "/api/v1/blobs/{hash}", auth::Role::kPlanner,
              [&s](RequestContext& ctx) {
                const std::string& hash = ctx.param("hash");
                if (!storage::BlobStore::is_valid_hash(hash))

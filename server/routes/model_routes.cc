@@ -108,20 +108,30 @@ json slice_json(Services& s, const RequestContext& ctx, const ModelRow& m) {
           {"pixels", base64({reinterpret_cast<const char*>(sl.pixels.data()), sl.pixels.size()})}};
 }
 
-json model_json(const ModelRow& m) {
-  return {{"id", m.id},
-          {"name", m.name},
-          {"kind", m.kind},
-          {"format", m.format},
-          {"import", m.import_options},
-          {"source_hash", m.source_hash},
-          {"stats", m.info.value("stats", json::object())},
-          {"volume", m.info.value("volume", json())},
-          {"created_at", m.created_at},
-          {"mesh_href", "/api/v1/models/" + std::to_string(m.id) + "/mesh"},
-          {"thickness_href", "/api/v1/models/" + std::to_string(m.id) + "/thickness"},
-          {"slice_href", m.kind == "ct" ? json("/api/v1/models/" + std::to_string(m.id) + "/slice")
-                                        : json(nullptr)}};
+// A DICOM series' patient and study identifiers are PHI: planners and above see them (they
+// must confirm whose skull they plan on); a viewer — a theatre wall display — does not.
+bool may_see_phi(const RequestContext& ctx) {
+  return ctx.token() && auth::role_at_least(ctx.token()->role, auth::Role::kPlanner);
+}
+
+json model_json(const ModelRow& m, bool phi) {
+  json out = {
+      {"id", m.id},
+      {"name", m.name},
+      {"kind", m.kind},
+      {"format", m.format},
+      {"import", m.import_options},
+      {"source_hash", m.source_hash},
+      {"stats", m.info.value("stats", json::object())},
+      {"volume", m.info.value("volume", json())},
+      {"created_at", m.created_at},
+      {"mesh_href", "/api/v1/models/" + std::to_string(m.id) + "/mesh"},
+      {"thickness_href", "/api/v1/models/" + std::to_string(m.id) + "/thickness"},
+      {"slice_href",
+       m.kind == "ct" ? json("/api/v1/models/" + std::to_string(m.id) + "/slice") : json(nullptr)}};
+  if (m.info.contains("patient"))
+    out["patient"] = phi ? m.info["patient"] : json{{"hidden", "needs the planner role"}};
+  return out;
 }
 
 }  // namespace
@@ -137,7 +147,7 @@ json create_model(Services& s, std::optional<int64_t> token_id, const std::strin
   auto existing =
       s.catalog.model_from_source(source_hash, options.unit, options.iso_hu, options.series_uid);
   *created = !existing;
-  if (existing) return model_json(*existing);
+  if (existing) return model_json(*existing, true);  // the uploader is a planner or above
 
   geometry::ImportedModel model;
   try {
@@ -160,6 +170,7 @@ json create_model(Services& s, std::optional<int64_t> token_id, const std::strin
   const auto stats = geometry::compute_stats(model.mesh);
   json info = {{"stats", stats_json(stats)}};
   if (model.kind == "ct") info["volume"] = model.volume;
+  if (!model.patient.is_null()) info["patient"] = model.patient;
   info.update(upload.extra_info);
   s.put_blob(token_id, upload.bytes,
              upload.media_type.empty() ? "application/octet-stream" : upload.media_type);
@@ -178,7 +189,7 @@ json create_model(Services& s, std::optional<int64_t> token_id, const std::strin
   s.audit.append(
       token_id, actor, "model.create", "model/" + std::to_string(id), "ok",
       json{{"name", display}, {"kind", model.kind}, {"triangles", stats.triangles}}.dump());
-  return model_json(*s.catalog.model(id));
+  return model_json(*s.catalog.model(id), true);
 }
 
 void register_model_routes(Router& router, Services& s) {
@@ -216,7 +227,7 @@ void register_model_routes(Router& router, Services& s) {
 
   router.add(http::verb::get, "/api/v1/models", auth::Role::kViewer, [&s](RequestContext& ctx) {
     json items = json::array();
-    for (const auto& m : s.catalog.models()) items.push_back(model_json(m));
+    for (const auto& m : s.catalog.models()) items.push_back(model_json(m, may_see_phi(ctx)));
     return ctx.reply(http::status::ok, {{"items", items}});
   });
 
@@ -229,9 +240,10 @@ void register_model_routes(Router& router, Services& s) {
     return *found;
   };
 
-  router.add(
-      http::verb::get, "/api/v1/models/{id}", auth::Role::kViewer,
-      [find](RequestContext& ctx) { return ctx.reply(http::status::ok, model_json(find(ctx))); });
+  router.add(http::verb::get, "/api/v1/models/{id}", auth::Role::kViewer,
+             [find](RequestContext& ctx) {
+               return ctx.reply(http::status::ok, model_json(find(ctx), may_see_phi(ctx)));
+             });
 
   router.add(http::verb::get, "/api/v1/models/{id}/slice", auth::Role::kViewer,
              [&s, find](RequestContext& ctx) {

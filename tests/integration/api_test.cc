@@ -110,6 +110,10 @@ TEST_F(ApiTest, BlobsRoundTripByContentHash) {
   ASSERT_EQ(get.status, 200);
   EXPECT_EQ(get.body, bytes);
   EXPECT_EQ(get.header("content-type"), "model/stl");
+  // The raw bytes may be a DICOM series with its patient's identity: not for a viewer.
+  EXPECT_TRUE(
+      is_error(request(port(), http::verb::get, "/api/v1/blobs/" + hash, token_with_role("viewer")),
+               403, "forbidden"));
   EXPECT_TRUE(
       is_error(request(port(), http::verb::get, "/api/v1/blobs/xyz", token), 400, "bad_parameter"));
   EXPECT_TRUE(

@@ -53,6 +53,15 @@ class RealAnatomy : public ::testing::Test {
     dir_.reset();
   }
   static uint16_t port() { return server_->port(); }
+  static const std::string& viewer_token() {
+    static const std::string token = [] {
+      auto r = request(port(), http::verb::post, "/api/v1/tokens", admin_,
+                       json{{"name", "wall"}, {"role", "viewer"}}.dump());
+      EXPECT_EQ(r.status, 201) << r.body;
+      return r.body_json().value("token", "");
+    }();
+    return token;
+  }
 
   static json upload(const std::string& bytes, const std::string& query) {
     auto r = request(port(), http::verb::post, "/api/v1/models?" + query, admin_, bytes,
@@ -202,6 +211,20 @@ TEST_F(RealAnatomy, DicomOfHeadsqStraightOrObliquePlansTheBoneTheMhaPlans) {
     const json dicom =
         upload(zip_folder(folder, folder.string() + ".zip"), "name=headsq-dicom.zip&iso_hu=1150");
     ASSERT_EQ(dicom.value("format", ""), "dicom-zip") << dicom.dump().substr(0, 400);
+    // Whose scan it is, for the planner; hidden from a viewer (PHI).
+    EXPECT_EQ(dicom["patient"].value("patient_id", ""), "CRANIO-TEST-7")
+        << dicom.dump(1).substr(0, 600);
+    EXPECT_EQ(dicom["patient"].value("series_uid", ""), g.series_uid);
+    EXPECT_EQ(dicom["patient"].value("modality", ""), "CT");
+    const std::string path = "/api/v1/models/" + std::to_string(dicom["id"].get<int64_t>());
+    const json seen_by_viewer = request(port(), http::verb::get, path, viewer_token()).body_json();
+    EXPECT_FALSE(seen_by_viewer["patient"].contains("patient_id")) << seen_by_viewer["patient"];
+    EXPECT_TRUE(seen_by_viewer["patient"].contains("hidden"));
+    const json listed =
+        request(port(), http::verb::get, "/api/v1/models", viewer_token()).body_json();
+    EXPECT_EQ(listed.dump().find("CRANIO-TEST-7"), std::string::npos) << "the list leaks PHI";
+    EXPECT_EQ(request(port(), http::verb::get, path, admin_).body_json()["patient"]["patient_id"],
+              "CRANIO-TEST-7");
     // The .mha's point, carried by the series' own geometry into the patient frame.
     const Eigen::Vector3d site = g.first + g.axes * (site_mha - v.origin_mm);
     const json p = plan({{"model_id", dicom["id"]},
