@@ -87,6 +87,15 @@ file(COPY ${CRANIO_SHARED_DATA}/robot/iiwa14.urdf
 install(FILES ${CRANIO_BUILD_CELL_DIR}/iiwa14.urdf ${CRANIO_BUILD_CELL_DIR}/LICENSE-lbr_fri_ros2_stack
         DESTINATION ${CMAKE_INSTALL_DATADIR}/cranio/cell)
 
+# The shipped perception models (the plugins find them at ../../../share/cranio/models), the
+# browser UI when `./cranio setup` has built it, and the service unit and config to adapt
+# (docs/deployment.md).
+install(FILES models/cma-craniotomy.cpm models/cma-fused.cpm models/force-threshold.cpm
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cranio/models)
+install(DIRECTORY web-static/dist/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cranio/web OPTIONAL)
+install(FILES examples/systemd/craniod.service examples/systemd/craniod.json
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cranio/systemd)
+
 # Where built plugins land, so craniod and the contract tests find them in one folder.
 set(CRANIO_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)
 file(MAKE_DIRECTORY ${CRANIO_PLUGIN_OUTPUT_DIR})

@@ -8,6 +8,8 @@ add_library(cranio_server STATIC
   cloud_reader.cc
   model_import_child.cc
   config.cc
+  config_check.cc
+  install_layout.cc
   data_dir_lock.cc
   json_transform.cc
   log.cc

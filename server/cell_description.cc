@@ -6,18 +6,13 @@
 #include <fstream>
 #include <sstream>
 
+#include "install_layout.h"
 #include "robot/kinematic_chain.h"
 
 namespace cranio::server {
 namespace {
 
 constexpr const char* kUrdfName = "iiwa14.urdf";
-
-std::filesystem::path executable_dir() {
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  return ec ? std::filesystem::path() : exe.parent_path();
-}
 
 }  // namespace
 
@@ -27,7 +22,7 @@ CellDescription load_cell_description(const std::filesystem::path& configured_di
   if (!configured_dir.empty()) {
     candidates.push_back(configured_dir / kUrdfName);
   } else {
-    candidates.push_back(executable_dir() / ".." / "share" / "cranio" / "cell" / kUrdfName);
+    candidates.push_back(installed_cell_dir() / kUrdfName);
     candidates.push_back(std::filesystem::path(CRANIO_BUILD_CELL_DIR) / kUrdfName);
   }
   for (const auto& file : candidates) {

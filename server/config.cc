@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "cranio/version.h"
+#include "install_layout.h"
 
 namespace cranio::server {
 namespace {
@@ -156,6 +157,8 @@ ParsedArgs parse_args(int argc, char** argv) {
       ("igtl-bind", po::value<std::string>(), "OpenIGTLink address (default: that of --bind)")
       ("seed-phantom", "add the built-in phantom skull as a model when there is none")
       ("ready-file", po::value<std::string>(), "write the bound port here once listening")
+      ("check-config", "check the configuration against this machine (folders, files, addresses), "
+       "print what was found and exit: 0 usable, 2 not")
       ("initial-token-file", po::value<std::string>(),
        "on first start, also write the admin token here (mode 0600)");
   // clang-format on
@@ -220,11 +223,21 @@ ParsedArgs parse_args(int argc, char** argv) {
   }
   if (vm.count("igtl-bind")) c.igtl_bind = vm["igtl-bind"].as<std::string>();
   if (vm.count("seed-phantom")) c.seed_phantom = true;
+  if (vm.count("check-config")) out.check_only = true;
   if (vm.count("ready-file")) c.ready_file = vm["ready-file"].as<std::string>();
   if (vm.count("initial-token-file"))
     c.initial_token_file = vm["initial-token-file"].as<std::string>();
+  apply_installed_defaults(c);
   validate(c);
   return out;
+}
+
+void apply_installed_defaults(Config& c) {
+  std::error_code ec;
+  if (c.plugin_dirs.empty() && std::filesystem::is_directory(installed_plugin_dir(), ec))
+    c.plugin_dirs.push_back(installed_plugin_dir());
+  if (c.web_root.empty() && std::filesystem::exists(installed_web_root() / "index.html", ec))
+    c.web_root = installed_web_root();
 }
 
 }  // namespace cranio::server

@@ -61,12 +61,17 @@ class ConfigError : public std::runtime_error {
 struct ParsedArgs {
   Config config;
   bool exit_now = false;
+  bool check_only = false;  // --check-config: check_config(config), print, exit
   int exit_code = 0;
   std::string message;
 };
 
 // Throws ConfigError naming the flag or config-file key that is wrong.
 ParsedArgs parse_args(int argc, char** argv);
+
+// An installed craniod's folders (install_layout.h) where the configuration names none: the
+// plugins and the UI next to the binary. A build tree has neither, and nothing changes.
+void apply_installed_defaults(Config& config);
 
 // Applies a JSON config file's keys onto `config`. Throws ConfigError.
 void apply_config_file(const std::filesystem::path& file, Config& config);

@@ -15,6 +15,7 @@
 #include "app.h"
 #include "cloud_reader.h"
 #include "config.h"
+#include "config_check.h"
 #include "cranio/version.h"
 #include "http/http_server.h"
 #include "igtl/igtl_server.h"
@@ -65,6 +66,14 @@ int run(int argc, char** argv) {
     return args.exit_code;
   }
   Config config = args.config;
+  if (args.check_only) {
+    const ConfigCheck check = check_config(config);
+    for (const auto& n : check.notes) std::cout << "craniod: ok: " << n << "\n";
+    for (const auto& p : check.problems) std::cerr << "craniod: config: " << p << "\n";
+    std::cout << (check.problems.empty() ? "craniod: the configuration is usable\n"
+                                         : "craniod: the configuration is NOT usable\n");
+    return check.problems.empty() ? 0 : 2;
+  }
   log::Level level;
   if (!log::parse_level(config.log_level, &level)) {
     std::cerr << "craniod: error: --log-level must be debug, info, warn or error\n";

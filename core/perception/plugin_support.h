@@ -3,9 +3,11 @@
 // it into samples for the feature extractor (no allocation, no lock, no exception).
 #pragma once
 
+#include <dlfcn.h>
 #include <cranio/plugin.hpp>
 
 #include <cmath>
+#include <filesystem>
 #include <string_view>
 
 #include <initializer_list>
@@ -78,6 +80,20 @@ inline nlohmann::json parse_plugin_config(std::string_view config,
     if (!known) throw std::invalid_argument(plugin + ": unknown configuration key '" + key + "'");
   }
   return c;
+}
+
+// The shipped model `file_name`: share/cranio/models of the prefix this plugin is installed in
+// (lib/cranio/plugins/x.so → ../../../share/cranio/models), else `build_path` (the source tree's
+// models/, for a plugin in the build tree).
+inline std::string shipped_model_path(const std::string& file_name, const std::string& build_path) {
+  Dl_info self{};
+  if (dladdr(reinterpret_cast<void*>(&shipped_model_path), &self) && self.dli_fname) {
+    const auto installed = std::filesystem::path(self.dli_fname).parent_path() / ".." / ".." /
+                           ".." / "share" / "cranio" / "models" / file_name;
+    std::error_code ec;
+    if (std::filesystem::exists(installed, ec)) return installed.lexically_normal().string();
+  }
+  return build_path;
 }
 
 // Reads a model of `kind` and checks it was made for what the sensors deliver.

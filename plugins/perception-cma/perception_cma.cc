@@ -23,7 +23,8 @@ class CmaPerception {
  public:
   explicit CmaPerception(std::string_view config) {
     const json c = parse_plugin_config(config, {"model", "abf", "features"}, "cma perception");
-    const std::string path = c.value("model", std::string(CRANIO_DEFAULT_MODEL));
+    const std::string path =
+        c.value("model", shipped_model_path("cma-craniotomy.cpm", CRANIO_DEFAULT_MODEL));
     const FeatureConfig sensors = FeatureConfig::from_json(c.value("features", json::object()));
     const ModelFile model = load_model_for(path, "cma", sensors);
     const AbfParams abf = AbfParams::from_json(c.value("abf", json::object()), abf_params(model));

@@ -24,7 +24,8 @@ class ThresholdPerception {
   explicit ThresholdPerception(std::string_view config) {
     const json c =
         parse_plugin_config(config, {"model", "threshold", "features"}, "force-threshold");
-    const std::string path = c.value("model", std::string(CRANIO_DEFAULT_THRESHOLD_MODEL));
+    const std::string path =
+        c.value("model", shipped_model_path("force-threshold.cpm", CRANIO_DEFAULT_THRESHOLD_MODEL));
     const FeatureConfig sensors = FeatureConfig::from_json(c.value("features", json::object()));
     const ModelFile model = load_model_for(path, "threshold", sensors);
     json params = model.meta.value("threshold", json::object());

@@ -54,3 +54,7 @@ add_test(NAME experiment_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment_cli.sh $<TARGET_FILE:cranio-experiment>
           $<TARGET_FILE:cranio-eval>)
 set_tests_properties(experiment_cli PROPERTIES TIMEOUT 180)
+
+add_test(NAME install_layout
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(install_layout PROPERTIES TIMEOUT 300)
