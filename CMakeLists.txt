@@ -20,7 +20,7 @@ set(CRANIO_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models" CACHE PATH
 option(CRANIO_WERROR "Treat warnings as errors" OFF)
 # Off by default: the shipped figures (docs/BENCHMARKS.md, docs/execution.md) are reproduced
 # bit for bit only with the generic x86-64 code; -march=native (FMA) changes float rounding, so
-# trial outcomes then agree statistically, not trial by trial. See docs/BENCHMARKS.md for the gain.
+# trial outcomes then agree statistically, not trial by trial. For campaign machines only.
 option(CRANIO_NATIVE_ARCH "Compile for the build machine's CPU (-march=native)" OFF)
 if(CRANIO_NATIVE_ARCH)
   include(CheckCXXCompilerFlag)

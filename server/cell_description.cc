@@ -22,7 +22,8 @@ CellDescription load_cell_description(const std::filesystem::path& configured_di
   if (!configured_dir.empty()) {
     candidates.push_back(configured_dir / kUrdfName);
   } else {
-    candidates.push_back(installed_cell_dir() / kUrdfName);
+    if (const auto installed = installed_cell_dir(); !installed.empty())
+      candidates.push_back(installed / kUrdfName);
     candidates.push_back(std::filesystem::path(CRANIO_BUILD_CELL_DIR) / kUrdfName);
   }
   for (const auto& file : candidates) {

@@ -234,10 +234,11 @@ ParsedArgs parse_args(int argc, char** argv) {
 
 void apply_installed_defaults(Config& c) {
   std::error_code ec;
-  if (c.plugin_dirs.empty() && std::filesystem::is_directory(installed_plugin_dir(), ec))
-    c.plugin_dirs.push_back(installed_plugin_dir());
-  if (c.web_root.empty() && std::filesystem::exists(installed_web_root() / "index.html", ec))
-    c.web_root = installed_web_root();
+  const auto plugins = installed_plugin_dir(), web = installed_web_root();
+  if (c.plugin_dirs.empty() && !plugins.empty() && std::filesystem::is_directory(plugins, ec))
+    c.plugin_dirs.push_back(plugins);
+  if (c.web_root.empty() && !web.empty() && std::filesystem::exists(web / "index.html", ec))
+    c.web_root = web;
 }
 
 }  // namespace cranio::server

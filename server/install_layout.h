@@ -12,7 +12,8 @@ namespace cranio::server {
 
 // The folder of the running executable; empty if /proc/self/exe cannot be read.
 std::filesystem::path executable_dir();
-std::filesystem::path installed_plugin_dir();  // may not exist (a build tree)
+// Each may not exist (a build tree), and is empty when the executable's folder is unknown.
+std::filesystem::path installed_plugin_dir();
 std::filesystem::path installed_web_root();
 std::filesystem::path installed_cell_dir();
 

@@ -58,6 +58,11 @@ std::shared_ptr<const std::vector<float>> ModelCache::thickness(const std::strin
     std::lock_guard lock(mutex_);
     if (auto cached = lookup(thickness_, mesh_hash)) return cached;
   }
+  std::lock_guard building(build_mutex_);  // as volume(): one costly build at a time
+  {
+    std::lock_guard lock(mutex_);
+    if (auto cached = lookup(thickness_, mesh_hash)) return cached;
+  }
   const std::shared_ptr<const FlatMesh> flat = get(mesh_hash);
   geometry::TriangleMesh mesh;
   mesh.vertices_mm.reserve(flat->vertices_mm.size() / 3);
@@ -102,6 +107,12 @@ std::shared_ptr<const geometry::ScalarVolume> ModelCache::volume(const std::stri
                                                                  const std::string& file_name,
                                                                  const std::string& series_uid) {
   const std::string key = series_uid.empty() ? source_hash : source_hash + "/" + series_uid;
+  {
+    std::lock_guard lock(mutex_);
+    if (auto cached = lookup(volumes_, key)) return cached;
+  }
+  // One build at a time: a burst of requests for a cold CT reads it once, not once each.
+  std::lock_guard building(build_mutex_);
   {
     std::lock_guard lock(mutex_);
     if (auto cached = lookup(volumes_, key)) return cached;

@@ -45,6 +45,10 @@ class ModelCache {
   storage::BlobStore& blobs_;
   size_t capacity_;
   std::mutex mutex_;
+  // Held while a volume or a thickness map is built (seconds, hundreds of MB): concurrent
+  // requests wait for the one build instead of each making its own. Never held with mutex_
+  // taken first.
+  std::mutex build_mutex_;
   std::list<std::pair<std::string, std::shared_ptr<const FlatMesh>>> entries_;  // newest first
   std::list<std::pair<std::string, std::shared_ptr<const registration::SurfaceModel>>> surfaces_;
   std::list<std::pair<std::string, std::shared_ptr<const geometry::ScalarVolume>>> volumes_;

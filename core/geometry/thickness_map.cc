@@ -67,10 +67,17 @@ std::vector<float> vertex_thickness_mm(const TriangleMesh& mesh, double max_mm) 
     double best = std::numeric_limits<double>::infinity();
     for (const Hit& h : hits) {
       if (!h) continue;
-      // A segment lying in a triangle's plane (rare) gives a segment: take its nearer end.
-      if (const auto* q = boost::get<K::Point_3>(&h->first)) {
-        const double t = std::abs((Eigen::Vector3d(q->x(), q->y(), q->z()) - p).dot(n));
+      const auto distance = [&](const K::Point_3& q) {
+        return std::abs((Eigen::Vector3d(q.x(), q.y(), q.z()) - p).dot(n));
+      };
+      const auto consider = [&](double t) {
         if (t > kOwnSurfaceMm) best = std::min(best, t);
+      };
+      if (const auto* q = boost::get<K::Point_3>(&h->first)) {
+        consider(distance(*q));
+      } else if (const auto* s = boost::get<K::Segment_3>(&h->first)) {
+        // The segment lies in a triangle's plane (rare): its nearer end.
+        consider(std::min(distance(s->source()), distance(s->target())));
       }
     }
     if (best <= max_mm) out[v] = static_cast<float>(best);

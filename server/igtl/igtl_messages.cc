@@ -28,10 +28,12 @@ void stamp_now(igtl::MessageBase& m) {
 
 }  // namespace
 
-Eigen::Isometry3d lps_to_ras(const Eigen::Isometry3d& T_lps) {
+Eigen::Isometry3d lps_to_ras(const Eigen::Isometry3d& T_world_lps_tool) {
+  // Only the world changes, not the tool's own frame: a tool point p lands at F (R p + t).
+  // F is a rotation (two axes flipped), so F R stays one.
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = flip() * T_lps.linear() * flip();
-  T.translation() = flip() * T_lps.translation();
+  T.linear() = flip() * T_world_lps_tool.linear();
+  T.translation() = flip() * T_world_lps_tool.translation();
   return T;
 }
 

@@ -13,8 +13,9 @@ namespace cranio::server::igtl_messages {
 
 using Bytes = std::shared_ptr<const std::vector<uint8_t>>;
 
-// LPS ↔ RAS (the same map both ways).
-Eigen::Isometry3d lps_to_ras(const Eigen::Isometry3d& T_lps);
+// A pose in the LPS world (tool frame → LPS) as a pose in the RAS world (tool frame → RAS):
+// F · T with F = diag(−1, −1, 1); the tool frame itself is kept.
+Eigen::Isometry3d lps_to_ras(const Eigen::Isometry3d& T_world_lps_tool);
 
 // TRANSFORM `device`: the pose T (model frame, LPS), time-stamped now.
 Bytes transform(const std::string& device, const Eigen::Isometry3d& T_lps);

@@ -21,6 +21,9 @@ constexpr auto kPosePeriod = std::chrono::milliseconds(20);  // 50 Hz
 constexpr size_t kMaxUnsentBytes = 4u << 20;                 // then the client is dropped
 constexpr size_t kMaxPendingMessages = 1024;                 // events between two ticks
 constexpr size_t kHeaderBytes = 58;                          // protocol v1–v3 header
+constexpr size_t kMaxClients = 8;       // navigation workstations; more are refused at once
+constexpr size_t kMaxTypesLogged = 16;  // per client: a flood of new types is not logged
+constexpr auto kAcceptRetry = std::chrono::milliseconds(100);  // after EMFILE and the like
 
 uint64_t big_endian(const uint8_t* p, int n) {
   uint64_t v = 0;
@@ -62,7 +65,8 @@ struct IgtlServer::Client {
   std::set<std::string> told;  // message types already logged as ignored
 };
 
-IgtlServer::IgtlServer(const std::string& address, uint16_t port) : acceptor_(io_), timer_(io_) {
+IgtlServer::IgtlServer(const std::string& address, uint16_t port)
+    : acceptor_(io_), timer_(io_), accept_retry_(io_) {
   boost::system::error_code ec;
   const auto ip = asio::ip::make_address(address, ec);
   if (ec) throw std::runtime_error("OpenIGTLink: '" + address + "' is not an IP address");
@@ -104,6 +108,7 @@ void IgtlServer::stop() {
     boost::system::error_code ec;
     acceptor_.close(ec);
     timer_.cancel();
+    accept_retry_.cancel();
     for (auto& c : std::vector(clients_)) drop(*c, "craniod is stopping");
   });
   // The handlers of the closed sockets run out; then run() returns.
@@ -161,7 +166,10 @@ void IgtlServer::event(int64_t session_id, const std::string& type, const nlohma
 
 void IgtlServer::ended(int64_t session_id) {
   std::lock_guard lock(mutex_);
-  if (session_id == session_id_) live_ = false;
+  if (session_id != session_id_) return;
+  live_ = false;
+  plan_main_.reset();  // a client connecting later is not shown a finished session's plan
+  plan_aux_.reset();
 }
 
 void IgtlServer::queue(Bytes message) {
@@ -183,6 +191,12 @@ void IgtlServer::accept() {
       const auto peer = c->socket.remote_endpoint(e);
       c->remote = e ? "?" : peer.address().to_string() + ":" + std::to_string(peer.port());
       c->socket.set_option(tcp::no_delay(true), e);
+      if (clients_.size() >= kMaxClients) {
+        // Each client holds a descriptor the REST side (the e-stop) may need.
+        log::warn("igtl.client_refused", {{"remote", c->remote}, {"clients", clients_.size()}});
+        c->socket.close(e);
+        return accept();
+      }
       clients_.push_back(c);
       Bytes status, main, aux;
       {
@@ -197,10 +211,15 @@ void IgtlServer::accept() {
       for (const Bytes& m : {status, main, aux})
         if (m) send(*c, m);
       read_header(c);
-    } else {
-      log::warn("igtl.accept_failed", {{"reason", ec.message()}});
+      accept();
+      return;
     }
-    accept();
+    // Out of descriptors, say: try again a little later instead of spinning on the error.
+    log::warn("igtl.accept_failed", {{"reason", ec.message()}});
+    accept_retry_.expires_after(kAcceptRetry);
+    accept_retry_.async_wait([this](const boost::system::error_code& e) {
+      if (!e && !stopping_) accept();
+    });
   });
 }
 
@@ -271,7 +290,7 @@ void IgtlServer::read_header(const std::shared_ptr<Client>& c) {
         const std::string type = field(c->header.data() + 2, 12);
         const std::string device = field(c->header.data() + 14, 20);
         const uint64_t body_bytes = big_endian(c->header.data() + 42, 8);
-        if (c->told.insert(type).second)
+        if (c->told.size() < kMaxTypesLogged && c->told.insert(type).second)
           log::warn("igtl.message_ignored",
                     {{"remote", c->remote},
                      {"type", type},

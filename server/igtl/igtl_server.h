@@ -68,7 +68,7 @@ class IgtlServer : public session::NavigationFeed {
 
   boost::asio::io_context io_;
   boost::asio::ip::tcp::acceptor acceptor_;
-  boost::asio::steady_timer timer_;
+  boost::asio::steady_timer timer_, accept_retry_;
   uint16_t bound_port_ = 0;
   std::vector<std::shared_ptr<Client>> clients_;  // I/O thread only
   bool stopping_ = false;                         // I/O thread only

@@ -129,8 +129,13 @@ json model_json(const ModelRow& m, bool phi) {
       {"thickness_href", "/api/v1/models/" + std::to_string(m.id) + "/thickness"},
       {"slice_href",
        m.kind == "ct" ? json("/api/v1/models/" + std::to_string(m.id) + "/slice") : json(nullptr)}};
-  if (m.info.contains("patient"))
+  if (m.info.contains("patient")) {
     out["patient"] = phi ? m.info["patient"] : json{{"hidden", "needs the planner role"}};
+    if (!phi) {  // the series' UID identifies the scan too
+      if (out["volume"].is_object()) out["volume"].erase("series_uid");
+      if (out["import"].is_object()) out["import"].erase("series_uid");
+    }
+  }
   return out;
 }
 

@@ -183,7 +183,9 @@ void SessionManager::set_cell(plugins::PluginInstance& hardware,
   const CranioMesh surface{mesh->vertices_mm.data(), mesh->vertices_mm.size() / 3,
                            mesh->triangles.data(), mesh->triangles.size() / 3};
   const session::PlannedWindow window = session::planned_window(src.plan_result);
-  const std::string model_json = src.model.info.dump();
+  json model_info = src.model.info;
+  model_info.erase("patient");  // a plugin (maybe a third party's) gets no PHI
+  const std::string model_json = model_info.dump();
   CranioCellContext cell{};
   cell.struct_size = sizeof cell;
   cell.model_kind = src.model.info.contains("phantom") ? CRANIO_MODEL_PHANTOM

@@ -16,6 +16,7 @@
 #include <chrono>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -275,6 +276,23 @@ TEST(Igtl, ARealTimeCraniotomyStreamsToolPlanStateAndEventsToAnIndependentClient
     for (int j = 0; j < 3; ++j) R(i, j) = last[i][j];
   EXPECT_NEAR((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 0, 1e-4);
   EXPECT_NEAR(R.determinant(), 1, 1e-4);
+  // The tool axis (the TCP's y) points as the plan's does, seen in RAS: a needle model drawn
+  // along it in Slicer lies along the real tool, not mirrored away from the bone.
+  const json full =
+      request(server.port(), http::verb::get,
+              "/api/v1/plans/" + std::to_string(plan_json["id"].get<int64_t>()), admin)
+          .body_json();
+  const json& cols = full["result"]["main"]["columns"];
+  const json& rows = full["result"]["main"]["rows"];
+  const auto col = [&](const char* name) {
+    return static_cast<size_t>(std::find(cols.begin(), cols.end(), name) - cols.begin());
+  };
+  const json& w = rows[rows.size() / 2];
+  const Eigen::Quaterniond q(w[col("qw")], w[col("qx")], w[col("qy")], w[col("qz")]);
+  const Eigen::Vector3d axis_lps = q.normalized() * Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d axis_ras(-axis_lps.x(), -axis_lps.y(), axis_lps.z());
+  EXPECT_GT(R.col(1).dot(axis_ras), 0.7)
+      << "sent " << R.col(1).transpose() << ", planned " << axis_ras.transpose();
   const Eigen::Vector3d tip_ras(last[0][3], last[1][3], last[2][3]);
   std::cout << "last tip (RAS) " << tip_ras.transpose() << "\n";
   EXPECT_LT((tip_ras - Eigen::Vector3d(0, 0, 71.3)).norm(), 8) << tip_ras.transpose();
@@ -300,6 +318,30 @@ TEST(Igtl, ARealTimeCraniotomyStreamsToolPlanStateAndEventsToAnIndependentClient
   EXPECT_LE(r.poses.size(), poses_at_end + 1);
   // The pushed TRANSFORM was logged as ignored; the server still answers.
   EXPECT_NE(server.stderr_text().find("igtl.message_ignored"), std::string::npos);
+  EXPECT_EQ(request(server.port(), http::verb::get, "/api/v1/health", "").status, 200);
+}
+
+TEST(Igtl, ANinthClientIsRefusedAndTheEightKeepTheirStream) {
+  TempDir dir;
+  const uint16_t igtl_port = free_port();
+  Craniod server(dir.path() / "data", {"--igtl-port", std::to_string(igtl_port)});
+  std::vector<std::unique_ptr<Client>> clients;
+  for (int i = 0; i < 8; ++i) clients.push_back(std::make_unique<Client>(igtl_port));
+  for (auto& c : clients)
+    ASSERT_TRUE(eventually(
+        [&] {
+          std::lock_guard lock(c->got().mutex);
+          return !c->got().states.empty();
+        },
+        5));
+  Client ninth(igtl_port);
+  EXPECT_TRUE(eventually([&] { return ninth.closed_by_server(); }, 5));
+  {
+    std::lock_guard lock(ninth.got().mutex);
+    EXPECT_TRUE(ninth.got().states.empty());
+  }
+  EXPECT_NE(server.stderr_text().find("igtl.client_refused"), std::string::npos);
+  for (auto& c : clients) EXPECT_FALSE(c->closed_by_server());
   EXPECT_EQ(request(server.port(), http::verb::get, "/api/v1/health", "").status, 200);
 }
 

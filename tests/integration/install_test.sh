@@ -8,7 +8,11 @@ set -euo pipefail
 build=$1
 work=$(mktemp -d)
 pid=
-cleanup() { [ -n "$pid" ] && kill "$pid" 2>/dev/null; wait 2>/dev/null; rm -rf "$work"; }
+cleanup() {
+  [ -n "$pid" ] && kill "$pid" 2>/dev/null || true
+  wait 2>/dev/null || true
+  rm -rf "$work"
+}
 trap cleanup EXIT
 fail() { echo "install test: $*" >&2; exit 1; }
 
@@ -20,7 +24,9 @@ for f in bin/craniod lib/cranio/plugins/hardware_sim.so lib/cranio/plugins/perce
   [ -f "$p/$f" ] || fail "not installed: $f"
 done
 # The FRI plugin's own library resolves from the prefix (its RPATH), not from the build tree.
-ldd "$p/lib/cranio/plugins/hardware_fri.so" | grep -q "$p/.*libcranio_fri" || fail "hardware_fri does not find the installed libcranio_fri: $(ldd "$p/lib/cranio/plugins/hardware_fri.so" | grep cranio)"
+# (ldd's output is read whole first: `grep -q` closing the pipe early fails it under pipefail.)
+linked=$(ldd "$p/lib/cranio/plugins/hardware_fri.so")
+grep -q "$p/.*libcranio_fri" <<<"$linked" || fail "hardware_fri does not find the installed libcranio_fri: $(grep cranio <<<"$linked")"
 
 # --check-config: usable, then three ways not to be, each named.
 "$p/bin/craniod" --check-config --data-dir "$work/data" >"$work/check.out" || fail "check-config refused a good config: $(cat "$work/check.out")"
@@ -48,7 +54,11 @@ for _ in $(seq 1 200); do [ -f "$work/ready" ] && break; sleep 0.05; done
 [ -f "$work/ready" ] || { cat "$work/log"; fail "the installed craniod did not start"; }
 url="http://127.0.0.1:$(cat "$work/ready")"
 auth="Authorization: Bearer $(cat "$work/token")"
-curl -sf "$url/" | grep -q "<title>Cranio</title>" || fail "the installed UI is not served"
+# The UI is installed when it was built (./cranio setup builds it before the tests).
+if [ -f "$(dirname "$0")/../../web-static/dist/index.html" ]; then
+  page=$(curl -sf "$url/") || fail "the installed UI is not served"
+  grep -q "<title>Cranio</title>" <<<"$page" || fail "the installed UI is not the Cranio page"
+fi
 plugins=$(curl -sf -H "$auth" "$url/api/v1/plugins")
 for name in '"name":"sim"' '"name":"cma"' '"name":"spiral"' '"name":"projection"'; do
   grep -q "$name" <<<"$plugins" || fail "plugin $name not loaded: $plugins"

@@ -220,6 +220,8 @@ TEST_F(RealAnatomy, DicomOfHeadsqStraightOrObliquePlansTheBoneTheMhaPlans) {
     const json seen_by_viewer = request(port(), http::verb::get, path, viewer_token()).body_json();
     EXPECT_FALSE(seen_by_viewer["patient"].contains("patient_id")) << seen_by_viewer["patient"];
     EXPECT_TRUE(seen_by_viewer["patient"].contains("hidden"));
+    EXPECT_EQ(seen_by_viewer.dump().find(g.series_uid), std::string::npos)
+        << "the series UID is PHI";
     const json listed =
         request(port(), http::verb::get, "/api/v1/models", viewer_token()).body_json();
     EXPECT_EQ(listed.dump().find("CRANIO-TEST-7"), std::string::npos) << "the list leaks PHI";

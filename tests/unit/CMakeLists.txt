@@ -31,7 +31,8 @@ add_executable(unit_tests
   url_test.cc
   volume_formats_test.cc
   volume_slice_test.cc
-  thickness_map_test.cc)
+  thickness_map_test.cc
+  igtl_messages_test.cc)
 find_package(CGAL 5 REQUIRED)
 find_package(ZLIB REQUIRED)
 target_link_libraries(unit_tests PRIVATE CGAL::CGAL ZLIB::ZLIB cranio_server cranio::registration GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES} gdcmMSFF)

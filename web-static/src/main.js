@@ -99,15 +99,19 @@ async function selectModel(id) {
   if (modelId !== Number(id)) { planId = null; regId = null; }
   modelId = Number(id);
   $('model').value = String(id);
+  const chosen = modelId;
   const m = await api('GET', `/api/v1/models/${id}`);
+  if (modelId !== chosen) return;  // another model was chosen meanwhile
   dl($('model-stats'), {
     kind: m.kind, triangles: m.stats.triangles, 'extent (mm)': m.stats.extent_mm.map((x) => fmt(x, 0)).join(' × '),
     'open edges': m.stats.open_edges, components: m.stats.components,
   });
-  viewer.setMesh(await api('GET', `/api/v1/models/${id}/mesh`));
+  const stl = await api('GET', `/api/v1/models/${id}/mesh`);
+  if (modelId !== chosen) return;
+  viewer.setMesh(stl);
   thicknessFor = null;
-  await showThickness();
   await slices.setModel(m);
+  showThickness().catch((e) => banner(`thickness: ${e.message}`));  // seconds for a CT's mesh
 }
 
 // The colour map is fetched once per model, when first asked for (seconds for a CT's mesh).

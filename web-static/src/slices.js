@@ -39,6 +39,8 @@ export class SliceViews {
 
   // model: GET /api/v1/models/{id}. Only a CT has slices; a mesh hides the panel.
   async setModel(model) {
+    // A slice of the previous model still on its way is dropped by load()'s ticket check.
+    for (const axis of AXES) this.views[axis].pending = null;
     this.model = model.kind === 'ct' && model.slice_href ? model : null;
     this.plan = { outer: [], inner: [], main: [] };
     this.tool = null;
@@ -94,7 +96,8 @@ export class SliceViews {
     const ticket = {};
     v.pending = ticket;
     const s = await api('GET', `${this.model.slice_href}?axis=${axis}&index=${index}&max_px=256`);
-    if (v.pending !== ticket) return;  // a newer request for this view went out meanwhile
+    // A newer request for this view, or another model, went out meanwhile.
+    if (v.pending !== ticket || !this.model || s.model_id !== this.model.id) return;
     const bytes = Uint8Array.from(atob(s.pixels), (c) => c.charCodeAt(0));
     const img = new ImageData(s.width, s.height);
     for (let i = 0; i < bytes.length; ++i) {
