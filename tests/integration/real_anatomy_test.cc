@@ -93,7 +93,10 @@ class RealAnatomy : public ::testing::Test {
       if (st == "fault")  // free the robot for the next test; the caller sees the fault
         request(port(), http::verb::post, "/api/v1/sessions/" + std::to_string(id) + "/acknowledge",
                 admin_);
-      if (st == "done" || st == "aborted" || st == "fault") return s;
+      if (st == "done" || st == "aborted" || st == "fault") {
+        std::cout << "session " << id << " ended " << st << ": " << s.value("reason", "") << "\n";
+        return s;
+      }
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     ADD_FAILURE() << "session did not end: " << s.dump();
@@ -142,6 +145,24 @@ TEST_F(RealAnatomy, ASessionOnHeadsqMillsTheRealScanAtItsOwnThreshold) {
   EXPECT_EQ(truth["truth_source"]["kind"], "ct");
   EXPECT_EQ(truth["truth_source"]["bone_threshold"], 1150.0);
   EXPECT_GT(truth["removed_mm3"].get<double>(), 10.0);
+}
+
+// KNOWN DEFECT (found 2026-12-24, open): this session ends in a fault, "joint limit: joint 7
+// at 174.0 deg", some 8 s into T_mod, after the breakthrough. The planner fixes the tool's turn
+// about its own axis from the window's frame, and for this site and the default placement the
+// flange starts near joint 7's end; the burr is round, so that turn is free and should be
+// chosen for the arm's joint margins when the session is armed. Enable once it is.
+TEST_F(RealAnatomy, DISABLED_ASessionOnHeadsqEndsDoneNotAtAJointLimit) {
+  const json model = upload(slurp(std::string(CRANIO_SHARED_DATA) + "/ct/headsq.mha"),
+                            "name=headsq.mha&iso_hu=1150");
+  const json p = plan({{"model_id", model["id"]},
+                       {"center_mm", {128.548, 20.6398, 16.0}},
+                       {"use_outer_normal", true},
+                       {"radius_mm", 4},
+                       {"depth_per_turn_mm", 1.5}});
+  ASSERT_TRUE(p.contains("id"));
+  const json s = mill(p["id"]);
+  EXPECT_EQ(s["state"], "done") << s.value("reason", "");
 }
 
 TEST_F(RealAnatomy, ASessionOnATwoSurfaceMeshMillsThatMesh) {
