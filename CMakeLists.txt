@@ -18,9 +18,10 @@ set(CRANIO_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
 set(CRANIO_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models" CACHE PATH
     "Where the shipped perception models are (the plugins' default model files)")
 option(CRANIO_WERROR "Treat warnings as errors" OFF)
-# Off by default: the shipped figures (docs/BENCHMARKS.md, docs/execution.md) are reproduced
-# bit for bit only with the generic x86-64 code; -march=native (FMA) changes float rounding, so
-# trial outcomes then agree statistically, not trial by trial. For campaign machines only.
+# Off by default, so that a package (cmake --install) runs on any x86-64; `./cranio setup` turns
+# it on (the build machine is the machine that runs it). Measured: the 100 x 3 anatomical
+# campaign in 16 min instead of 28, with the same outcome in all 300 trials (docs/BENCHMARKS.md);
+# FMA may still change the last bits of a float result.
 option(CRANIO_NATIVE_ARCH "Compile for the build machine's CPU (-march=native)" OFF)
 if(CRANIO_NATIVE_ARCH)
   include(CheckCXXCompilerFlag)
