@@ -18,10 +18,10 @@ set(CRANIO_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
 set(CRANIO_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models" CACHE PATH
     "Where the shipped perception models are (the plugins' default model files)")
 option(CRANIO_WERROR "Treat warnings as errors" OFF)
-# Off by default, so that a package (cmake --install) runs on any x86-64; `./cranio setup` turns
-# it on (the build machine is the machine that runs it). Measured: the 100 x 3 anatomical
-# campaign in 16 min instead of 28, with the same outcome in all 300 trials (docs/BENCHMARKS.md);
-# FMA may still change the last bits of a float result.
+# For simulation campaigns only (cranio-experiment, cranio-sim): 1.75x faster, the same outcome
+# in 300 of 300 trials (docs/BENCHMARKS.md). NOT for craniod or anything that links PCL: Debian's
+# PCL is built for generic x86-64, and Eigen objects crossing into it with AVX alignment crash
+# (registration tests segfault), and the dexel fast path stops matching its reference bit for bit.
 option(CRANIO_NATIVE_ARCH "Compile for the build machine's CPU (-march=native)" OFF)
 if(CRANIO_NATIVE_ARCH)
   include(CheckCXXCompilerFlag)
