@@ -33,6 +33,19 @@ std::shared_ptr<const T> remember(Lru<T>& entries, const std::string& key,
   return value;
 }
 
+// The indexed mesh back from its flat arrays (what the geometry code takes).
+geometry::TriangleMesh triangle_mesh(const FlatMesh& flat) {
+  geometry::TriangleMesh mesh;
+  mesh.vertices_mm.reserve(flat.vertices_mm.size() / 3);
+  for (size_t i = 0; i + 2 < flat.vertices_mm.size(); i += 3)
+    mesh.vertices_mm.emplace_back(flat.vertices_mm[i], flat.vertices_mm[i + 1],
+                                  flat.vertices_mm[i + 2]);
+  mesh.triangles.reserve(flat.triangles.size() / 3);
+  for (size_t i = 0; i + 2 < flat.triangles.size(); i += 3)
+    mesh.triangles.push_back({flat.triangles[i], flat.triangles[i + 1], flat.triangles[i + 2]});
+  return mesh;
+}
+
 }  // namespace
 
 std::shared_ptr<const FlatMesh> ModelCache::get(const std::string& mesh_hash) {
@@ -64,14 +77,7 @@ std::shared_ptr<const std::vector<float>> ModelCache::thickness(const std::strin
     if (auto cached = lookup(thickness_, mesh_hash)) return cached;
   }
   const std::shared_ptr<const FlatMesh> flat = get(mesh_hash);
-  geometry::TriangleMesh mesh;
-  mesh.vertices_mm.reserve(flat->vertices_mm.size() / 3);
-  for (size_t i = 0; i + 2 < flat->vertices_mm.size(); i += 3)
-    mesh.vertices_mm.emplace_back(flat->vertices_mm[i], flat->vertices_mm[i + 1],
-                                  flat->vertices_mm[i + 2]);
-  mesh.triangles.reserve(flat->triangles.size() / 3);
-  for (size_t i = 0; i + 2 < flat->triangles.size(); i += 3)
-    mesh.triangles.push_back({flat->triangles[i], flat->triangles[i + 1], flat->triangles[i + 2]});
+  const geometry::TriangleMesh mesh = triangle_mesh(*flat);
   const std::vector<float> per_vertex = geometry::vertex_thickness_mm(mesh);
   auto corners = std::make_shared<std::vector<float>>();
   corners->reserve(flat->triangles.size());
@@ -87,14 +93,7 @@ std::shared_ptr<const registration::SurfaceModel> ModelCache::surface(
     if (auto cached = lookup(surfaces_, mesh_hash)) return cached;
   }
   const auto flat = get(mesh_hash);
-  geometry::TriangleMesh mesh;
-  mesh.vertices_mm.reserve(flat->vertices_mm.size() / 3);
-  for (size_t i = 0; i + 2 < flat->vertices_mm.size(); i += 3)
-    mesh.vertices_mm.emplace_back(flat->vertices_mm[i], flat->vertices_mm[i + 1],
-                                  flat->vertices_mm[i + 2]);
-  mesh.triangles.reserve(flat->triangles.size() / 3);
-  for (size_t i = 0; i + 2 < flat->triangles.size(); i += 3)
-    mesh.triangles.push_back({flat->triangles[i], flat->triangles[i + 1], flat->triangles[i + 2]});
+  const geometry::TriangleMesh mesh = triangle_mesh(*flat);
   // Built outside the lock (it takes a second and would stall every other model's requests);
   // two requests for a new model may both build it, and remember() keeps the first.
   auto model = registration::SurfaceModel::from_mesh(mesh, 1.0, 1);

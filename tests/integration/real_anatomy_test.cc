@@ -103,6 +103,19 @@ class RealAnatomy : public ::testing::Test {
     return s;
   }
   static json first_window() { return phantom_["windows"][0]; }
+  // headsq.mha at its bone threshold, planned at the upper frontal surface (where the planner
+  // plans on headsq, tests/unit/model_import_test) and milled: the ended session.
+  static json mill_headsq_frontal() {
+    const json model = upload(slurp(std::string(CRANIO_SHARED_DATA) + "/ct/headsq.mha"),
+                              "name=headsq.mha&iso_hu=1150");
+    const json p = plan({{"model_id", model["id"]},
+                         {"center_mm", {128.548, 20.6398, 16.0}},
+                         {"use_outer_normal", true},
+                         {"radius_mm", 4},
+                         {"depth_per_turn_mm", 1.5}});
+    EXPECT_TRUE(p.contains("id"));
+    return mill(p.value("id", int64_t{0}));
+  }
 
   static inline std::unique_ptr<TempDir> dir_;
   static inline std::unique_ptr<Craniod> server_;
@@ -130,16 +143,7 @@ TEST_F(RealAnatomy, ASessionOnAnAnatomicalPhantomsCtMillsThatCt) {
 }
 
 TEST_F(RealAnatomy, ASessionOnHeadsqMillsTheRealScanAtItsOwnThreshold) {
-  const json model = upload(slurp(std::string(CRANIO_SHARED_DATA) + "/ct/headsq.mha"),
-                            "name=headsq.mha&iso_hu=1150");
-  // The upper frontal surface, where the planner plans on headsq (tests/unit/model_import_test).
-  const json p = plan({{"model_id", model["id"]},
-                       {"center_mm", {128.548, 20.6398, 16.0}},
-                       {"use_outer_normal", true},
-                       {"radius_mm", 4},
-                       {"depth_per_turn_mm", 1.5}});
-  ASSERT_TRUE(p.contains("id"));
-  const json s = mill(p["id"]);
+  const json s = mill_headsq_frontal();
   const json& truth = s["truth"];
   ASSERT_TRUE(truth.is_object()) << s.dump().substr(0, 800);
   EXPECT_EQ(truth["truth_source"]["kind"], "ct");
@@ -153,15 +157,7 @@ TEST_F(RealAnatomy, ASessionOnHeadsqMillsTheRealScanAtItsOwnThreshold) {
 // flange starts near joint 7's end; the burr is round, so that turn is free and should be
 // chosen for the arm's joint margins when the session is armed. Enable once it is.
 TEST_F(RealAnatomy, DISABLED_ASessionOnHeadsqEndsDoneNotAtAJointLimit) {
-  const json model = upload(slurp(std::string(CRANIO_SHARED_DATA) + "/ct/headsq.mha"),
-                            "name=headsq.mha&iso_hu=1150");
-  const json p = plan({{"model_id", model["id"]},
-                       {"center_mm", {128.548, 20.6398, 16.0}},
-                       {"use_outer_normal", true},
-                       {"radius_mm", 4},
-                       {"depth_per_turn_mm", 1.5}});
-  ASSERT_TRUE(p.contains("id"));
-  const json s = mill(p["id"]);
+  const json s = mill_headsq_frontal();
   EXPECT_EQ(s["state"], "done") << s.value("reason", "");
 }
 
