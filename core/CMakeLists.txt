@@ -52,6 +52,7 @@ add_library(cranio_core STATIC
   recording/recording.cc
   recording/sensor_source.cc
   robot/inverse_kinematics.cc
+  robot/tool_twist.cc
   robot/kinematic_chain.cc
   simulation/bone_dexels.cc
   simulation/ct_columns.cc

@@ -31,6 +31,7 @@ add_library(cranio_server STATIC
   session/replay.cc
   session/session_manager.cc
   session/session_setup.cc
+  session/tool_twist_setup.cc
   session/session_store.cc
   session/sound_bands.cc
   routes/audit_routes.cc

@@ -302,14 +302,19 @@ typedef struct CranioHardwareApi {
   CranioStatus (*stop)(void* instance, CranioError* error);
   /* Optional (may be NULL): JSON report of ground truth (simulators only). */
   CranioStatus (*truth)(void* instance, CranioBuffer* report_json, CranioError* error);
-  /* Since 1.1, may be NULL: the session's cell context, once, before start(). Not control
-   * path. A plugin that cannot work on this model refuses with INVALID_ARGUMENT. */
+  /* Since 1.1, may be NULL: the session's cell context, before start(). Not control path. A
+   * plugin that cannot work on this model refuses with INVALID_ARGUMENT. The host may call it a
+   * second time, after describe, with the same model and window and only first_tool_pose
+   * turned about the tool axis (it turns a round burr for the arm's joint margins): keep the
+   * truth already built and take the new pose. */
   CranioStatus (*set_cell)(void* instance, const CranioCellContext* cell, CranioError* error);
   /* Since 1.1, may be NULL: a JSON object about this device, after set_cell and before start():
    *   "simulated": true for a simulator (only a simulator may run faster than real time or
    *                without a registration; absent or false: real hardware);
    *   "T_base_model_true": row-major 4x4, a simulator's true model pose (used, with a
-   *                warning, when a simulated session has no registration). */
+   *                warning, when a simulated session has no registration);
+   *   "T_flange_tcp": row-major 4x4, the tool on the flange (tool axis = TCP y), for the host's
+   *                joint-margin check; absent: a 150 mm straight spindle is assumed. */
   CranioStatus (*describe)(void* instance, CranioBuffer* info_json, CranioError* error);
 } CranioHardwareApi;
 

@@ -174,6 +174,14 @@ class FriHardware {
     safe_stop();
     link_.reset();
   }
+  // Real hardware; the tool it carries, so the host can turn the burr for joint margins.
+  std::string describe() const {
+    const Eigen::Matrix4d M = robot::spindle_tool(config_.tool_length_mm).matrix();
+    json rows = json::array();
+    for (int r = 0; r < 4; ++r) rows.push_back({M(r, 0), M(r, 1), M(r, 2), M(r, 3)});
+    return json{{"simulated", false}, {"T_flange_tcp", rows}}.dump();
+  }
+
   std::string truth() const {
     return json{{"simulated", false},
                 {"fri",

@@ -138,7 +138,9 @@ class SimHardware {
       params_.T_base_model.linear() =
           Eigen::Quaterniond::FromTwoVectors(*window_.axis, Eigen::Vector3d::UnitZ())
               .toRotationMatrix();
-    if (params_.ct) return;  // a "ct" file in the configuration is the truth it asked for
+    // A "ct" file in the configuration is the truth it asked for; a truth already taken stays
+    // (the host calls set_cell again only to turn the first tool pose about the tool axis).
+    if (params_.ct || params_.mesh) return;
     switch (cell.model_kind) {
       case CRANIO_MODEL_CT:
         take_ct(cell);
@@ -155,7 +157,10 @@ class SimHardware {
   }
 
   std::string describe() const {
-    return json{{"simulated", true}, {"T_base_model_true", matrix_json(T_base_true())}}.dump();
+    return json{{"simulated", true},
+                {"T_base_model_true", matrix_json(T_base_true())},
+                {"T_flange_tcp", matrix_json(params_.T_flange_tcp)}}
+        .dump();
   }
 
   // Solves the start pose and builds the true skull (the costly part: a dexel grid over the

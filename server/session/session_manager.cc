@@ -3,7 +3,9 @@
 #include "json_transform.h"
 #include "log.h"
 #include "planning/plan_json.h"
+#include "robot/cell_layout.h"
 #include "session/session_setup.h"
+#include "session/tool_twist_setup.h"
 #include "util/coded_error.h"
 #include "util/hash.h"
 
@@ -174,7 +176,7 @@ Eigen::Isometry3d SessionManager::believed_pose(const session::SessionRequest& r
 
 void SessionManager::set_cell(plugins::PluginInstance& hardware,
                               const Eigen::Isometry3d& T_base_model,
-                              const session::SessionSources& src) {
+                              const session::SessionSources& src, double tool_twist_rad) {
   const CranioHardwareApi* api = hardware.hardware();
   if (api->struct_size < offsetof(CranioHardwareApi, set_cell) + sizeof api->set_cell ||
       !api->set_cell)
@@ -232,9 +234,10 @@ void SessionManager::set_cell(plugins::PluginInstance& hardware,
     const auto main = planning::waypoints_from_json(src.plan_result.at("main"));
     if (main.empty()) throw std::invalid_argument("no waypoints");
     const auto& w = main.front();
-    cell.first_tool_pose = {
-        {w.position_mm.x(), w.position_mm.y(), w.position_mm.z()},
-        {w.orientation.w(), w.orientation.x(), w.orientation.y(), w.orientation.z()}};
+    const Eigen::Quaterniond q = w.orientation * Eigen::Quaterniond(Eigen::AngleAxisd(
+                                                     tool_twist_rad, Eigen::Vector3d::UnitY()));
+    cell.first_tool_pose = {{w.position_mm.x(), w.position_mm.y(), w.position_mm.z()},
+                            {q.w(), q.x(), q.y(), q.z()}};
   } catch (const std::exception& e) {
     throw CodedError("plan_corrupt", std::string("the stored plan's T_main: ") + e.what());
   }
@@ -270,11 +273,20 @@ SessionManager::Created SessionManager::create(const json& body, const Caller& c
   }
   // The cell first (a simulator places its true skull by the window), then what the hardware
   // says of itself, then where the model is.
-  set_cell(*hardware, believed_pose(request, sources), sources);
+  const Eigen::Isometry3d believed = believed_pose(request, sources);
+  set_cell(*hardware, believed, sources, 0.0);
   const session::HardwareInfo info = session::parse_hardware_info(describe(*hardware));
-  const session::Placement placement = session::place_model(request, sources, info, caller.admin);
+  session::Placement placement = session::place_model(request, sources, info, caller.admin);
   session::SessionSetup setup =
       session::build_setup(request, sources, placement, info, plugins_, cell_.joint_limit_rad);
+  // Where the plan's turn about the tool axis would bring a joint near its limit, the paths
+  // turn; the hardware is told the turned start (set_cell again, still before start()).
+  const robot::ToolTwist twist = session::turn_tool_for_joint_margins(
+      &setup, cell_.urdf_text, info.T_flange_tcp.value_or(robot::spindle_tool(150)));
+  if (twist.psi_rad != 0) set_cell(*hardware, believed, sources, twist.psi_rad);
+  if (const std::string w = session::tool_twist_warning(twist); !w.empty())
+    placement.warnings.push_back(w);
+  setup.recording_metadata["tool_twist"] = session::tool_twist_json(twist);
 
   json stored = body;
   stored["executor_params"] = setup.executor_params;
@@ -282,6 +294,7 @@ SessionManager::Created SessionManager::create(const json& body, const Caller& c
   stored["placement"] = placement.source;
   stored["overrides"] = placement.overrides;
   stored["simulated"] = info.simulated;
+  stored["tool_twist"] = session::tool_twist_json(twist);
   setup.id = store_.create(request.plan_id, request.registration_id, stored, caller.token_id);
   setup.recording_file = recordings_dir_ / ("session-" + std::to_string(setup.id) + ".crec");
   auto live =

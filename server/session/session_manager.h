@@ -73,8 +73,9 @@ class SessionManager {
   void reserve_robot();  // throws 409; sets arming_
   void arm(session::LiveSession& live, uint64_t generation);
   // Hands the hardware the plugin-neutral cell context: the model, the window, the robot.
+  // tool_twist_rad turns the first tool pose about the tool axis (session/tool_twist_setup.h).
   void set_cell(plugins::PluginInstance& hardware, const Eigen::Isometry3d& T_base_model,
-                const session::SessionSources& sources);
+                const session::SessionSources& sources, double tool_twist_rad);
   static Eigen::Isometry3d believed_pose(const session::SessionRequest& request,
                                          const session::SessionSources& sources);
   void publish();  // mutex_ held: the e-stop's snapshot of sessions_

@@ -60,8 +60,8 @@ void parse_limits(const json& limits, SessionRequest* r) {
   r->depth_margin_mm = number_in(limits, "depth_margin_mm", 0.5, 0, 5, p);
 }
 
-Eigen::Isometry3d matrix_from_rows(const json& rows) {
-  return server::rigid_from_json(rows, "describe.T_base_model_true");
+Eigen::Isometry3d matrix_from_rows(const json& rows, const std::string& field) {
+  return server::rigid_from_json(rows, "describe." + field);
 }
 
 }  // namespace
@@ -113,7 +113,9 @@ HardwareInfo parse_hardware_info(const std::string& describe_json) {
   if (!j.is_object()) return info;  // a plugin that says nothing useful is real hardware
   info.simulated = j.value("simulated", false) == true;
   if (info.simulated && j.contains("T_base_model_true"))
-    info.T_base_model_true = matrix_from_rows(j["T_base_model_true"]);
+    info.T_base_model_true = matrix_from_rows(j["T_base_model_true"], "T_base_model_true");
+  if (j.contains("T_flange_tcp"))
+    info.T_flange_tcp = matrix_from_rows(j["T_flange_tcp"], "T_flange_tcp");
   return info;
 }
 

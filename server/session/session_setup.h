@@ -72,6 +72,7 @@ struct SessionSources {
 struct HardwareInfo {
   bool simulated = false;
   std::optional<Eigen::Isometry3d> T_base_model_true;  // a simulator's truth
+  std::optional<Eigen::Isometry3d> T_flange_tcp;       // the tool it carries, if it says
 };
 HardwareInfo parse_hardware_info(const std::string& describe_json);
 

@@ -151,14 +151,18 @@ TEST_F(RealAnatomy, ASessionOnHeadsqMillsTheRealScanAtItsOwnThreshold) {
   EXPECT_GT(truth["removed_mm3"].get<double>(), 10.0);
 }
 
-// KNOWN DEFECT (found 2026-12-24, open): this session ends in a fault, "joint limit: joint 7
-// at 174.0 deg", some 8 s into T_mod, after the breakthrough. The planner fixes the tool's turn
-// about its own axis from the window's frame, and for this site and the default placement the
-// flange starts near joint 7's end; the burr is round, so that turn is free and should be
-// chosen for the arm's joint margins when the session is armed. Enable once it is.
-TEST_F(RealAnatomy, DISABLED_ASessionOnHeadsqEndsDoneNotAtAJointLimit) {
+// Found 2026-12-24: this session ended in a fault, "joint limit: joint 7 at 174.0 deg", some
+// 8 s into T_mod. The plan fixes the burr's turn about its own axis from the window's frame,
+// and for this site and the default placement that started the flange near joint 7's end. The
+// burr is round, so the session now turns it for the arm's joint margins when it is armed.
+TEST_F(RealAnatomy, ASessionOnHeadsqEndsDoneNotAtAJointLimit) {
   const json s = mill_headsq_frontal();
   EXPECT_EQ(s["state"], "done") << s.value("reason", "");
+  const json& twist = s["config"]["tool_twist"];
+  ASSERT_TRUE(twist.is_object()) << s.dump().substr(0, 800);
+  EXPECT_LT(twist["joint_margin_untwisted_deg"].get<double>(), 5.0) << "the site that faulted";
+  EXPECT_NE(twist["psi_deg"].get<double>(), 0.0);
+  EXPECT_GT(twist["joint_margin_deg"].get<double>(), 20.0);
 }
 
 TEST_F(RealAnatomy, ASessionOnATwoSurfaceMeshMillsThatMesh) {

@@ -10,6 +10,7 @@ add_executable(unit_tests
   ct_truth_test.cc
   openapi_test.cc
   kinematics_test.cc
+  tool_twist_test.cc
   loop_monitors_test.cc
   model_import_test.cc
   planner_test.cc
