@@ -453,7 +453,7 @@ paths:
       responses:
         "201": { description: "Armed; warnings lists what the server assumed", content: { application/json: { schema: { $ref: "#/components/schemas/Session" } } } }
         "403": { $ref: "#/components/responses/Forbidden" }
-        "409": { description: "session_live, session_arming (another create is arming), unacknowledged_fault, estopped (an e-stop came while arming), plan_corrupt (the plan's stored trajectory fails its hash), model_frame_outdated (a DICOM or NIfTI model imported before CT volumes were read in the patient frame: upload it again)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
+        "409": { description: "session_live, session_arming (another create is arming), robot_lease_lost (another craniod took this robot id in a shared store), unacknowledged_fault, estopped (an e-stop came while arming), plan_corrupt (the plan's stored trajectory fails its hash), model_frame_outdated (a DICOM or NIfTI model imported before CT volumes were read in the patient frame: upload it again)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
         "422": { description: "validation_failed (details.field: also hardware when the plugin cannot work on the model, hardware_config for a refused key), arming_failed (details.session_id)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
         "503": { description: "robot_description_missing (no cell URDF), busy (workers saturated; Retry-After)", content: { application/json: { schema: { $ref: "#/components/schemas/Error" } } } }
   /api/v1/sessions/{id}:
@@ -611,13 +611,14 @@ components:
         registration_id: { type: integer, nullable: true }
         state: { type: string, enum: [created, armed, running, paused, breakthrough, residual, retracting, done, aborted, fault] }
         reason: { type: string }
-        config: { type: object }
+        config: { type: object, description: "the request as accepted, with executor_params, T_base_model, placement, overrides, simulated and tool_twist (psi_deg, joint_margin_deg, joint_margin_untwisted_deg, closest_joint: the burr's turn about its axis chosen at arming for the arm's joint margins)" }
         truth: { type: object, nullable: true, description: "the hardware's truth report (simulation): flap_free, dural_injury, residual_mean_mm, overshoot_mm, breakthrough_time_s, …" }
         stats: { type: object, nullable: true, description: "cycles, dropped_frames, lateness_p99_ms, lateness_max_ms, stopped_at_cycle" }
         has_recording: { type: boolean }
         created_at: { type: string }
         started_at: { type: string }
         ended_at: { type: string }
+        robot_id: { type: string, description: "the craniod's robot that ran it (--robot-id; '' for sessions stored before schema 4)" }
         warnings: { type: array, items: { type: string } }
     SessionEvent:
       type: object

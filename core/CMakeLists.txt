@@ -67,6 +67,7 @@ add_library(cranio_core STATIC
   storage/audit_log.cc
   storage/blob_store.cc
   storage/database.cc
+  storage/postgres_backend.cc
   storage/migrations.cc
   util/bounded_json.cc
   util/clock.cc
@@ -74,7 +75,7 @@ add_library(cranio_core STATIC
 add_library(cranio::core ALIAS cranio_core)
 target_include_directories(cranio_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cranio_core PUBLIC cranio::api Eigen3::Eigen nlohmann_json::nlohmann_json
-  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PkgConfig::FFTW PRIVATE CGAL::CGAL PkgConfig::SNDFILE ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES} gdcmMSFF)
+  SQLite::SQLite3 OpenSSL::Crypto Threads::Threads PkgConfig::FFTW PRIVATE PostgreSQL::PostgreSQL CGAL::CGAL PkgConfig::SNDFILE ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::LIBZIP ${VTK_LIBRARIES} gdcmMSFF)
 target_compile_options(cranio_core PRIVATE ${CRANIO_WARNINGS})
 cranio_precompile(cranio_core)
 

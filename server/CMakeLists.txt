@@ -16,6 +16,7 @@ add_library(cranio_server STATIC
   model_cache.cc
   http/event_hub.cc
   http/http_server.cc
+  http/tls_context.cc
   http/router.cc
   http/static_files.cc
   http/types.cc
@@ -44,13 +45,14 @@ add_library(cranio_server STATIC
   routes/plugin_routes.cc
   routes/system_routes.cc
   routes/token_routes.cc
-  store/catalog_store.cc)
+  store/catalog_store.cc
+  store/robot_lease.cc)
 target_include_directories(cranio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${CMAKE_BINARY_DIR}/generated)
 target_compile_definitions(cranio_server PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW
   PRIVATE CRANIO_BUILD_CELL_DIR="${CRANIO_BUILD_CELL_DIR}")
 target_link_libraries(cranio_server PUBLIC cranio::core cranio::registration Boost::headers Boost::program_options
-  cranio::openigtlink
+  cranio::openigtlink OpenSSL::SSL OpenSSL::Crypto
   nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS} Threads::Threads)
 target_compile_options(cranio_server PRIVATE ${CRANIO_WARNINGS})
 cranio_precompile(cranio_server BEAST)

@@ -24,6 +24,7 @@
 #include "storage/blob_store.h"
 #include "storage/database.h"
 #include "store/catalog_store.h"
+#include "store/robot_lease.h"
 
 namespace cranio::server {
 
@@ -49,6 +50,9 @@ class App : public Dispatcher {
   plugins::PluginHost& plugins() { return plugins_; }
   const Router& router() const { return router_; }
   SessionManager& sessions() { return sessions_; }
+  // Where the case store is (file, or URL without its password) and this craniod's robot.
+  const std::string& store_location() const { return db_->location(); }
+  const std::string& robot_id() const { return robot_lease_.robot_id(); }
 
  private:
   // Resolves the token and checks the route's role; throws ApiError 401/403. An inline route
@@ -74,7 +78,8 @@ class App : public Dispatcher {
   Config config_;
   std::chrono::steady_clock::time_point started_;
   DataDirLock data_lock_;  // first: nothing touches the folder before it is ours
-  storage::Database db_;
+  std::unique_ptr<storage::Database> db_;
+  RobotLease robot_lease_;  // before sessions_: it closes this robot's interrupted sessions
   storage::BlobStore blobs_;
   auth::TokenStore tokens_;
   storage::AuditLog audit_;

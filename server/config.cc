@@ -1,6 +1,10 @@
 #include "config.h"
 
+#include <unistd.h>
+
+#include <boost/asio/ip/address.hpp>
 #include <boost/program_options.hpp>
+#include <cctype>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -30,6 +34,23 @@ std::string get_string(const json& j, const std::string& key, const std::filesys
   return j.get<std::string>();
 }
 
+bool storage_url_or_path(const std::string& d) {
+  return d.starts_with("postgresql://") || d.starts_with("postgres://");
+}
+
+}  // namespace
+
+std::string default_robot_id() {
+  char name[256] = {};
+  if (::gethostname(name, sizeof name - 1) != 0 || !name[0]) return "robot-1";
+  std::string s(name);
+  for (char& ch : s)
+    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '-') ch = '_';
+  return s.substr(0, 64);
+}
+
+namespace {
+
 void validate(const Config& c) {
   if (c.threads < 1 || c.threads > 64) throw ConfigError("--threads must be in [1, 64]");
   if (c.workers < 1 || c.workers > 64) throw ConfigError("--workers must be in [1, 64]");
@@ -51,6 +72,24 @@ void validate(const Config& c) {
     throw ConfigError("--max-inflight-body-bytes must be at least --max-body-bytes (" +
                       std::to_string(c.max_body_bytes) + ")");
   if (c.data_dir.empty()) throw ConfigError("--data-dir must not be empty");
+  if (c.robot_id.empty() || c.robot_id.size() > 64 ||
+      c.robot_id.find_first_not_of(
+          "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-") != std::string::npos)
+    throw ConfigError("--robot-id '" + c.robot_id +
+                      "' must be 1 to 64 letters, digits, '.', '_' or '-'");
+  if (c.tls_cert.empty() != c.tls_key.empty())
+    throw ConfigError(c.tls_cert.empty() ? "--tls-key needs --tls-cert"
+                                         : "--tls-cert needs --tls-key");
+  if (!c.tls_client_ca.empty() && c.tls_cert.empty())
+    throw ConfigError("--tls-client-ca needs --tls-cert and --tls-key (mutual TLS is HTTPS)");
+  boost::system::error_code ec;
+  const auto address = boost::asio::ip::make_address(c.bind_address, ec);
+  if (ec) throw ConfigError("--bind '" + c.bind_address + "' is not an IP address");
+  if (!address.is_loopback() && c.tls_cert.empty() && !c.insecure_http)
+    throw ConfigError("--bind " + c.bind_address +
+                      " is reachable from the network: give --tls-cert and --tls-key (HTTPS), "
+                      "or --insecure-http to serve plain HTTP there (tokens and patient data in "
+                      "clear text)");
 }
 
 }  // namespace
@@ -117,7 +156,24 @@ void apply_config_file(const std::filesystem::path& file, Config& c) {
       c.igtl_port = get_number<uint16_t>(value, key, file, 0, 65535);
     else if (key == "igtl_bind")
       c.igtl_bind = get_string(value, key, file);
-    else
+    else if (key == "database") {
+      const std::string d = get_string(value, key, file);
+      c.database = storage_url_or_path(d) ? d : resolve(d).string();
+    } else if (key == "blob_dir")
+      c.blob_dir = resolve(get_string(value, key, file));
+    else if (key == "robot_id")
+      c.robot_id = get_string(value, key, file);
+    else if (key == "tls_cert")
+      c.tls_cert = resolve(get_string(value, key, file));
+    else if (key == "tls_key")
+      c.tls_key = resolve(get_string(value, key, file));
+    else if (key == "tls_client_ca")
+      c.tls_client_ca = resolve(get_string(value, key, file));
+    else if (key == "insecure_http") {
+      if (!value.is_boolean())
+        throw ConfigError(file.string() + ": 'insecure_http' must be true or false");
+      c.insecure_http = value.get<bool>();
+    } else
       throw ConfigError(file.string() + ": unknown key '" + key + "'");
   }
 }
@@ -155,6 +211,15 @@ ParsedArgs parse_args(int argc, char** argv) {
       ("log-level", po::value<std::string>(), "debug, info, warn or error (default info)")
       ("igtl-port", po::value<int>(), "OpenIGTLink port for 3D Slicer (default 18944; 0 = off)")
       ("igtl-bind", po::value<std::string>(), "OpenIGTLink address (default: that of --bind)")
+      ("database", po::value<std::string>(),
+       "the case store: a SQLite file (default <data-dir>/cranio.db) or a postgresql:// URL")
+      ("blob-dir", po::value<std::string>(), "folder of content-addressed blobs (default <data-dir>/blobs)")
+      ("robot-id", po::value<std::string>(), "this craniod's robot in the store (default: host name)")
+      ("tls-cert", po::value<std::string>(), "PEM certificate chain: serve HTTPS and wss on --port")
+      ("tls-key", po::value<std::string>(), "PEM private key of --tls-cert")
+      ("tls-client-ca", po::value<std::string>(),
+       "PEM CA bundle: require client certificates it signed (mutual TLS)")
+      ("insecure-http", "allow plain HTTP on a --bind other than loopback")
       ("seed-phantom", "add the built-in phantom skull as a model when there is none")
       ("ready-file", po::value<std::string>(), "write the bound port here once listening")
       ("check-config", "check the configuration against this machine (folders, files, addresses), "
@@ -222,12 +287,20 @@ ParsedArgs parse_args(int argc, char** argv) {
     c.igtl_port = static_cast<uint16_t>(p);
   }
   if (vm.count("igtl-bind")) c.igtl_bind = vm["igtl-bind"].as<std::string>();
+  if (vm.count("database")) c.database = vm["database"].as<std::string>();
+  if (vm.count("blob-dir")) c.blob_dir = vm["blob-dir"].as<std::string>();
+  if (vm.count("robot-id")) c.robot_id = vm["robot-id"].as<std::string>();
+  if (vm.count("tls-cert")) c.tls_cert = vm["tls-cert"].as<std::string>();
+  if (vm.count("tls-key")) c.tls_key = vm["tls-key"].as<std::string>();
+  if (vm.count("tls-client-ca")) c.tls_client_ca = vm["tls-client-ca"].as<std::string>();
+  if (vm.count("insecure-http")) c.insecure_http = true;
   if (vm.count("seed-phantom")) c.seed_phantom = true;
   if (vm.count("check-config")) out.check_only = true;
   if (vm.count("ready-file")) c.ready_file = vm["ready-file"].as<std::string>();
   if (vm.count("initial-token-file"))
     c.initial_token_file = vm["initial-token-file"].as<std::string>();
   apply_installed_defaults(c);
+  if (c.robot_id.empty()) c.robot_id = default_robot_id();
   validate(c);
   return out;
 }

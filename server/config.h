@@ -13,6 +13,16 @@ struct Config {
   std::string bind_address = "127.0.0.1";
   uint16_t port = 8080;  // 0 picks a free port (see ready_file)
   std::filesystem::path data_dir = "data";
+  // The case store: empty = SQLite in data_dir/cranio.db; a postgresql:// URL = PostgreSQL,
+  // shared by a fleet of craniods (blobs stay in data_dir/blobs: a shared mount for a fleet).
+  std::string database;
+  // This craniod's robot in the store: one live session per robot id, also across craniods
+  // sharing a database. Default: the host's name.
+  std::string robot_id;
+  // Content-addressed blobs (uploads, meshes, plans): empty = data_dir/blobs. A fleet sharing a
+  // PostgreSQL store shares this folder too (a shared mount), or one craniod cannot read what
+  // another stored.
+  std::filesystem::path blob_dir;
   std::vector<std::filesystem::path> plugin_dirs;
   std::filesystem::path web_root;
   uint64_t max_body_bytes = 256ull << 20;  // CT volumes and meshes are large
@@ -44,6 +54,11 @@ struct Config {
   // bind_address unless igtl_bind is set. See docs/slicer.md.
   uint16_t igtl_port = 18944;
   std::string igtl_bind;
+  // HTTPS (and wss) on the same port: the certificate chain and key (PEM), and the CA that
+  // client certificates must chain to for mutual TLS. See docs/deployment.md.
+  std::filesystem::path tls_cert, tls_key, tls_client_ca;
+  // Plain HTTP on an address other than loopback: refused unless this is set.
+  bool insecure_http = false;
   // On start, when no model exists yet, add the built-in phantom skull (the demo uses it).
   bool seed_phantom = false;
   // After listening, the bound port is written here (tests and scripts use port 0).
@@ -72,6 +87,9 @@ ParsedArgs parse_args(int argc, char** argv);
 // An installed craniod's folders (install_layout.h) where the configuration names none: the
 // plugins and the UI next to the binary. A build tree has neither, and nothing changes.
 void apply_installed_defaults(Config& config);
+
+// The host's name as a robot id (letters, digits, '.', '-'; others become '_').
+std::string default_robot_id();
 
 // Applies a JSON config file's keys onto `config`. Throws ConfigError.
 void apply_config_file(const std::filesystem::path& file, Config& config);

@@ -5,6 +5,9 @@
 #include <boost/asio/ip/address.hpp>
 #include <system_error>
 
+#include "http/tls_context.h"
+#include "storage/database.h"
+
 namespace cranio::server {
 namespace {
 
@@ -74,6 +77,34 @@ ConfigCheck check_config(const Config& c) {
     out.problems.push_back("web_root " + c.web_root.string() + " has no index.html");
   if (!c.cell_dir.empty() && !fs::exists(c.cell_dir / "iiwa14.urdf", ec))
     out.problems.push_back("cell_dir " + c.cell_dir.string() + " has no iiwa14.urdf");
+  if (storage::is_postgres_url(c.database)) {
+    try {
+      storage::open_postgres(c.database);  // connects, changes nothing
+      out.notes.push_back("database " + storage::redact_url(c.database) +
+                          " (PostgreSQL, reachable)");
+    } catch (const storage::StorageError& e) {
+      out.problems.push_back(std::string("database: ") + e.what());
+    }
+  } else {
+    out.notes.push_back("database " +
+                        (c.database.empty() ? (c.data_dir / "cranio.db").string() : c.database) +
+                        " (SQLite)");
+  }
+  out.notes.push_back("robot_id " + c.robot_id);
+  if (!c.tls_cert.empty()) {
+    try {
+      make_tls_context({c.tls_cert, c.tls_key, c.tls_client_ca});
+      out.notes.push_back("tls: " + describe_certificate(c.tls_cert) +
+                          (c.tls_client_ca.empty() ? std::string()
+                                                   : "; client certificates from " +
+                                                         c.tls_client_ca.string() + " required"));
+    } catch (const TlsError& e) {
+      out.problems.push_back(std::string("tls: ") + e.what());
+    }
+  } else {
+    out.notes.push_back("plain HTTP on " + c.bind_address +
+                        (c.insecure_http ? " (--insecure-http)" : " (loopback only)"));
+  }
   return out;
 }
 

@@ -18,6 +18,7 @@
 #include "config_check.h"
 #include "cranio/version.h"
 #include "http/http_server.h"
+#include "http/tls_context.h"
 #include "igtl/igtl_server.h"
 #include "log.h"
 #include "model_import_child.h"
@@ -119,12 +120,25 @@ int run(int argc, char** argv) {
     log::info("igtl.listening", {{"address", at}, {"port", igtl->bound_port()}});
   }
 
+  std::shared_ptr<boost::asio::ssl::context> tls;
+  if (!config.tls_cert.empty()) {
+    try {
+      tls = make_tls_context({config.tls_cert, config.tls_key, config.tls_client_ca});
+      log::info("tls.ready", {{"certificate", describe_certificate(config.tls_cert)},
+                              {"client_certificates", !config.tls_client_ca.empty()}});
+    } catch (const TlsError& e) {
+      log::error("server.start_failed", {{"reason", e.what()}});
+      std::cerr << "craniod: error: " << e.what() << "\n";
+      return 1;
+    }
+  }
   HttpServer server(*app,
                     {config.max_body_bytes, config.max_header_bytes, config.max_connections,
                      config.max_inflight_body_bytes},
                     {std::chrono::milliseconds(config.header_timeout_ms),
                      std::chrono::milliseconds(config.body_idle_timeout_ms),
-                     std::chrono::milliseconds(config.body_grace_ms), config.min_body_bytes_per_s});
+                     std::chrono::milliseconds(config.body_grace_ms), config.min_body_bytes_per_s},
+                    tls);
   try {
     server.listen(config.bind_address, config.port);
   } catch (const std::exception& e) {
@@ -149,8 +163,11 @@ int run(int argc, char** argv) {
 
   log::info("server.listening", {{"address", config.bind_address},
                                  {"port", server.bound_port()},
+                                 {"scheme", tls ? "https" : "http"},
                                  {"version", kVersion},
                                  {"data_dir", config.data_dir.string()},
+                                 {"store", app->store_location()},
+                                 {"robot_id", app->robot_id()},
                                  {"plugins_loaded", app->plugins().loaded().size()},
                                  {"plugins_refused", app->plugins().refused().size()}});
   if (!config.ready_file.empty())

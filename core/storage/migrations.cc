@@ -100,6 +100,17 @@ CREATE TABLE session_events (
 );
 CREATE INDEX session_events_by_session ON session_events(session_id, id);
 )sql"},
+      {4, "robots of a fleet: sessions by robot, one craniod per robot at a time",
+       R"sql(
+ALTER TABLE sessions ADD COLUMN robot_id TEXT NOT NULL DEFAULT '';
+CREATE INDEX sessions_by_robot_state ON sessions(robot_id, state);
+CREATE TABLE robot_leases (
+  robot_id     TEXT PRIMARY KEY,
+  holder       TEXT NOT NULL,
+  acquired_at  TEXT NOT NULL,
+  heartbeat_at TEXT NOT NULL
+);
+)sql"},
   };
   return kAll;
 }

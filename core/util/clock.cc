@@ -12,7 +12,10 @@ int64_t unix_time_ms() {
 }
 
 std::string utc_now_iso8601() {
-  const int64_t ms = unix_time_ms();
+  return utc_iso8601(unix_time_ms());
+}
+
+std::string utc_iso8601(int64_t ms) {
   const std::time_t seconds = static_cast<std::time_t>(ms / 1000);
   std::tm tm{};
   gmtime_r(&seconds, &tm);

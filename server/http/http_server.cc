@@ -5,6 +5,8 @@
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
+#include <boost/beast/core/detect_ssl.hpp>
+#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
 #include <limits>
 #include <optional>
@@ -52,12 +54,15 @@ struct LiveToken {
 
 // One connection: reads requests one after another (keep-alive), enforcing header and body
 // limits before the body is read, and hands WebSocket upgrades off.
-class HttpSession : public Connection, public std::enable_shared_from_this<HttpSession> {
+// Stream: beast::tcp_stream (plain HTTP) or beast::ssl_stream over it (HTTPS).
+template <typename Stream>
+class HttpSession : public Connection, public std::enable_shared_from_this<HttpSession<Stream>> {
+  static constexpr bool kTls = !std::is_same_v<Stream, beast::tcp_stream>;
+
  public:
-  HttpSession(tcp::socket&& socket, Dispatcher& dispatcher, HttpLimits limits,
-              HttpDeadlines deadlines, std::shared_ptr<ByteBudget> budget,
-              std::shared_ptr<std::atomic<int>> live)
-      : stream_(std::move(socket)),
+  HttpSession(Stream&& stream, Dispatcher& dispatcher, HttpLimits limits, HttpDeadlines deadlines,
+              std::shared_ptr<ByteBudget> budget, std::shared_ptr<std::atomic<int>> live)
+      : stream_(std::move(stream)),
         dispatcher_(dispatcher),
         limits_(limits),
         deadlines_(deadlines),
@@ -65,20 +70,25 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
         live_(std::move(live)) {
     live_->fetch_add(1);
     beast::error_code ec;
-    const auto ep = stream_.socket().remote_endpoint(ec);
+    const auto ep = lowest().socket().remote_endpoint(ec);
     remote_ = ec ? "?" : ep.address().to_string() + ":" + std::to_string(ep.port());
   }
 
   ~HttpSession() override { live_->fetch_sub(1); }
 
   void run() {
-    net::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->read_header(); });
+    net::dispatch(stream_.get_executor(), [self = this->shared_from_this()] {
+      if constexpr (kTls)
+        self->detect_tls();
+      else
+        self->read_header();
+    });
   }
 
   // Shutdown: a connection waiting for its next request is closed; one in the middle of a
   // request finishes it first (it will not be kept alive: stopping_ is set).
   void close_if_idle() override {
-    net::post(stream_.get_executor(), [self = shared_from_this()] {
+    net::post(stream_.get_executor(), [self = this->shared_from_this()] {
       self->stopping_ = true;
       if (self->idle_) self->close();
     });
@@ -87,12 +97,56 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
   int64_t waiting_for_header_since_ns() const override { return header_since_ns_.load(); }
 
   void evict_if_waiting() override {
-    net::post(stream_.get_executor(), [self = shared_from_this()] {
+    net::post(stream_.get_executor(), [self = this->shared_from_this()] {
       if (self->header_since_ns_.load() != 0) self->close();
     });
   }
 
  private:
+  beast::tcp_stream& lowest() { return beast::get_lowest_layer(stream_); }
+
+  // HTTPS: a client speaking plain HTTP to this port is told so (in plain HTTP) instead of
+  // failing a handshake it does not understand; the handshake has the header deadline.
+  void detect_tls() {
+    header_since_ns_ = now_ns();
+    lowest().expires_after(deadlines_.header);
+    beast::async_detect_ssl(stream_.next_layer(), buffer_,
+                            [self = this->shared_from_this()](beast::error_code ec, bool is_tls) {
+                              if (ec) return self->close();
+                              if (!is_tls) return self->refuse_plain_http();
+                              self->stream_.async_handshake(
+                                  net::ssl::stream_base::server, self->buffer_.data(),
+                                  [self](beast::error_code e, size_t used) {
+                                    if (e) {
+                                      self->dispatcher_.log_transport_error(
+                                          self->remote_, "TLS handshake failed: " + e.message(),
+                                          400);
+                                      return self->close();
+                                    }
+                                    self->buffer_.consume(used);
+                                    self->read_header();
+                                  });
+                            });
+  }
+
+  void refuse_plain_http() {
+    if constexpr (kTls) {
+      dispatcher_.log_transport_error(remote_, "plain HTTP on the HTTPS port", 400);
+      static const std::string kReply = [] {
+        const std::string body =
+            error_body("https_required", "this port speaks HTTPS only: use https://",
+                       json::object())
+                .dump();
+        return "HTTP/1.1 400 Bad Request\r\nContent-Type: application/json\r\nConnection: "
+               "close\r\nContent-Length: " +
+               std::to_string(body.size()) + "\r\n\r\n" + body;
+      }();
+      net::async_write(
+          stream_.next_layer(), net::buffer(kReply),
+          [self = this->shared_from_this()](beast::error_code, size_t) { self->close(); });
+    }
+  }
+
   void read_header() {
     if (stopping_) return close();
     idle_ = buffer_.size() == 0;
@@ -103,10 +157,10 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
     parser_->body_limit(std::numeric_limits<std::uint64_t>::max());
     reservation_.reset();
     header_since_ns_ = now_ns();
-    stream_.expires_after(deadlines_.header);
+    lowest().expires_after(deadlines_.header);
     http::async_read_header(
         stream_, buffer_, *parser_,
-        [self = shared_from_this()](beast::error_code ec, size_t) { self->on_header(ec); });
+        [self = this->shared_from_this()](beast::error_code ec, size_t) { self->on_header(ec); });
   }
 
   void on_header(beast::error_code ec) {
@@ -132,7 +186,7 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
     if (websocket::is_upgrade(req)) {
       // An upgrade request has no body worth reading; finish the message and hand it off.
       return http::async_read(stream_, buffer_, *parser_,
-                              [self = shared_from_this()](beast::error_code e, size_t) {
+                              [self = this->shared_from_this()](beast::error_code e, size_t) {
                                 if (e) return self->on_read_error(e);
                                 self->on_upgrade();
                               });
@@ -141,11 +195,11 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
       // Tell the client to send the body only after the header passed the limits.
       auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_,
                                                                      req.version());
-      return http::async_write(stream_, *cont,
-                               [self = shared_from_this(), cont](beast::error_code e, size_t) {
-                                 if (e) return self->close();
-                                 self->read_body();
-                               });
+      return http::async_write(
+          stream_, *cont, [self = this->shared_from_this(), cont](beast::error_code e, size_t) {
+            if (e) return self->close();
+            self->read_body();
+          });
     }
     read_body();
   }
@@ -159,9 +213,9 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
   // The body in pieces, so that each pause and the average rate can be judged.
   void read_body_some() {
     if (parser_->is_done()) return on_request();
-    stream_.expires_after(deadlines_.body_idle);
+    lowest().expires_after(deadlines_.body_idle);
     http::async_read_some(stream_, buffer_, *parser_,
-                          [self = shared_from_this()](beast::error_code ec, size_t n) {
+                          [self = this->shared_from_this()](beast::error_code ec, size_t n) {
                             if (ec) return self->on_read_error(ec);
                             self->body_bytes_ += n;
                             if (self->too_slow()) return self->refuse_too_slow();
@@ -248,7 +302,7 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
   // to this connection's strand. No further request is read meanwhile.
   void on_request() {
     auto req = std::make_shared<const Request>(parser_->release());
-    dispatcher_.handle(req, remote_, [self = shared_from_this(), req](Response res) {
+    dispatcher_.handle(req, remote_, [self = this->shared_from_this(), req](Response res) {
       net::post(self->stream_.get_executor(), [self, req, res = std::move(res)]() mutable {
         self->respond(*req, std::move(res));
       });
@@ -264,7 +318,7 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
 
   void on_upgrade() {
     auto req = std::make_shared<const Request>(parser_->release());
-    dispatcher_.upgrade(req, remote_, [self = shared_from_this(), req](UpgradeDecision d) {
+    dispatcher_.upgrade(req, remote_, [self = this->shared_from_this(), req](UpgradeDecision d) {
       net::post(self->stream_.get_executor(), [self, req, d = std::move(d)]() mutable {
         self->finish_upgrade(*req, std::move(d));
       });
@@ -273,7 +327,7 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
 
   void finish_upgrade(const Request& req, UpgradeDecision decision) {
     if (decision.refusal) return write_then_close(std::move(*decision.refusal));
-    auto ws = std::make_shared<WebSocketSession>(std::move(stream_), kWebSocketQueueMessages);
+    auto ws = make_websocket_session(std::move(stream_), kWebSocketQueueMessages);
     ws->hold(std::make_shared<LiveToken>(live_));
     ws->accept(Request(req));
     // What the route sends first (a snapshot from the database) is queued from a worker.
@@ -293,10 +347,10 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
 
   void write(Response res, bool close_after) {
     auto shared = std::make_shared<Response>(std::move(res));
-    stream_.expires_after(deadlines_.write);
+    lowest().expires_after(deadlines_.write);
     http::async_write(
         stream_, *shared,
-        [self = shared_from_this(), shared, close_after](beast::error_code ec, size_t) {
+        [self = this->shared_from_this(), shared, close_after](beast::error_code ec, size_t) {
           if (ec || close_after) return self->drain_and_close();
           self->read_header();
         });
@@ -311,8 +365,8 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
   // the client sees our response instead of a reset.
   void drain_and_close() {
     beast::error_code ec;
-    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
-    stream_.expires_after(std::chrono::seconds(2));
+    lowest().socket().shutdown(tcp::socket::shutdown_send, ec);
+    lowest().expires_after(std::chrono::seconds(2));
     header_since_ns_ = now_ns();  // answered: the first to go when the cap needs room
     drain_buffer_ = std::make_shared<std::array<char, 16384>>();
     drain();
@@ -320,7 +374,7 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
 
   void drain() {
     stream_.async_read_some(net::buffer(*drain_buffer_),
-                            [self = shared_from_this()](beast::error_code ec, size_t) {
+                            [self = this->shared_from_this()](beast::error_code ec, size_t) {
                               if (ec) return self->close();
                               self->drained_ += self->drain_buffer_->size();
                               if (self->drained_ > (64u << 20)) return self->close();
@@ -332,11 +386,11 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
     header_since_ns_ = 0;
     reservation_.reset();
     beast::error_code ec;
-    stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
-    stream_.socket().close(ec);
+    lowest().socket().shutdown(tcp::socket::shutdown_both, ec);
+    lowest().socket().close(ec);
   }
 
-  beast::tcp_stream stream_;
+  Stream stream_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   Dispatcher& dispatcher_;
@@ -365,8 +419,10 @@ bool ByteBudget::try_take(uint64_t n) {
   return true;
 }
 
-HttpServer::HttpServer(Dispatcher& dispatcher, HttpLimits limits, HttpDeadlines deadlines)
-    : dispatcher_(dispatcher),
+HttpServer::HttpServer(Dispatcher& dispatcher, HttpLimits limits, HttpDeadlines deadlines,
+                       std::shared_ptr<boost::asio::ssl::context> tls)
+    : tls_(std::move(tls)),
+      dispatcher_(dispatcher),
       limits_(limits),
       deadlines_(deadlines),
       budget_(std::make_shared<ByteBudget>(limits.max_inflight_body_bytes)),
@@ -435,8 +491,16 @@ void HttpServer::on_accepted(tcp::socket s) {
   std::lock_guard lock(connections_mutex_);
   std::erase_if(connections_, [](const auto& w) { return w.expired(); });
   if (live_->load() >= limits_.max_connections && !evict_one()) return refuse_at_cap(s);
-  auto session =
-      std::make_shared<HttpSession>(std::move(s), dispatcher_, limits_, deadlines_, budget_, live_);
+  if (tls_) {
+    using TlsStream = beast::ssl_stream<beast::tcp_stream>;
+    auto session =
+        std::make_shared<HttpSession<TlsStream>>(TlsStream(beast::tcp_stream(std::move(s)), *tls_),
+                                                 dispatcher_, limits_, deadlines_, budget_, live_);
+    connections_.push_back(session);
+    return session->run();
+  }
+  auto session = std::make_shared<HttpSession<beast::tcp_stream>>(
+      beast::tcp_stream(std::move(s)), dispatcher_, limits_, deadlines_, budget_, live_);
   connections_.push_back(session);
   session->run();
 }

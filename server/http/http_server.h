@@ -4,6 +4,7 @@
 #include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/ssl/context.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <chrono>
 #include <memory>
@@ -67,7 +68,9 @@ class ByteBudget {
 
 class HttpServer {
  public:
-  HttpServer(Dispatcher& dispatcher, HttpLimits limits, HttpDeadlines deadlines = {});
+  // With `tls` every connection is HTTPS (and WebSockets wss); without it, plain HTTP.
+  HttpServer(Dispatcher& dispatcher, HttpLimits limits, HttpDeadlines deadlines = {},
+             std::shared_ptr<boost::asio::ssl::context> tls = nullptr);
   ~HttpServer();
 
   // Binds and listens; throws std::runtime_error with the address on failure.
@@ -88,6 +91,7 @@ class HttpServer {
   void refuse_at_cap(boost::asio::ip::tcp::socket& socket);
   void back_off_accept(const boost::system::error_code& ec);
 
+  std::shared_ptr<boost::asio::ssl::context> tls_;
   Dispatcher& dispatcher_;
   HttpLimits limits_;
   HttpDeadlines deadlines_;

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
+#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
 #include <deque>
 #include <functional>
@@ -18,55 +19,45 @@ namespace cranio::server {
 
 namespace websocket = beast::websocket;
 
+// What routes, the event hub and live sessions hold: the same over plain TCP and over TLS
+// (websocket_session.cc implements it for both streams).
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
  public:
   using TextHandler = std::function<void(const std::string&)>;
   using CloseHandler = std::function<void()>;
 
-  WebSocketSession(beast::tcp_stream&& stream, size_t max_queue_messages);
+  virtual ~WebSocketSession() = default;
 
   // Completes the upgrade and sends what was queued. Reading starts with start_reading(), once
   // the route has set its handlers (a message read before would find no handler).
-  void accept(Request req);
+  virtual void accept(Request req) = 0;
   // Thread-safe: starts the read loop once the upgrade is complete.
-  void start_reading();
+  virtual void start_reading() = 0;
   // Thread-safe; never blocks. A full queue drops its oldest droppable message (live frames);
   // messages that must arrive (events, state, the end) are never dropped.
-  void send(std::shared_ptr<const std::string> text, bool droppable = true);
+  virtual void send(std::shared_ptr<const std::string> text, bool droppable = true) = 0;
   // Thread-safe: sends a close frame after what is queued.
-  void close(websocket::close_code code = websocket::close_code::going_away);
+  virtual void close(websocket::close_code code = websocket::close_code::going_away) = 0;
 
   // Thread-safe (routes set them from a worker; they run on the connection's strand). A close
   // handler set after the connection closed runs at once.
-  void on_text(TextHandler handler);
-  void on_close(CloseHandler handler);
+  virtual void on_text(TextHandler handler) = 0;
+  virtual void on_close(CloseHandler handler) = 0;
   // Keeps `token` alive while the connection is open (the server counts live connections).
   void hold(std::shared_ptr<void> token) { token_ = std::move(token); }
   uint64_t dropped_messages() const { return dropped_.load(); }
   bool open() const { return open_.load(); }
 
- private:
-  void do_read();
-  void do_write();
-  void finish();
-
-  websocket::stream<beast::tcp_stream> ws_;
-  beast::flat_buffer buffer_;
-  struct Queued {
-    std::shared_ptr<const std::string> text;
-    bool droppable;
-  };
-  std::deque<Queued> queue_;  // touched on the strand only
-  size_t max_queue_;
-  bool writing_ = false;
-  bool accepted_ = false;
-  bool close_requested_ = false;
-  bool read_wanted_ = false, reading_ = false;
+ protected:
   std::atomic<bool> open_{true};
   std::atomic<uint64_t> dropped_{0};
-  TextHandler on_text_;
-  CloseHandler on_close_;
   std::shared_ptr<void> token_;
 };
+
+// A WebSocket over the connection's stream, upgraded from HTTP.
+std::shared_ptr<WebSocketSession> make_websocket_session(beast::tcp_stream&& stream,
+                                                         size_t max_queue_messages);
+std::shared_ptr<WebSocketSession> make_websocket_session(
+    beast::ssl_stream<beast::tcp_stream>&& stream, size_t max_queue_messages);
 
 }  // namespace cranio::server

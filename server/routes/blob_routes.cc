@@ -27,8 +27,8 @@ std::string Services::put_blob(std::optional<int64_t> token_id, std::string_view
   const auto ref = blobs.put(bytes);
   const bool inserted = db.with([&](storage::Database& d) {
     auto st = d.prepare(
-        "INSERT OR IGNORE INTO blobs(hash, size_bytes, media_type, created_at, created_by) "
-        "VALUES(?,?,?,?,?)");
+        "INSERT INTO blobs(hash, size_bytes, media_type, created_at, created_by) "
+        "VALUES(?,?,?,?,?) ON CONFLICT DO NOTHING");
     st.bind(1, ref.hash).bind(2, static_cast<int64_t>(ref.size_bytes)).bind(3, media_type);
     st.bind(4, utc_now_iso8601());
     if (token_id)

@@ -53,7 +53,7 @@ json warnings_json(const std::vector<std::string>& w) {
 SessionManager::SessionManager(storage::Database& db, storage::BlobStore& blobs,
                                plugins::PluginHost& plugins, ModelCache& models,
                                CatalogStore& catalog, std::filesystem::path data_dir,
-                               CellDescription cell)
+                               CellDescription cell, const RobotLease* robot_lease)
     : db_(db),
       blobs_(blobs),
       plugins_(plugins),
@@ -61,7 +61,8 @@ SessionManager::SessionManager(storage::Database& db, storage::BlobStore& blobs,
       catalog_(catalog),
       recordings_dir_(data_dir / "recordings"),
       cell_(std::move(cell)),
-      store_(db) {
+      robot_lease_(robot_lease),
+      store_(db, robot_lease->robot_id()) {
   store_.close_interrupted();
   snapshot_.store(std::make_shared<const Snapshot>());
   if (!cell_.ok()) log::error("cell.missing", {{"reason", cell_.problem}});
@@ -150,6 +151,9 @@ session::SessionSources SessionManager::load_sources(const session::SessionReque
 void SessionManager::reserve_robot() {
   std::lock_guard lock(mutex_);
   reap();
+  if (const auto lost = robot_lease_->lost())
+    throw ApiError(http::status::conflict, "robot_lease_lost", *lost,
+                   {{"robot_id", robot_lease_->robot_id()}});
   if (arming_)
     throw ApiError(http::status::conflict, "session_arming",
                    "another session is being armed on this robot (one robot, one session)");

@@ -26,6 +26,7 @@
 #include "storage/blob_store.h"
 #include "storage/database.h"
 #include "store/catalog_store.h"
+#include "store/robot_lease.h"
 
 namespace cranio::server {
 
@@ -33,7 +34,7 @@ class SessionManager {
  public:
   SessionManager(storage::Database& db, storage::BlobStore& blobs, plugins::PluginHost& plugins,
                  ModelCache& models, CatalogStore& catalog, std::filesystem::path data_dir,
-                 CellDescription cell);
+                 CellDescription cell, const RobotLease* robot_lease);
   ~SessionManager();  // aborts what still runs
 
   struct Caller {
@@ -89,6 +90,7 @@ class SessionManager {
   CatalogStore& catalog_;
   std::filesystem::path recordings_dir_;
   CellDescription cell_;
+  const RobotLease* robot_lease_;  // this craniod's robot in the store (store/robot_lease.h)
   session::SessionStore store_;
   std::shared_ptr<session::NavigationFeed> navigation_;
   std::mutex mutex_;  // sessions_, ended_, arming_ — never taken by estop()

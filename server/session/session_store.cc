@@ -16,7 +16,7 @@ namespace {
 
 constexpr const char* kColumns =
     "id, plan_id, registration_id, config, state, reason, truth, stats, recording_file, "
-    "created_at, started_at, ended_at";
+    "created_at, started_at, ended_at, robot_id";
 
 json parse_or_null(const std::optional<std::string>& text) {
   if (!text || text->empty()) return nullptr;
@@ -40,6 +40,7 @@ json row_json(const storage::Statement& st) {
           {"created_at", st.column_text(9)},
           {"started_at", st.column_optional_text(10).value_or("")},
           {"ended_at", st.column_optional_text(11).value_or("")},
+          {"robot_id", st.column_text(12)},
           {"href", base},
           {"live_href", base + "/live"},
           {"events_href", base + "/events"},
@@ -57,8 +58,8 @@ int64_t SessionStore::create(int64_t plan_id, std::optional<int64_t> registratio
                              const json& config, std::optional<int64_t> token_id) {
   return db_.with([&](storage::Database& db) {
     auto st = db.prepare(
-        "INSERT INTO sessions (plan_id, registration_id, config, state, created_at, created_by) "
-        "VALUES (?, ?, ?, 'created', ?, ?)");
+        "INSERT INTO sessions (plan_id, registration_id, config, state, created_at, created_by, "
+        "robot_id) VALUES (?, ?, ?, 'created', ?, ?, ?)");
     st.bind(1, plan_id);
     if (registration_id)
       st.bind(2, *registration_id);
@@ -70,6 +71,7 @@ int64_t SessionStore::create(int64_t plan_id, std::optional<int64_t> registratio
       st.bind(5, *token_id);
     else
       st.bind_null(5);
+    st.bind(6, robot_id_);
     st.run();
     return db.last_insert_rowid();
   });
@@ -173,7 +175,10 @@ std::optional<std::string> SessionStore::recording_file(int64_t id) const {
 
 std::vector<int64_t> SessionStore::unacknowledged_faults() const {
   return db_.with([&](storage::Database& db) {
-    auto st = db.prepare("SELECT id FROM sessions WHERE state = 'fault' ORDER BY id");
+    // '' : sessions stored before robots had ids (schema 4) are this robot's.
+    auto st = db.prepare(
+        "SELECT id FROM sessions WHERE state = 'fault' AND robot_id IN (?, '') ORDER BY id");
+    st.bind(1, robot_id_);
     std::vector<int64_t> out;
     while (st.step()) out.push_back(st.column_int64(0));
     return out;
@@ -188,15 +193,16 @@ int SessionStore::close_interrupted() {
     auto moving = db.prepare(
         "UPDATE sessions SET reason = 'craniod stopped (crash, kill or power loss) while the "
         "session was ' || state || ': check the patient and the robot, then acknowledge', "
-        "state = 'fault', ended_at = ? WHERE state IN ('running', 'paused', 'breakthrough', "
-        "'residual', 'retracting')");
-    moving.bind(1, now);
+        "state = 'fault', ended_at = ? WHERE robot_id IN (?, '') AND state IN ('running', "
+        "'paused', 'breakthrough', 'residual', 'retracting')");
+    moving.bind(1, now).bind(2, robot_id_);
     moving.run();
     int changed = db.changes();
     auto idle = db.prepare(
         "UPDATE sessions SET reason = 'the server stopped while the session was ' || state, "
-        "state = 'aborted', ended_at = ? WHERE state IN ('created', 'armed')");
-    idle.bind(1, now);
+        "state = 'aborted', ended_at = ? WHERE robot_id IN (?, '') AND state IN ('created', "
+        "'armed')");
+    idle.bind(1, now).bind(2, robot_id_);
     idle.run();
     return changed + db.changes();
   });

@@ -30,7 +30,10 @@ struct SessionEvent {
 
 class SessionStore {
  public:
-  explicit SessionStore(storage::Database& db) : db_(db) {}
+  // The sessions of robot `robot_id` (faults and interrupted runs are per robot; listing and
+  // reading see the whole store, every robot of a fleet).
+  SessionStore(storage::Database& db, std::string robot_id)
+      : db_(db), robot_id_(std::move(robot_id)) {}
 
   int64_t create(int64_t plan_id, std::optional<int64_t> registration_id, const json& config,
                  std::optional<int64_t> token_id);
@@ -53,6 +56,7 @@ class SessionStore {
 
  private:
   storage::Database& db_;
+  std::string robot_id_;
 };
 
 json event_json(const SessionEvent& e);

@@ -99,12 +99,19 @@ std::optional<ModelRow> CatalogStore::model_from_source(const std::string& sourc
                                                         double iso_hu,
                                                         const std::string& series_uid) const {
   return db_.with([&](storage::Database& db) -> std::optional<ModelRow> {
-    auto st = db.prepare(std::string("SELECT ") + kModelColumns +
-                         " FROM models WHERE source_hash = ? AND json_extract(import_options, "
-                         "'$.unit') IS ? AND (kind = 'mesh' OR json_extract(import_options, "
-                         "'$.iso_hu') = ?) AND json_extract(import_options, '$.series_uid') IS ? "
-                         "AND (kind = 'mesh' OR json_extract(import_options, '$.frame') = "
-                         "'patient')");
+    // The same question in each store's JSON dialect (SQLite's IS is PostgreSQL's IS NOT
+    // DISTINCT FROM: NULL equals NULL).
+    const char* where =
+        db.dialect() == storage::Dialect::kSqlite
+            ? " FROM models WHERE source_hash = ? AND json_extract(import_options, '$.unit') IS ? "
+              "AND (kind = 'mesh' OR json_extract(import_options, '$.iso_hu') = ?) AND "
+              "json_extract(import_options, '$.series_uid') IS ? AND (kind = 'mesh' OR "
+              "json_extract(import_options, '$.frame') = 'patient')"
+            : " FROM models WHERE source_hash = ? AND (import_options::jsonb->>'unit') IS NOT "
+              "DISTINCT FROM ?::text AND (kind = 'mesh' OR (import_options::jsonb->>'iso_hu')"
+              "::float8 = ?::float8) AND (import_options::jsonb->>'series_uid') IS NOT DISTINCT "
+              "FROM ?::text AND (kind = 'mesh' OR (import_options::jsonb->>'frame') = 'patient')";
+    auto st = db.prepare(std::string("SELECT ") + kModelColumns + where);
     st.bind(1, source_hash);
     if (unit)
       st.bind(2, *unit);

@@ -15,9 +15,11 @@ add_executable(integration_tests
   real_anatomy_test.cc
   registration_api_test.cc
   session_test.cc
+  tls_test.cc
+  fleet_test.cc
   websocket_test.cc)
 find_package(ZLIB REQUIRED)
-target_link_libraries(integration_tests PRIVATE cranio_server GTest::gtest_main ZLIB::ZLIB
+target_link_libraries(integration_tests PRIVATE PostgreSQL::PostgreSQL cranio_server GTest::gtest_main ZLIB::ZLIB
   PkgConfig::LIBZIP gdcmMSFF cranio::openigtlink)
 cranio_precompile(integration_tests GTEST BEAST)
 target_compile_options(integration_tests PRIVATE ${CRANIO_WARNINGS})
@@ -58,3 +60,9 @@ set_tests_properties(experiment_cli PROPERTIES TIMEOUT 180)
 add_test(NAME install_layout
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(install_layout PROPERTIES TIMEOUT 300)
+
+# The store's tests again on a throw-away PostgreSQL cluster (skipped, and said so, without a
+# PostgreSQL server binary).
+add_test(NAME postgres_store
+  COMMAND ${PROJECT_SOURCE_DIR}/tests/postgres/run_on_postgres.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(postgres_store PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)

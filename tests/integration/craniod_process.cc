@@ -1,5 +1,7 @@
 #include "craniod_process.h"
 
+#include "../unit/test_database.h"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -65,6 +67,11 @@ Craniod::Craniod(fs::path data_dir, std::vector<std::string> extra_args,
   // Tests run side by side: OpenIGTLink's fixed default port only where a test asks for it.
   if (std::find(extra_args.begin(), extra_args.end(), "--igtl-port") == extra_args.end())
     args.insert(args.end(), {"--igtl-port", "0"});
+  // Under tests/postgres/run_on_postgres.sh every craniod's store is a PostgreSQL database of
+  // its own (named from its data folder, so a restart finds its data again).
+  if (testing_postgres() &&
+      std::find(extra_args.begin(), extra_args.end(), "--database") == extra_args.end())
+    args.insert(args.end(), {"--database", test_database(data_dir_)});
   args.insert(args.end(), extra_args.begin(), extra_args.end());
   const fs::path out = log_dir_ / "stdout.log", err = log_dir_ / "stderr.log";
   pid_ = fork();

@@ -28,6 +28,21 @@ done
 linked=$(ldd "$p/lib/cranio/plugins/hardware_fri.so")
 grep -q "$p/.*libcranio_fri" <<<"$linked" || fail "hardware_fri does not find the installed libcranio_fri: $(grep cranio <<<"$linked")"
 
+# The unit as systemd reads it (no systemd runs here, but its parser does): with the installed
+# craniod for /usr/local/bin/craniod, no unknown key, no bad value, an executable ExecStart.
+if command -v systemd-analyze >/dev/null; then
+  sed "s|/usr/local/bin/craniod|$p/bin/craniod|g" "$p/share/cranio/systemd/craniod.service" >"$work/craniod.service"
+  systemd-analyze verify "$work/craniod.service" >"$work/unit.log" 2>&1 || fail "the unit: $(cat "$work/unit.log")"
+  if grep -v "Failed to connect to bus\|not found.*multi-user.target" "$work/unit.log" | grep -q .; then
+    fail "systemd-analyze verify complained: $(cat "$work/unit.log")"
+  fi
+  for k in AmbientCapabilities=CAP_SYS_NICE LimitRTPRIO= NoNewPrivileges=yes ProtectSystem=strict StateDirectory=cranio; do
+    grep -q "^$k" "$work/craniod.service" || fail "the unit lacks $k"
+  done
+else
+  echo "install test: systemd-analyze not present: the unit's syntax is not checked" >&2
+fi
+
 # --check-config: usable, then three ways not to be, each named.
 "$p/bin/craniod" --check-config --data-dir "$work/data" >"$work/check.out" || fail "check-config refused a good config: $(cat "$work/check.out")"
 grep -q "plugin_dir $p/lib/cranio/plugins: 8 plugin files" "$work/check.out" || fail "check-config: $(cat "$work/check.out")"

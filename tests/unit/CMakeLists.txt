@@ -36,7 +36,7 @@ add_executable(unit_tests
   igtl_messages_test.cc)
 find_package(CGAL 5 REQUIRED)
 find_package(ZLIB REQUIRED)
-target_link_libraries(unit_tests PRIVATE CGAL::CGAL ZLIB::ZLIB cranio_server cranio::registration GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES} gdcmMSFF)
+target_link_libraries(unit_tests PRIVATE PostgreSQL::PostgreSQL CGAL::CGAL ZLIB::ZLIB cranio_server cranio::registration GTest::gtest_main PkgConfig::LIBZIP ${VTK_LIBRARIES} gdcmMSFF)
 cranio_precompile(unit_tests GTEST)
 target_compile_options(unit_tests PRIVATE ${CRANIO_WARNINGS})
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 30)

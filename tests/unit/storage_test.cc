@@ -8,6 +8,7 @@
 #include "storage/audit_log.h"
 #include "storage/blob_store.h"
 #include "storage/database.h"
+#include "test_database.h"
 #include "test_dir.h"
 #include "util/hash.h"
 
@@ -22,8 +23,10 @@ std::string pragma(Database& db, const std::string& name) {
 }
 
 TEST(Database, MigratesToTheNewestSchemaWithWalAndForeignKeys) {
+  if (testing::testing_postgres()) GTEST_SKIP() << "SQLite's journal and pragmas";
   testing::TempDir dir;
-  Database db(dir.path() / "cranio.db");
+  auto db_owner = Database::open(testing::test_database(dir.path(), "cranio.db"));
+  Database& db = *db_owner;
   EXPECT_EQ(db.schema_version(), migrations().back().version);
   EXPECT_EQ(pragma(db, "journal_mode"), "wal");
   EXPECT_EQ(pragma(db, "foreign_keys"), "1");
@@ -32,7 +35,8 @@ TEST(Database, MigratesToTheNewestSchemaWithWalAndForeignKeys) {
 
 TEST(Database, ForeignKeysAreEnforced) {
   testing::TempDir dir;
-  Database db(dir.path() / "cranio.db");
+  auto db_owner = Database::open(testing::test_database(dir.path(), "cranio.db"));
+  Database& db = *db_owner;
   EXPECT_THROW(db.with([](Database& d) {
     d.exec(
         "INSERT INTO audit(at, token_id, actor, action, outcome) VALUES('t', 999, 'a', 'b', 'ok')");
@@ -43,10 +47,12 @@ TEST(Database, ForeignKeysAreEnforced) {
 TEST(Database, ReopeningKeepsDataAndDoesNotReapplyMigrations) {
   testing::TempDir dir;
   {
-    Database db(dir.path() / "cranio.db");
+    auto db_owner = Database::open(testing::test_database(dir.path(), "cranio.db"));
+    Database& db = *db_owner;
     auth::TokenStore(db).create("keeper", auth::Role::kPlanner, std::nullopt);
   }
-  Database db(dir.path() / "cranio.db");
+  auto db_owner = Database::open(testing::test_database(dir.path(), "cranio.db"));
+  Database& db = *db_owner;
   auto tokens = auth::TokenStore(db).list();
   ASSERT_EQ(tokens.size(), 1u);
   EXPECT_EQ(tokens[0].name, "keeper");
@@ -61,17 +67,19 @@ TEST(Database, ReopeningKeepsDataAndDoesNotReapplyMigrations) {
 TEST(Database, RefusesASchemaNewerThanTheBuild) {
   testing::TempDir dir;
   {
-    Database db(dir.path() / "cranio.db");
+    auto db_owner = Database::open(testing::test_database(dir.path(), "cranio.db"));
+    Database& db = *db_owner;
     db.with([](Database& d) {
       d.exec("INSERT INTO schema_migrations VALUES(9999, 'from the future', 'now')");
     });
   }
-  EXPECT_THROW(Database(dir.path() / "cranio.db"), StorageError);
+  EXPECT_THROW(Database::open(testing::test_database(dir.path(), "cranio.db")), StorageError);
 }
 
 TEST(Database, TransactionRollsBackWhenTheBodyThrows) {
   testing::TempDir dir;
-  Database db(dir.path() / "cranio.db");
+  auto db_owner = Database::open(testing::test_database(dir.path(), "cranio.db"));
+  Database& db = *db_owner;
   EXPECT_THROW(db.transaction([](Database& d) {
     d.exec("INSERT INTO blobs VALUES('" + std::string(64, 'a') + "', 1, 'x', 'now', NULL)");
     throw std::runtime_error("boom");
@@ -115,7 +123,8 @@ TEST(BlobStore, RemovesLeftoversOfInterruptedWrites) {
 
 TEST(TokenStore, StoresOnlyAHashAndAuthenticatesTheSecret) {
   testing::TempDir dir;
-  Database db(dir.path() / "cranio.db");
+  auto db_owner = Database::open(testing::test_database(dir.path(), "cranio.db"));
+  Database& db = *db_owner;
   auth::TokenStore tokens(db);
   auto t = tokens.create("surgeon", auth::Role::kOperator, std::nullopt);
   EXPECT_EQ(t.secret.rfind("cranio_", 0), 0u);
@@ -138,7 +147,8 @@ TEST(TokenStore, StoresOnlyAHashAndAuthenticatesTheSecret) {
 
 TEST(Tokens, TheLastActiveAdminIsNeverRevokedEvenByTwoAdminsAtOnce) {
   testing::TempDir dir;
-  Database db(dir.path() / "t.db");
+  auto db_owner = Database::open(testing::test_database(dir.path(), "t.db"));
+  Database& db = *db_owner;
   auth::TokenStore tokens(db);
   const auto a = tokens.create("a", auth::Role::kAdmin, std::nullopt);
   const auto b = tokens.create("b", auth::Role::kAdmin, std::nullopt);
@@ -165,7 +175,8 @@ TEST(Roles, AreOrdered) {
 
 TEST(AuditLog, AppendsAndListsNewestFirstWithPaging) {
   testing::TempDir dir;
-  Database db(dir.path() / "cranio.db");
+  auto db_owner = Database::open(testing::test_database(dir.path(), "cranio.db"));
+  Database& db = *db_owner;
   AuditLog audit(db);
   int observed = 0;
   audit.set_observer([&](const AuditEntry&) { ++observed; });
