@@ -646,7 +646,7 @@ components:
         name: { type: string, example: craniod }
         version: { type: string }
         api_version: { type: integer, example: 1 }
-        plugin_abi: { type: string, example: "1.2" }
+        plugin_abi: { type: string, example: "1.3" }
         vocabulary:
           type: object
           description: "the names the live telemetry and recordings use, in code order (core/execution/vocabulary.h)"

@@ -1,5 +1,7 @@
 #include "app.h"
 
+#include <fstream>
+
 #include "geometry/mesh_io.h"
 #include "http/url.h"
 #include "http/websocket_session.h"
@@ -22,7 +24,27 @@ bool is_mutation(http::verb v) {
   return v != http::verb::get && v != http::verb::head && v != http::verb::options;
 }
 
+// The configured robot id, else the data folder's (written on first start with the host's
+// name, so that renaming the host keeps this robot's faults and runs its own).
+std::string robot_id_of(const Config& c) {
+  if (!c.robot_id.empty()) return c.robot_id;
+  const auto file = c.data_dir / "robot-id";
+  std::ifstream in(file);
+  std::string id;
+  if (in && std::getline(in, id) && valid_robot_id(id)) return id;
+  if (in)
+    throw std::runtime_error(file.string() + " does not hold a valid robot id: fix or remove it");
+  id = default_robot_id();
+  std::filesystem::create_directories(c.data_dir);
+  std::ofstream(file) << id << "\n";
+  return id;
+}
+
 }  // namespace
+
+App::~App() {
+  robot_lease_.set_fence(nullptr);  // sessions_ goes before robot_lease_
+}
 
 App::App(Config config)
     : config_(std::move(config)),
@@ -30,10 +52,12 @@ App::App(Config config)
       data_lock_(config_.data_dir),
       db_(storage::Database::open(
           config_.database.empty() ? (config_.data_dir / "cranio.db").string() : config_.database)),
-      robot_lease_(*db_, config_.robot_id.empty() ? default_robot_id() : config_.robot_id),
       blobs_(config_.blob_dir.empty() ? config_.data_dir / "blobs" : config_.blob_dir),
       tokens_(*db_),
       audit_(*db_),
+      // A token made by another craniod of the fleet must work for this one's e-stop, which
+      // authenticates from memory: the cache follows the store at every lease renewal.
+      robot_lease_(*db_, robot_id_of(config_), [this] { tokens_.refresh_cache(); }),
       plugins_(config_.data_dir),
       models_(blobs_, 4),
       catalog_(*db_),
@@ -55,6 +79,11 @@ App::App(Config config)
                 [this](int64_t token_id) { close_sockets_of(token_id); }},
       workers_(config_.workers, static_cast<size_t>(config_.max_queued_requests)) {
   for (const auto& dir : config_.plugin_dirs) plugins_.load_folder(dir);
+  // Lost the robot's lease (the store unreachable for 10 s, or another craniod took it):
+  // whatever runs stops, as with the e-stop button.
+  robot_lease_.set_fence([this](const std::string& why) {
+    log::error("robot_lease.fence", {{"reason", why}, {"stopped", sessions_.estop()}});
+  });
   // The audit trail is for admins (as GET /audit is); everyone else hears that something
   // changed, not who did it or with what.
   audit_.set_observer([this](const storage::AuditEntry& e) {

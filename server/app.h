@@ -32,6 +32,7 @@ class App : public Dispatcher {
  public:
   // Opens (and migrates) storage and loads plugins. Throws storage::StorageError.
   explicit App(Config config);
+  ~App() override;
 
   void handle(std::shared_ptr<const Request> req, const std::string& remote, Done done) override;
   Admission admit(const Request& header, const std::string& remote) override;
@@ -79,10 +80,12 @@ class App : public Dispatcher {
   std::chrono::steady_clock::time_point started_;
   DataDirLock data_lock_;  // first: nothing touches the folder before it is ours
   std::unique_ptr<storage::Database> db_;
-  RobotLease robot_lease_;  // before sessions_: it closes this robot's interrupted sessions
   storage::BlobStore blobs_;
   auth::TokenStore tokens_;
   storage::AuditLog audit_;
+  // After tokens_ (its thread refreshes their cache), before sessions_ (they close this robot's
+  // interrupted runs only once it is ours).
+  RobotLease robot_lease_;
   plugins::PluginHost plugins_;
   ModelCache models_;
   CatalogStore catalog_;

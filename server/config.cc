@@ -40,6 +40,13 @@ bool storage_url_or_path(const std::string& d) {
 
 }  // namespace
 
+bool valid_robot_id(const std::string& id) {
+  return !id.empty() && id.size() <= 64 &&
+         id.find_first_not_of(
+             "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-") ==
+             std::string::npos;
+}
+
 std::string default_robot_id() {
   char name[256] = {};
   if (::gethostname(name, sizeof name - 1) != 0 || !name[0]) return "robot-1";
@@ -72,9 +79,7 @@ void validate(const Config& c) {
     throw ConfigError("--max-inflight-body-bytes must be at least --max-body-bytes (" +
                       std::to_string(c.max_body_bytes) + ")");
   if (c.data_dir.empty()) throw ConfigError("--data-dir must not be empty");
-  if (c.robot_id.empty() || c.robot_id.size() > 64 ||
-      c.robot_id.find_first_not_of(
-          "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-") != std::string::npos)
+  if (!c.robot_id.empty() && !valid_robot_id(c.robot_id))
     throw ConfigError("--robot-id '" + c.robot_id +
                       "' must be 1 to 64 letters, digits, '.', '_' or '-'");
   if (c.tls_cert.empty() != c.tls_key.empty())
@@ -300,7 +305,6 @@ ParsedArgs parse_args(int argc, char** argv) {
   if (vm.count("initial-token-file"))
     c.initial_token_file = vm["initial-token-file"].as<std::string>();
   apply_installed_defaults(c);
-  if (c.robot_id.empty()) c.robot_id = default_robot_id();
   validate(c);
   return out;
 }

@@ -17,7 +17,8 @@ struct Config {
   // shared by a fleet of craniods (blobs stay in data_dir/blobs: a shared mount for a fleet).
   std::string database;
   // This craniod's robot in the store: one live session per robot id, also across craniods
-  // sharing a database. Default: the host's name.
+  // sharing a database. Empty: the one in data_dir/robot-id, written on first start with the
+  // host's name (kept across renames of the host: faults and runs belong to it).
   std::string robot_id;
   // Content-addressed blobs (uploads, meshes, plans): empty = data_dir/blobs. A fleet sharing a
   // PostgreSQL store shares this folder too (a shared mount), or one craniod cannot read what
@@ -90,6 +91,8 @@ void apply_installed_defaults(Config& config);
 
 // The host's name as a robot id (letters, digits, '.', '-'; others become '_').
 std::string default_robot_id();
+// 1 to 64 letters, digits, '.', '_' or '-'.
+bool valid_robot_id(const std::string& id);
 
 // Applies a JSON config file's keys onto `config`. Throws ConfigError.
 void apply_config_file(const std::filesystem::path& file, Config& config);

@@ -90,7 +90,10 @@ ConfigCheck check_config(const Config& c) {
                         (c.database.empty() ? (c.data_dir / "cranio.db").string() : c.database) +
                         " (SQLite)");
   }
-  out.notes.push_back("robot_id " + c.robot_id);
+  out.notes.push_back(c.robot_id.empty()
+                          ? "robot_id from " + (c.data_dir / "robot-id").string() +
+                                " (written on first start: '" + default_robot_id() + "')"
+                          : "robot_id " + c.robot_id);
   if (!c.tls_cert.empty()) {
     try {
       make_tls_context({c.tls_cert, c.tls_key, c.tls_client_ca});

@@ -36,7 +36,7 @@ extern "C" {
 #endif
 
 #define CRANIO_ABI_VERSION_MAJOR 1
-#define CRANIO_ABI_VERSION_MINOR 2
+#define CRANIO_ABI_VERSION_MINOR 3
 
 /* The one symbol every plugin exports. Type: CranioPluginEntryFn. */
 #define CRANIO_PLUGIN_ENTRY_NAME "cranio_plugin_entry"
@@ -303,10 +303,11 @@ typedef struct CranioHardwareApi {
   /* Optional (may be NULL): JSON report of ground truth (simulators only). */
   CranioStatus (*truth)(void* instance, CranioBuffer* report_json, CranioError* error);
   /* Since 1.1, may be NULL: the session's cell context, before start(). Not control path. A
-   * plugin that cannot work on this model refuses with INVALID_ARGUMENT. The host may call it a
-   * second time, after describe, with the same model and window and only first_tool_pose
-   * turned about the tool axis (it turns a round burr for the arm's joint margins): keep the
-   * truth already built and take the new pose. */
+   * plugin that cannot work on this model refuses with INVALID_ARGUMENT. Since 1.3 the host
+   * may call it a second time, after describe, with the same model and window and only
+   * first_tool_pose turned about the tool axis (it turns a round burr for the arm's joint
+   * margins): keep the truth already built and take the new pose. A 1.1/1.2 plugin is called
+   * once and its sessions keep the plan's turn. */
   CranioStatus (*set_cell)(void* instance, const CranioCellContext* cell, CranioError* error);
   /* Since 1.1, may be NULL: a JSON object about this device, after set_cell and before start():
    *   "simulated": true for a simulator (only a simulator may run faster than real time or

@@ -100,7 +100,11 @@ std::optional<TokenInfo> TokenStore::find(int64_t id) const {
 }
 
 TokenStore::Revoked TokenStore::revoke(int64_t id) {
-  const Revoked result = db_.with([&](storage::Database& db) {
+  // One transaction that locks out every other revoke, also from another craniod on a shared
+  // PostgreSQL store, where READ COMMITTED would let two revokes each count two admins.
+  const Revoked result = db_.transaction([&](storage::Database& db) {
+    if (db.dialect() == storage::Dialect::kPostgres)
+      db.exec("LOCK TABLE tokens IN SHARE ROW EXCLUSIVE MODE");
     db.prepare(
           "UPDATE tokens SET revoked_at = ? WHERE id = ? AND revoked_at IS NULL AND (role <> "
           "'admin' OR (SELECT COUNT(*) FROM tokens WHERE role = 'admin' AND revoked_at IS NULL) > "

@@ -39,14 +39,17 @@ class TokenStore {
   // The active (not revoked) token with this secret, from the database.
   std::optional<TokenInfo> authenticate(const std::string& secret) const;
   // The same from memory: no database, no lock (an atomic snapshot, refreshed whenever this
-  // process creates or revokes a token). The e-stop authenticates with it, so that a busy
-  // database can never delay it.
+  // process creates or revokes a token, and by the robot lease's thread every 2 s). The e-stop
+  // authenticates with it, so that a busy database can never delay it.
   std::optional<TokenInfo> authenticate_cached(const std::string& secret) const;
+  // Reloads that snapshot from the store (other craniods of a fleet create and revoke too).
+  void refresh_cache();
   std::vector<TokenInfo> list() const;
   std::optional<TokenInfo> find(int64_t id) const;
   enum class Revoked { kYes, kWasNotActive, kLastAdmin };
-  // In one statement, so that two admins revoking each other cannot both succeed: the last
-  // active admin token is never revoked.
+  // In one statement of a transaction that excludes other revokes (across a fleet's craniods
+  // too), so that two admins revoking each other cannot both succeed: the last active admin
+  // token is never revoked.
   Revoked revoke(int64_t id);
   int64_t count_active_admins() const;
 
@@ -54,7 +57,6 @@ class TokenStore {
 
  private:
   using Cache = std::unordered_map<std::string, TokenInfo>;  // by secret hash
-  void refresh_cache();
   storage::Database& db_;
   std::atomic<std::shared_ptr<const Cache>> cache_;
 };

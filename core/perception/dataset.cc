@@ -1,5 +1,7 @@
 #include "perception/dataset.h"
 
+#include "robot/tool_twist.h"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -38,11 +40,17 @@ Trial make_trial(const recording::Recording& rec, const FeatureConfig& config,
   }
   StreamingFeatures features(config);
   std::vector<double> wrench(6 * per_cycle);
+  const auto& twist = rec.metadata.value("tool_twist", nlohmann::json::object());
+  const double psi_rad = twist.is_object() && twist.value("psi_deg", nlohmann::json()).is_number()
+                             ? twist["psi_deg"].get<double>() * 3.14159265358979323846 / 180
+                             : 0.0;
   size_t audio_from = static_cast<size_t>(
       std::llround(static_cast<double>(first_cycle) * audio_hz * config.cycle_s));
   for (size_t k = first_cycle; k < cycles; ++k) {
     for (size_t s = 0; s < per_cycle; ++s)
       std::copy_n(rec.wrench[k * per_cycle + s].begin(), 6, wrench.begin() + 6 * s);
+    // A session that turned its tool fed the perception the wrench in the plan's frame.
+    if (psi_rad != 0) robot::untwist_wrench(wrench.data(), wrench.data(), per_cycle, psi_rad);
     const size_t audio_to = std::min(
         rec.audio.size(),
         static_cast<size_t>(std::llround(static_cast<double>(k + 1) * audio_hz * config.cycle_s)));

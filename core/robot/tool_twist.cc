@@ -14,6 +14,21 @@ Eigen::Isometry3d twisted(const Eigen::Isometry3d& T_base_tcp, double psi_rad) {
   return out;
 }
 
+void untwist_wrench(const double* in, double* out, uint64_t count, double psi_rad) {
+  // Rot_y(ψ) = [c 0 s; 0 1 0; −s 0 c], on the force and on the moment alike.
+  const double c = std::cos(psi_rad), s = std::sin(psi_rad);
+  for (uint64_t k = 0; k < count; ++k) {
+    const double* w = in + 6 * k;
+    double* o = out + 6 * k;
+    for (int v = 0; v < 6; v += 3) {
+      const double x = w[v], y = w[v + 1], z = w[v + 2];
+      o[v] = c * x + s * z;
+      o[v + 1] = y;
+      o[v + 2] = -s * x + c * z;
+    }
+  }
+}
+
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <vector>
 
 #include "robot/kinematic_chain.h"
@@ -39,5 +40,11 @@ ToolTwist choose_tool_twist(const KinematicChain& chain,
 
 // The pose turned by ψ about its own y axis.
 Eigen::Isometry3d twisted(const Eigen::Isometry3d& T_base_tcp, double psi_rad);
+
+// Wrench samples (Fx Fy Fz Tx Ty Tz each, in the TCP frame) measured with the tool turned by ψ,
+// as they would read in the plan's unturned frame: force and moment turned by Rot_y(ψ). The
+// perception was trained in the plan's frame; turned, its x and z inputs would be someone
+// else's. `in` and `out` may be the same. No allocation (control thread).
+void untwist_wrench(const double* in, double* out, uint64_t count, double psi_rad);
 
 }  // namespace cranio::robot

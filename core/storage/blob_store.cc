@@ -1,5 +1,7 @@
 #include "storage/blob_store.h"
 
+#include <chrono>
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -48,8 +50,13 @@ BlobStore::BlobStore(fs::path root) : root_(std::move(root)) {
   std::error_code ec;
   fs::create_directories(root_ / "tmp", ec);
   if (ec) throw StorageError("cannot create blob folder " + root_.string() + ": " + ec.message());
-  // Leftovers of writes interrupted by a crash: never renamed, so never referenced.
-  for (const auto& entry : fs::directory_iterator(root_ / "tmp", ec)) fs::remove(entry.path(), ec);
+  // Leftovers of writes interrupted by a crash: never renamed, so never referenced. Only old
+  // ones: a fleet's craniods share this folder, and another may be writing right now.
+  const auto before = fs::file_time_type::clock::now() - std::chrono::hours(1);
+  for (const auto& entry : fs::directory_iterator(root_ / "tmp", ec)) {
+    std::error_code e;
+    if (fs::last_write_time(entry.path(), e) < before && !e) fs::remove(entry.path(), e);
+  }
 }
 
 bool BlobStore::is_valid_hash(std::string_view hash) {

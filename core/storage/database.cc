@@ -119,14 +119,21 @@ bool is_postgres_url(std::string_view location) {
 }
 
 std::string redact_url(const std::string& url) {
+  std::string out = url;
   // scheme://user:password@host… → scheme://user:***@host…
-  const auto scheme = url.find("://");
-  if (scheme == std::string::npos) return url;
-  const auto at = url.find('@', scheme + 3);
-  if (at == std::string::npos) return url;
-  const auto colon = url.find(':', scheme + 3);
-  if (colon == std::string::npos || colon > at) return url;
-  return url.substr(0, colon + 1) + "***" + url.substr(at);
+  const auto scheme = out.find("://");
+  if (scheme == std::string::npos) return out;
+  const auto at = out.find('@', scheme + 3);
+  const auto colon = out.find(':', scheme + 3);
+  if (at != std::string::npos && colon != std::string::npos && colon < at)
+    out = out.substr(0, colon + 1) + "***" + out.substr(at);
+  // …?password=secret&… → …?password=***&…
+  for (auto p = out.find("password="); p != std::string::npos; p = out.find("password=", p + 1)) {
+    if (p > 0 && out[p - 1] != '?' && out[p - 1] != '&') continue;
+    const auto end = out.find('&', p);
+    out = out.substr(0, p + 9) + "***" + (end == std::string::npos ? "" : out.substr(end));
+  }
+  return out;
 }
 
 Database::Database(const std::filesystem::path& file)
@@ -163,9 +170,19 @@ bool Database::healthy() noexcept {
 }
 
 void Database::migrate() {
-  exec(conn_->ddl(
-      "CREATE TABLE IF NOT EXISTS schema_migrations ("
-      " version INTEGER PRIMARY KEY, description TEXT NOT NULL, applied_at TEXT NOT NULL)"));
+  // On a store shared by a fleet two craniods may start together: the table is created under
+  // a lock too (PostgreSQL's CREATE TABLE IF NOT EXISTS races otherwise).
+  exec(conn_->begin_sql());
+  try {
+    if (dialect() == Dialect::kPostgres) exec("SELECT pg_advisory_xact_lock(7226427)");
+    exec(conn_->ddl(
+        "CREATE TABLE IF NOT EXISTS schema_migrations ("
+        " version INTEGER PRIMARY KEY, description TEXT NOT NULL, applied_at TEXT NOT NULL)"));
+    exec("COMMIT");
+  } catch (...) {
+    conn_->exec_noexcept("ROLLBACK");
+    throw;
+  }
   // Two craniods starting on one PostgreSQL store must not both apply a migration: the
   // transaction below takes a lock on the table first (SQLite's BEGIN IMMEDIATE is one).
   for (const Migration& m : migrations()) {

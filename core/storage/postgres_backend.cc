@@ -28,6 +28,27 @@ std::string number_parameters(std::string_view sql) {
   return out;
 }
 
+// No statement of craniod's takes seconds; one that waits this long is waiting on a lock or a
+// dead network, and holding the store's mutex meanwhile (the robot lease's renewal included).
+constexpr const char* kStatementTimeout = "SET statement_timeout = '5s'";
+
+// libpq's defaults wait for a dead server for minutes (no connect timeout, the kernel's TCP
+// retries): a store that does not answer within seconds must fail so the robot lease notices.
+// What the URL sets itself is kept.
+std::string with_timeouts(const std::string& url) {
+  std::string out = url;
+  char sep = url.find('?') == std::string::npos ? '?' : '&';
+  for (const char* kv : {"connect_timeout=5", "keepalives=1", "keepalives_idle=5",
+                         "keepalives_interval=2", "keepalives_count=2", "tcp_user_timeout=8000"}) {
+    const std::string key = std::string(kv).substr(0, std::string(kv).find('=') + 1);
+    if (url.find(key) != std::string::npos) continue;
+    out += sep;
+    out += kv;
+    sep = '&';
+  }
+  return out;
+}
+
 struct ResultFree {
   void operator()(PGresult* r) const { PQclear(r); }
 };
@@ -99,7 +120,8 @@ class PostgresStatement final : public StatementBackend {
 
 class PostgresConnection final : public ConnectionBackend {
  public:
-  explicit PostgresConnection(const std::string& url) : conn_(PQconnectdb(url.c_str())) {
+  explicit PostgresConnection(const std::string& url)
+      : conn_(PQconnectdb(with_timeouts(url).c_str())) {
     if (!conn_ || PQstatus(conn_) != CONNECTION_OK) {
       const std::string why = conn_ ? PQerrorMessage(conn_) : "out of memory";
       PQfinish(conn_);
@@ -109,6 +131,7 @@ class PostgresConnection final : public ConnectionBackend {
     // Quiet NOTICEs (CREATE TABLE IF NOT EXISTS on an existing table) and UTC timestamps.
     exec("SET client_min_messages = warning");
     exec("SET TIME ZONE 'UTC'");
+    exec(kStatementTimeout);
   }
   ~PostgresConnection() override { PQfinish(conn_); }
 
@@ -118,7 +141,7 @@ class PostgresConnection final : public ConnectionBackend {
   }
   void exec(std::string_view sql) override {
     const std::string text(sql);
-    Result r = with_retry([&] { return PQexec(conn_, text.c_str()); });
+    Result r = with_retry(text, [&] { return PQexec(conn_, text.c_str()); });
     check(r.get(), sql);
   }
   void exec_noexcept(const char* sql) noexcept override { PQclear(PQexec(conn_, sql)); }
@@ -143,7 +166,7 @@ class PostgresConnection final : public ConnectionBackend {
   Result run(const std::string& sql, const std::vector<std::optional<std::string>>& params) {
     std::vector<const char*> values(params.size());
     for (size_t i = 0; i < params.size(); ++i) values[i] = params[i] ? params[i]->c_str() : nullptr;
-    Result r = with_retry([&] {
+    Result r = with_retry(sql, [&] {
       return PQexecParams(conn_, sql.c_str(), int(params.size()), nullptr, values.data(), nullptr,
                           nullptr, 0);
     });
@@ -153,17 +176,21 @@ class PostgresConnection final : public ConnectionBackend {
 
  private:
   // A database restart or a network cut leaves the connection bad, which libpq learns only
-  // when a statement fails. Outside a transaction that statement is sent again once on a new
-  // connection, so the store heals without restarting craniod; inside one it fails (the
-  // transaction is gone with the connection: the caller rolls back) and the next reconnects.
+  // when a statement fails. A read outside a transaction is then sent again once on a new
+  // connection, so the store heals without restarting craniod. A write is not (it may have
+  // committed before the connection died: sent twice it would write twice): it fails, as
+  // does anything inside a transaction (gone with the connection: the caller rolls back), and
+  // the next statement connects again.
   template <typename Send>
-  Result with_retry(Send send) {
+  Result with_retry(std::string_view sql, Send send) {
     if (PQstatus(conn_) != CONNECTION_OK) reconnect();
     const bool autocommit = PQtransactionStatus(conn_) == PQTRANS_IDLE;
+    const bool read =
+        sql.starts_with("SELECT") || sql.starts_with("SET ") || sql == "BEGIN";  // nothing done yet
     Result r(send());
     const auto status = r ? PQresultStatus(r.get()) : PGRES_FATAL_ERROR;
     if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK &&
-        PQstatus(conn_) == CONNECTION_BAD && autocommit) {
+        PQstatus(conn_) == CONNECTION_BAD && autocommit && read) {
       reconnect();
       r.reset(send());
     }
@@ -175,6 +202,7 @@ class PostgresConnection final : public ConnectionBackend {
       throw StorageError("PostgreSQL connection lost: " + trim(PQerrorMessage(conn_)));
     PQclear(PQexec(conn_, "SET client_min_messages = warning"));
     PQclear(PQexec(conn_, "SET TIME ZONE 'UTC'"));
+    PQclear(PQexec(conn_, kStatementTimeout));
   }
   static std::string trim(std::string s) {
     while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();

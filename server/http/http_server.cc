@@ -141,9 +141,13 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
                "close\r\nContent-Length: " +
                std::to_string(body.size()) + "\r\n\r\n" + body;
       }();
-      net::async_write(
-          stream_.next_layer(), net::buffer(kReply),
-          [self = this->shared_from_this()](beast::error_code, size_t) { self->close(); });
+      // Then read (raw) what the client still sends, so the reply is not lost to a reset.
+      net::async_write(stream_.next_layer(), net::buffer(kReply),
+                       [self = this->shared_from_this()](beast::error_code ec, size_t) {
+                         if (ec) return self->close();
+                         self->raw_drain_ = true;
+                         self->drain_and_close();
+                       });
     }
   }
 
@@ -373,13 +377,16 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
   }
 
   void drain() {
-    stream_.async_read_some(net::buffer(*drain_buffer_),
-                            [self = this->shared_from_this()](beast::error_code ec, size_t) {
-                              if (ec) return self->close();
-                              self->drained_ += self->drain_buffer_->size();
-                              if (self->drained_ > (64u << 20)) return self->close();
-                              self->drain();
-                            });
+    auto next = [self = this->shared_from_this()](beast::error_code ec, size_t) {
+      if (ec) return self->close();
+      self->drained_ += self->drain_buffer_->size();
+      if (self->drained_ > (64u << 20)) return self->close();
+      self->drain();
+    };
+    if (raw_drain_)
+      lowest().async_read_some(net::buffer(*drain_buffer_), std::move(next));
+    else
+      stream_.async_read_some(net::buffer(*drain_buffer_), std::move(next));
   }
 
   void close() {
@@ -405,8 +412,9 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
   std::shared_ptr<std::array<char, 16384>> drain_buffer_;
   size_t drained_ = 0;
   std::shared_ptr<std::atomic<int>> live_;
-  bool idle_ = false;      // waiting for the first byte of a request
-  bool stopping_ = false;  // server is shutting down
+  bool raw_drain_ = false;  // drain below TLS (a plain-HTTP client told to use HTTPS)
+  bool idle_ = false;       // waiting for the first byte of a request
+  bool stopping_ = false;   // server is shutting down
 };
 
 }  // namespace

@@ -112,6 +112,10 @@ std::shared_ptr<ssl::context> make_tls_context(const TlsFiles& files) {
     if (STACK_OF(X509_NAME)* names = SSL_load_client_CA_file(files.client_ca.c_str()))
       SSL_CTX_set_client_CA_list(native, names);
     ctx->set_verify_mode(ssl::verify_peer | ssl::verify_fail_if_no_peer_cert);
+    // With client certificates OpenSSL refuses to resume a session (a browser's next
+    // connection, an e-stop after idle) unless the sessions carry this server's context id.
+    static const unsigned char kContext[] = "craniod";
+    SSL_CTX_set_session_id_context(native, kContext, sizeof kContext - 1);
   }
   return ctx;
 }

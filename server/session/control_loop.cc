@@ -1,5 +1,7 @@
 #include "session/control_loop.h"
 
+#include "robot/tool_twist.h"
+
 #include <pthread.h>
 #include <sched.h>
 
@@ -67,6 +69,7 @@ ControlLoop::ControlLoop(plugins::PluginInstance& hardware, plugins::PluginInsta
       options_(options),
       monitors_(limits),
       wrench_(6 * 64),
+      untwisted_wrench_(wrench_.size()),
       audio_(4096) {
   if (!hardware.hardware())
     throw std::invalid_argument(hardware.plugin().name + " is not a hardware plugin");
@@ -343,6 +346,11 @@ bool ControlLoop::perceive(bool sensing, CranioPerceptionOutput* po, Trip* trip)
   f.struct_size = sizeof f;
   f.time_s = fb_.time_s;
   f.wrench = fb_.wrench;
+  if (options_.tool_twist_rad != 0) {  // count ≤ capacity: checked by the monitors
+    robot::untwist_wrench(fb_.wrench, untwisted_wrench_.data(), fb_.wrench_count,
+                          options_.tool_twist_rad);
+    f.wrench = untwisted_wrench_.data();
+  }
   f.wrench_count = fb_.wrench_count;
   f.wrench_rate_hz = fb_.wrench_rate_hz;
   f.audio = fb_.audio;

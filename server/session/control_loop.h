@@ -35,6 +35,9 @@ struct LoopOptions {
   // An e-stop latched outside the loop (the session's, raised before the loop may exist):
   // checked every cycle like the loop's own. May be null. Must outlive the loop.
   const std::atomic<bool>* estop_latch = nullptr;
+  // The tool's turn about its axis chosen at arming (session/tool_twist_setup.h): the wrench
+  // the perception sees is turned back into the plan's frame it was trained in.
+  double tool_twist_rad = 0;
 };
 
 // One frame per cycle, plain data: what the live view shows and what the recorder writes
@@ -155,6 +158,7 @@ class ControlLoop {
   LoopMonitors monitors_;
   // Owned by the control thread; sized before it starts.
   std::vector<double> wrench_;
+  std::vector<double> untwisted_wrench_;  // wrench_ in the plan's tool frame (tool_twist_rad)
   std::vector<float> audio_;
   std::array<uint32_t, 2001> lateness_hist_{};  // 0.01 ms bins, the last one open-ended
   double lateness_max_ms_ = 0;

@@ -285,12 +285,18 @@ SessionManager::Created SessionManager::create(const json& body, const Caller& c
       session::build_setup(request, sources, placement, info, plugins_, cell_.joint_limit_rad);
   // Where the plan's turn about the tool axis would bring a joint near its limit, the paths
   // turn; the hardware is told the turned start (set_cell again, still before start()).
-  const robot::ToolTwist twist = session::turn_tool_for_joint_margins(
-      &setup, cell_.urdf_text, info.T_flange_tcp.value_or(robot::spindle_tool(150)));
+  // (A plugin older than ABI 1.3 takes its cell context once: its sessions keep the plan's turn.)
+  const bool may_turn = hardware->plugin().abi_minor >= 3;
+  const robot::ToolTwist twist =
+      may_turn ? session::turn_tool_for_joint_margins(
+                     &setup, cell_.urdf_text, info.T_flange_tcp.value_or(robot::spindle_tool(150)),
+                     session::planned_window(sources.plan_result).center_mm)
+               : robot::ToolTwist{};
   if (twist.psi_rad != 0) set_cell(*hardware, believed, sources, twist.psi_rad);
   if (const std::string w = session::tool_twist_warning(twist); !w.empty())
     placement.warnings.push_back(w);
   setup.recording_metadata["tool_twist"] = session::tool_twist_json(twist);
+  setup.options.tool_twist_rad = twist.psi_rad;
 
   json stored = body;
   stored["executor_params"] = setup.executor_params;
@@ -363,6 +369,14 @@ json SessionManager::command(int64_t id, const std::string& what) {
   };
   if (what == "acknowledge") {
     if (state != "fault") refuse("only a fault is acknowledged");
+    // A fault is acknowledged at its robot, by someone who has checked that patient and cell.
+    const std::string robot = record->value("robot_id", "");
+    if (!robot.empty() && robot != robot_lease_->robot_id())
+      throw ApiError(http::status::conflict, "other_robot",
+                     "session " + std::to_string(id) + " faulted on robot '" + robot +
+                         "': acknowledge it through that robot's craniod, not '" +
+                         robot_lease_->robot_id() + "'",
+                     {{"robot_id", robot}});
     store_.add_event(id, {0, 0, 0, "fault_acknowledged", json::object(), ""});
     store_.set_state(id, "aborted",
                      "fault acknowledged: " + (*record)["reason"].get<std::string>());

@@ -6,7 +6,8 @@
 namespace cranio::session {
 
 SoundBands::SoundBands()
-    : in_(kN), out_(fftw_alloc_complex(kN / 2 + 1)),
+    : in_(kN),
+      out_(fftw_alloc_complex(kN / 2 + 1)),
       plan_(fftw_plan_dft_r2c_1d(kN, in_.data(), out_, FFTW_ESTIMATE)) {}
 
 SoundBands::~SoundBands() {

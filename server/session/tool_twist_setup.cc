@@ -20,17 +20,16 @@ Eigen::Isometry3d pose_of(const planning::Waypoint& w) {
 }  // namespace
 
 robot::ToolTwist turn_tool_for_joint_margins(SessionSetup* setup, const std::string& urdf_text,
-                                             const Eigen::Isometry3d& T_flange_tcp) {
+                                             const Eigen::Isometry3d& T_flange_tcp,
+                                             const Eigen::Vector3d& window_center_model_mm) {
   if (setup->main_path.empty()) return {};
   auto chain = robot::KinematicChain::from_urdf(urdf_text, "link_0", "link_ee");
   chain.set_tool(T_flange_tcp);
   std::vector<Eigen::Isometry3d> path_base;
   path_base.reserve(setup->main_path.size() + setup->aux_path.size() + 1);
-  // The approach starts 20 mm above T_main's first point, already in its frame (the sim's
-  // start; a real arm is brought there by the approach).
   const Eigen::Vector3d n_base = setup->limits.depth_axis;
   Eigen::Isometry3d above = setup->T_base_model * pose_of(setup->main_path.front());
-  above.translation() += 20 * n_base;
+  above.translation() = setup->T_base_model * window_center_model_mm + 20 * n_base;
   path_base.push_back(above);
   for (const auto* path : {&setup->main_path, &setup->aux_path})
     for (const auto& w : *path) path_base.push_back(setup->T_base_model * pose_of(w));

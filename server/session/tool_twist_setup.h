@@ -22,8 +22,11 @@ namespace cranio::session {
 // the cell's robot and the hardware's tool, and turns setup->main_path and aux_path by it.
 // Never refuses: a path no ψ keeps inside the limits runs as planned and the guard faults it
 // (a safe stop) where it would leave them; the caller warns with tool_twist_warning.
+// The approach is taken to start 20 mm above `window_center_model_mm` along the window axis, in
+// T_main's first frame (where the simulator starts; a real arm is brought there).
 robot::ToolTwist turn_tool_for_joint_margins(SessionSetup* setup, const std::string& urdf_text,
-                                             const Eigen::Isometry3d& T_flange_tcp);
+                                             const Eigen::Isometry3d& T_flange_tcp,
+                                             const Eigen::Vector3d& window_center_model_mm);
 
 // The session record's view of a twist: ψ and the margins, in degrees.
 nlohmann::json tool_twist_json(const robot::ToolTwist& twist);

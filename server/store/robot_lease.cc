@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cstdlib>
 
+#include <fstream>
 #include <random>
 
 #include "log.h"
@@ -14,13 +15,24 @@
 namespace cranio::server {
 namespace {
 
+std::string first_line(const char* file) {
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);
+  return line.substr(0, 12);
+}
+
+// host/machine/boot:pid:tag — the part before the first ':' names this machine and boot, so
+// that a holder's process can be looked up only where its pid means something.
 std::string make_holder() {
   char host[128] = {};
   ::gethostname(host, sizeof host - 1);
   std::random_device rd;
   char tag[9];
   std::snprintf(tag, sizeof tag, "%08x", rd());
-  return std::string(host) + ":" + std::to_string(::getpid()) + ":" + tag;
+  return std::string(host) + "/" + first_line("/etc/machine-id") + "/" +
+         first_line("/proc/sys/kernel/random/boot_id") + ":" + std::to_string(::getpid()) + ":" +
+         tag;
 }
 
 // `ago` before now in utc_now_iso8601's fixed-width form: the store compares times as text.
@@ -30,8 +42,12 @@ std::string iso_ago(std::chrono::seconds ago) {
 
 }  // namespace
 
-RobotLease::RobotLease(storage::Database& db, std::string robot_id)
-    : db_(db), robot_id_(std::move(robot_id)), holder_(make_holder()) {
+RobotLease::RobotLease(storage::Database& db, std::string robot_id,
+                       std::function<void()> every_renewal)
+    : db_(db),
+      robot_id_(std::move(robot_id)),
+      holder_(make_holder()),
+      every_renewal_(std::move(every_renewal)) {
   if (!try_take()) {
     std::string who = "?", seen = "?";
     db_.with([&](storage::Database& d) {
@@ -72,8 +88,8 @@ std::optional<std::string> RobotLease::lost() const {
 }
 
 // Free or stale: one statement, so two craniods starting together cannot both take it. Held
-// by a process of this host that no longer runs (a crash, then systemd's restart): taken over
-// at once rather than after kStaleAfter.
+// by a process of this machine and boot that no longer runs (a crash, then systemd's restart):
+// taken over at once rather than after kStaleAfter.
 bool RobotLease::try_take() {
   return db_.with([&](storage::Database& d) {
     const std::string now = utc_now_iso8601();
@@ -121,24 +137,51 @@ bool RobotLease::renew() {
   });
 }
 
+void RobotLease::set_fence(std::function<void(const std::string&)> fence) {
+  std::lock_guard lock(mutex_);
+  fence_ = std::move(fence);
+}
+
 void RobotLease::renew_loop() {
+  using Clock = std::chrono::steady_clock;
+  auto last_renewed = Clock::now();
   std::unique_lock lock(mutex_);
   while (!wake_.wait_for(lock, kRenewEvery, [&] { return stopping_; })) {
     lock.unlock();
-    std::optional<std::string> problem;
+    std::string problem;
+    bool renewed = false;
     try {
-      if (!renew())
-        problem = "the lease of robot '" + robot_id_ +
-                  "' was taken by another craniod: no new session until this one restarts";
+      renewed = renew();
+      if (!renewed) problem = "the lease of robot '" + robot_id_ + "' was taken by another craniod";
     } catch (const std::exception& e) {
-      // The store may come back before the lease goes stale; until it is renewed, no session.
       problem = std::string("the robot lease could not be renewed: ") + e.what();
     }
+    if (every_renewal_) {
+      try {
+        every_renewal_();
+      } catch (const std::exception& e) {
+        log::warn("robot_lease.sync_failed", {{"reason", e.what()}});
+      }
+    }
+    const auto now = Clock::now();
+    if (renewed) last_renewed = now;
     lock.lock();
-    if (problem && problem != lost_) log::error("robot_lease.lost", {{"reason", *problem}});
-    if (!problem && lost_) log::info("robot_lease.renewed", {{"robot_id", robot_id_}});
-    // A lease taken by another stays lost; an unreachable store heals on the next renewal.
-    if (!(lost_ && lost_->find("taken by another") != std::string::npos)) lost_ = problem;
+    if (!renewed && !problem.empty() && problem.find("taken by another") != std::string::npos)
+      taken_by_other_ = true;
+    // Fenced before another craniod may take the lease (kFenceAfter < kStaleAfter): then at
+    // most one of them drives the robot. Taken by another: fenced for good.
+    const bool fenced = taken_by_other_ || now - last_renewed >= kFenceAfter;
+    if (fenced && !lost_) {
+      lost_ = problem + ": the robot is stopped and no session may start" +
+              (taken_by_other_ ? " until this craniod restarts" : " until the store answers");
+      log::error("robot_lease.lost", {{"robot_id", robot_id_}, {"reason", *lost_}});
+      if (fence_) fence_(*lost_);  // under mutex_: set_fence(nullptr) waits for it
+    } else if (!fenced && lost_) {
+      lost_.reset();
+      log::info("robot_lease.renewed", {{"robot_id", robot_id_}});
+    } else if (!renewed && !fenced) {
+      log::warn("robot_lease.renew_failed", {{"robot_id", robot_id_}, {"reason", problem}});
+    }
   }
 }
 

@@ -3,6 +3,7 @@
 // seeing the other's records, and a crashed craniod's restart taking its robot back at once
 // and closing only its own interrupted session.
 #include <signal.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <thread>
@@ -138,6 +139,40 @@ TEST_F(Fleet, OneCraniodPerRobotRobotsSideBySideAndACrashedOneTakesItsRobotBack)
   EXPECT_EQ(c->stop(SIGTERM, 20), 0);
   auto d = start("d", "or-2");
   EXPECT_TRUE(d->running());
+}
+
+// A craniod that stops answering (frozen here with SIGSTOP; a hung host, a cut network) keeps
+// its lease until it is stale: another craniod for the same robot is refused until then and
+// gets it after. The frozen one, thawed, finds its lease taken: it has fenced itself (no new
+// session), for good.
+TEST_F(Fleet, AStaleLeaseIsTakenOverAndItsOldHolderIsFenced) {
+  auto a = start("a", "or-1");
+  const std::string admin = a->admin_token();
+  auto plan = request(a->port(), http::verb::post, "/api/v1/plans", admin, kPlan);
+  ASSERT_EQ(plan.status, 201) << plan.body;
+  ASSERT_EQ(::kill(a->pid(), SIGSTOP), 0);
+  const auto frozen_at = Clock::now();
+  EXPECT_THROW(start("b", "or-1"), std::runtime_error) << "the lease is fresh";
+  std::unique_ptr<Craniod> b;
+  while (!b && Clock::now() - frozen_at < std::chrono::seconds(30)) {
+    try {
+      b = start("b", "or-1");
+    } catch (const std::runtime_error&) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+  }
+  ASSERT_TRUE(b) << "the stale lease was never taken";
+  const double waited_s = std::chrono::duration<double>(Clock::now() - frozen_at).count();
+  EXPECT_GE(waited_s, 14.0) << "taken before it was stale";
+  // b drives or-1 now; a, thawed, learns at its next renewal that its lease is gone.
+  ASSERT_EQ(::kill(a->pid(), SIGCONT), 0);
+  std::this_thread::sleep_for(std::chrono::seconds(5));
+  auto refused = request(a->port(), http::verb::post, "/api/v1/sessions", admin,
+                         json{{"plan_id", plan.body_json()["id"]}}.dump());
+  EXPECT_EQ(refused.status, 409) << refused.body;
+  EXPECT_NE(refused.body.find("robot_lease_lost"), std::string::npos) << refused.body;
+  const int64_t on_b = run_session(b->port(), admin, plan.body_json()["id"]);
+  EXPECT_EQ(session(b->port(), admin, on_b)["robot_id"], "or-1");
 }
 
 }  // namespace

@@ -130,6 +130,19 @@ HttpsResult https_get(uint16_t port, const fs::path& pki, const std::string& tar
   return out;
 }
 
+// Debian's /etc/ssl/openssl.cnf already sets TLS 1.2 as the least version: started under it
+// the server would refuse TLS 1.0 even without its own floor. Started with an empty OpenSSL
+// configuration, the refusals below are craniod's.
+std::unique_ptr<Craniod> start_without_system_tls_policy(const fs::path& dir,
+                                                         const std::vector<std::string>& args) {
+  const fs::path empty = dir / "openssl-empty.cnf";
+  std::ofstream(empty) << "# no system policy\n";
+  ::setenv("OPENSSL_CONF", empty.c_str(), 1);
+  auto server = std::make_unique<Craniod>(dir / "data", args);
+  ::unsetenv("OPENSSL_CONF");
+  return server;
+}
+
 class Tls : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -140,7 +153,7 @@ class Tls : public ::testing::Test {
     auto args = standard_args(dir_->path() / "web");
     args.insert(args.end(), {"--tls-cert", (pki_ / "server.pem").string(), "--tls-key",
                              (pki_ / "server.key").string()});
-    server_ = std::make_unique<Craniod>(dir_->path() / "data", args);
+    server_ = start_without_system_tls_policy(dir_->path(), args);
   }
   static void TearDownTestSuite() {
     server_.reset();
@@ -174,8 +187,9 @@ TEST_F(Tls, Tls12ServesForwardSecretAeadSuitesOnly) {
   ASSERT_TRUE(good.connected) << good.error;
   EXPECT_EQ(good.protocol, "TLSv1.2");
   EXPECT_EQ(good.status, 200);
-  // CBC with SHA-1 and a static-key suite: offered alone, each must be refused.
-  for (const std::string weak : {"ECDHE-ECDSA-AES128-SHA", "AES128-GCM-SHA256"}) {
+  // CBC (with SHA-1, and with SHA-256), forward secret but not AEAD: offered alone, each
+  // must be refused. (Static-key suites cannot even be agreed with this ECDSA certificate.)
+  for (const std::string weak : {"ECDHE-ECDSA-AES128-SHA", "ECDHE-ECDSA-AES128-SHA256"}) {
     const HttpsResult r = https_get(port(), pki_, "/api/v1/health", offering(TLS1_2_VERSION, weak));
     EXPECT_FALSE(r.connected) << weak << " was accepted";
   }
@@ -214,7 +228,8 @@ TEST(TlsMutual, RequiresAClientCertificateFromTheConfiguredCa) {
   args.insert(args.end(),
               {"--tls-cert", (pki / "server.pem").string(), "--tls-key",
                (pki / "server.key").string(), "--tls-client-ca", (pki / "ca.pem").string()});
-  Craniod server(dir.path() / "data", args);
+  auto server_owner = start_without_system_tls_policy(dir.path(), args);
+  Craniod& server = *server_owner;
   const HttpsResult none = https_get(server.port(), pki, "/api/v1/health");
   EXPECT_FALSE(none.connected) << "no client certificate, yet " << none.status;
   const HttpsResult stranger = https_get(server.port(), pki, "/api/v1/health",
@@ -224,6 +239,30 @@ TEST(TlsMutual, RequiresAClientCertificateFromTheConfiguredCa) {
                                        presenting(pki / "client.pem", pki / "client.key"));
   ASSERT_TRUE(member.connected) << member.error;
   EXPECT_EQ(member.status, 200);
+  // A browser's next connection resumes the session: with client certificates that needs the
+  // server's session context. openssl s_client (a real client that keeps the TLS 1.3 ticket
+  // it is sent after the handshake) connects twice, the second time with the first's session.
+  const std::string client =
+      "openssl s_client -connect 127.0.0.1:" + std::to_string(server.port()) + " -CAfile " +
+      (pki / "ca.pem").string() + " -cert " + (pki / "client.pem").string() + " -key " +
+      (pki / "client.key").string() + " -ign_eof";
+  const std::string get =
+      "printf 'GET /api/v1/health HTTP/1.1\\r\\nHost: 127.0.0.1\\r\\n"
+      "Connection: close\\r\\n\\r\\n' | timeout 10 ";
+  const fs::path sess = dir.path() / "session.pem", out1 = dir.path() / "s1",
+                 out2 = dir.path() / "s2";
+  std::system(
+      (get + client + " -sess_out " + sess.string() + " >" + out1.string() + " 2>&1").c_str());
+  std::system(
+      (get + client + " -sess_in " + sess.string() + " >" + out2.string() + " 2>&1").c_str());
+  auto slurp_text = [](const fs::path& f) {
+    std::ifstream in(f);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  const std::string first = slurp_text(out1), again = slurp_text(out2);
+  EXPECT_NE(first.find("HTTP/1.1 200"), std::string::npos) << first;
+  EXPECT_NE(again.find("Reused, TLSv1.3"), std::string::npos) << again;
+  EXPECT_NE(again.find("HTTP/1.1 200"), std::string::npos) << again;
 }
 
 // craniod started with `args` exits at once with `code` and says `expected` on stderr.

@@ -116,9 +116,15 @@ TEST(BlobStore, KnownSha256Vector) {
 TEST(BlobStore, RemovesLeftoversOfInterruptedWrites) {
   testing::TempDir dir;
   { BlobStore blobs(dir.path() / "blobs"); }
-  std::ofstream(dir.path() / "blobs" / "tmp" / "half-written") << "partial";
+  const auto tmp = dir.path() / "blobs" / "tmp";
+  std::ofstream(tmp / "half-written") << "partial";
+  std::filesystem::last_write_time(
+      tmp / "half-written", std::filesystem::file_time_type::clock::now() - std::chrono::hours(2));
+  // Another craniod of a fleet sharing the folder is writing this one now: it stays.
+  std::ofstream(tmp / "being-written") << "in progress";
   BlobStore blobs(dir.path() / "blobs");
-  EXPECT_TRUE(std::filesystem::is_empty(dir.path() / "blobs" / "tmp"));
+  EXPECT_FALSE(std::filesystem::exists(tmp / "half-written"));
+  EXPECT_TRUE(std::filesystem::exists(tmp / "being-written"));
 }
 
 TEST(TokenStore, StoresOnlyAHashAndAuthenticatesTheSecret) {
@@ -189,6 +195,24 @@ TEST(AuditLog, AppendsAndListsNewestFirstWithPaging) {
   auto next = audit.list(10, page[1].id);
   ASSERT_EQ(next.size(), 3u);
   EXPECT_EQ(next[0].action, "test.2");
+}
+
+}  // namespace
+}  // namespace cranio::storage
+
+namespace cranio::storage {
+namespace {
+
+TEST(Database, LocationsShowNoPassword) {
+  EXPECT_EQ(redact_url("postgresql://cranio:s3cret@db.or:5432/cranio"),
+            "postgresql://cranio:***@db.or:5432/cranio");
+  EXPECT_EQ(redact_url("postgresql://cranio@db/cranio?sslmode=require&password=s3cret&x=1"),
+            "postgresql://cranio@db/cranio?sslmode=require&password=***&x=1");
+  EXPECT_EQ(redact_url("postgresql://db/cranio?password=s3cret"),
+            "postgresql://db/cranio?password=***");
+  EXPECT_EQ(redact_url("/var/lib/cranio/cranio.db"), "/var/lib/cranio/cranio.db");
+  EXPECT_TRUE(is_postgres_url("postgres://x/y"));
+  EXPECT_FALSE(is_postgres_url("data/postgresql://x"));
 }
 
 }  // namespace

@@ -90,5 +90,30 @@ TEST(ToolTwist, AnEmptyPathIsNoTurn) {
   EXPECT_EQ(t.psi_rad, 0.0);
 }
 
+// The perception was trained on wrenches in the plan's tool frame: measured in the turned
+// frame, untwist_wrench gives back exactly what the unturned tool would have read.
+TEST(ToolTwist, TheTurnedWrenchReadsAsInThePlansFrame) {
+  const Eigen::Matrix3d R_plan =
+      (Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized())).toRotationMatrix();
+  const Eigen::Vector3d f_base(3.0, -1.5, 12.0), m_base(40.0, 5.0, -7.0);
+  for (const double psi : {-M_PI / 2, 0.3, M_PI}) {
+    const Eigen::Matrix3d R_turned = R_plan * Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitY());
+    double w[12];
+    Eigen::Map<Eigen::Vector3d> f_meas(w), m_meas(w + 3);
+    f_meas = R_turned.transpose() * f_base;
+    m_meas = R_turned.transpose() * m_base;
+    for (int k = 0; k < 6; ++k) w[6 + k] = w[k];  // a second sample, turned in place
+    double out[12];
+    untwist_wrench(w, out, 1, psi);
+    untwist_wrench(w + 6, w + 6, 1, psi);
+    const Eigen::Vector3d f_plan = R_plan.transpose() * f_base,
+                          m_plan = R_plan.transpose() * m_base;
+    for (const double* o : {static_cast<const double*>(out), static_cast<const double*>(w + 6)}) {
+      EXPECT_LT((Eigen::Map<const Eigen::Vector3d>(o) - f_plan).norm(), 1e-9) << psi;
+      EXPECT_LT((Eigen::Map<const Eigen::Vector3d>(o + 3) - m_plan).norm(), 1e-9) << psi;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace cranio::robot
