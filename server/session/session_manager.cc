@@ -149,8 +149,24 @@ session::SessionSources SessionManager::load_sources(const session::SessionReque
 }
 
 void SessionManager::reserve_robot() {
-  std::lock_guard lock(mutex_);
+  std::unique_lock lock(mutex_);
   reap();
+  // A session whose record already says it ended may still be releasing its devices (the
+  // hardware's stop, its connection): the robot is free a moment later. Wait for that, briefly
+  // (this runs on a worker, never the I/O thread), instead of refusing a caller who read
+  // "aborted".
+  for (int i = 0; i < 300; ++i) {
+    bool closing = false;
+    for (const auto& [id, s] : sessions_) {
+      const std::string st = s->state();
+      closing = closing || st == "done" || st == "aborted" || st == "fault";
+    }
+    if (!closing) break;
+    lock.unlock();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    lock.lock();
+    reap();
+  }
   if (const auto lost = robot_lease_->lost())
     throw ApiError(http::status::conflict, "robot_lease_lost", *lost,
                    {{"robot_id", robot_lease_->robot_id()}});
