@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <boost/asio/ip/address.hpp>
+#include <fstream>
 #include <system_error>
 
 #include "http/tls_context.h"
@@ -90,10 +91,17 @@ ConfigCheck check_config(const Config& c) {
                         (c.database.empty() ? (c.data_dir / "cranio.db").string() : c.database) +
                         " (SQLite)");
   }
-  out.notes.push_back(c.robot_id.empty()
-                          ? "robot_id from " + (c.data_dir / "robot-id").string() +
-                                " (written on first start: '" + default_robot_id() + "')"
-                          : "robot_id " + c.robot_id);
+  {
+    std::ifstream stored(c.data_dir / "robot-id");
+    std::string id;
+    if (!c.robot_id.empty())
+      out.notes.push_back("robot_id " + c.robot_id);
+    else if (stored && std::getline(stored, id))
+      out.notes.push_back("robot_id " + id + " (from " + (c.data_dir / "robot-id").string() + ")");
+    else
+      out.notes.push_back("robot_id " + default_robot_id() + " (the host's name, written to " +
+                          (c.data_dir / "robot-id").string() + " on first start)");
+  }
   if (!c.tls_cert.empty()) {
     try {
       make_tls_context({c.tls_cert, c.tls_key, c.tls_client_ca});

@@ -27,13 +27,15 @@ TokenStore::TokenStore(storage::Database& db) : db_(db) {
 }
 
 void TokenStore::refresh_cache() {
-  auto cache = std::make_shared<Cache>();
+  // Stored while the store's lock is held: a create or revoke (which refresh too) cannot land
+  // between this read and its store, so an older snapshot never replaces a newer one.
   db_.with([&](storage::Database& db) {
+    auto cache = std::make_shared<Cache>();
     auto s = db.prepare(std::string("SELECT ") + kColumns +
                         ", secret_hash FROM tokens WHERE revoked_at IS NULL");
     while (s.step()) (*cache)[s.column_text(7)] = read_row(s);
+    cache_.store(std::move(cache), std::memory_order_release);
   });
-  cache_.store(std::move(cache), std::memory_order_release);
 }
 
 std::optional<TokenInfo> TokenStore::authenticate_cached(const std::string& secret) const {

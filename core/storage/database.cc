@@ -174,6 +174,7 @@ void Database::migrate() {
   // a lock too (PostgreSQL's CREATE TABLE IF NOT EXISTS races otherwise).
   exec(conn_->begin_sql());
   try {
+    if (dialect() == Dialect::kPostgres) exec("SET LOCAL statement_timeout = 0");
     if (dialect() == Dialect::kPostgres) exec("SELECT pg_advisory_xact_lock(7226427)");
     exec(conn_->ddl(
         "CREATE TABLE IF NOT EXISTS schema_migrations ("
@@ -188,6 +189,8 @@ void Database::migrate() {
   for (const Migration& m : migrations()) {
     exec(conn_->begin_sql());
     try {
+      // Waiting for another craniod's migration, or a long one, is not a stuck statement.
+      if (dialect() == Dialect::kPostgres) exec("SET LOCAL statement_timeout = 0");
       if (dialect() == Dialect::kPostgres) exec("LOCK TABLE schema_migrations IN EXCLUSIVE MODE");
       int current = 0;
       {

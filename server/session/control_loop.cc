@@ -346,12 +346,14 @@ bool ControlLoop::perceive(bool sensing, CranioPerceptionOutput* po, Trip* trip)
   f.struct_size = sizeof f;
   f.time_s = fb_.time_s;
   f.wrench = fb_.wrench;
-  if (options_.tool_twist_rad != 0) {  // count ≤ capacity: checked by the monitors
-    robot::untwist_wrench(fb_.wrench, untwisted_wrench_.data(), fb_.wrench_count,
+  f.wrench_count = fb_.wrench_count;
+  if (options_.tool_twist_rad != 0) {
+    // Bounded by this buffer, not by the feedback's capacity field (the plugin writes there).
+    f.wrench_count = std::min<uint64_t>(fb_.wrench_count, untwisted_wrench_.size() / 6);
+    robot::untwist_wrench(fb_.wrench, untwisted_wrench_.data(), f.wrench_count,
                           options_.tool_twist_rad);
     f.wrench = untwisted_wrench_.data();
   }
-  f.wrench_count = fb_.wrench_count;
   f.wrench_rate_hz = fb_.wrench_rate_hz;
   f.audio = fb_.audio;
   f.audio_count = fb_.audio_count;

@@ -280,9 +280,11 @@ SessionManager::Created SessionManager::create(const json& body, const Caller& c
     throw ApiError(http::status::service_unavailable, "robot_description_missing",
                    cell_.problem + ": without joint limits no session may arm");
   const auto* hw_plugin = plugins_.find(request.hardware);
+  // Before the robot is reserved (and its lease judged): an e-stop or a lease fence from here
+  // on closes this session when it arms.
+  const uint64_t generation = estop_generation_.load(std::memory_order_acquire);
   reserve_robot();
   ArmingGuard guard(mutex_, arming_);
-  const uint64_t generation = estop_generation_.load(std::memory_order_acquire);
 
   std::unique_ptr<plugins::PluginInstance> hardware;
   try {
@@ -400,6 +402,9 @@ json SessionManager::command(int64_t id, const std::string& what) {
     refuse("it is not live");
   } else if (what == "start") {
     if (s->started()) refuse("already started");
+    if (const auto lost = robot_lease_->lost())
+      throw ApiError(http::status::conflict, "robot_lease_lost", *lost,
+                     {{"robot_id", robot_lease_->robot_id()}});
     try {
       s->start();
     } catch (const std::logic_error& e) {

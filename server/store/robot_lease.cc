@@ -60,7 +60,9 @@ RobotLease::RobotLease(storage::Database& db, std::string robot_id,
                           "own --robot-id, or stop the other (its lease lapses " +
                           std::to_string(kStaleAfter.count()) + " s after it stops)");
   }
+  last_renewed_ = std::chrono::steady_clock::now();
   thread_ = std::thread([this] { renew_loop(); });
+  watchdog_ = std::thread([this] { watchdog_loop(); });
 }
 
 RobotLease::~RobotLease() {
@@ -70,6 +72,7 @@ RobotLease::~RobotLease() {
   }
   wake_.notify_all();
   if (thread_.joinable()) thread_.join();
+  if (watchdog_.joinable()) watchdog_.join();
   try {
     db_.with([&](storage::Database& d) {
       d.prepare("DELETE FROM robot_leases WHERE robot_id = ? AND holder = ?")
@@ -142,12 +145,39 @@ void RobotLease::set_fence(std::function<void(const std::string&)> fence) {
   fence_ = std::move(fence);
 }
 
+// Under mutex_. Fenced before another craniod may take the lease (kFenceAfter < kStaleAfter):
+// then at most one of them drives the robot. Taken by another: fenced for good.
+void RobotLease::judge(std::chrono::steady_clock::time_point now, const std::string& problem) {
+  const bool fenced = taken_by_other_ || now - last_renewed_ >= kFenceAfter;
+  if (fenced && !lost_) {
+    lost_ = (problem.empty() ? "the robot lease was not renewed for " +
+                                   std::to_string(kFenceAfter.count()) + " s"
+                             : problem) +
+            ": the robot is stopped and no session may start" +
+            (taken_by_other_ ? " until this craniod restarts" : " until the store answers");
+    log::error("robot_lease.lost", {{"robot_id", robot_id_}, {"reason", *lost_}});
+    if (fence_) fence_(*lost_);  // under mutex_: set_fence(nullptr) waits for it
+  } else if (!fenced && lost_) {
+    lost_.reset();
+    log::info("robot_lease.renewed", {{"robot_id", robot_id_}});
+  }
+}
+
+// The fence's own clock: a renewal stuck in the store (a dead network, the store's mutex held)
+// must not delay it past kFenceAfter.
+void RobotLease::watchdog_loop() {
+  std::unique_lock lock(mutex_);
+  while (!wake_.wait_for(lock, std::chrono::seconds(1), [&] { return stopping_; }))
+    judge(std::chrono::steady_clock::now(), "");
+}
+
 void RobotLease::renew_loop() {
   using Clock = std::chrono::steady_clock;
-  auto last_renewed = Clock::now();
   std::unique_lock lock(mutex_);
   while (!wake_.wait_for(lock, kRenewEvery, [&] { return stopping_; })) {
     lock.unlock();
+    // The time the row will say, taken before the statement: what the fence must count from.
+    const auto attempt = Clock::now();
     std::string problem;
     bool renewed = false;
     try {
@@ -156,32 +186,22 @@ void RobotLease::renew_loop() {
     } catch (const std::exception& e) {
       problem = std::string("the robot lease could not be renewed: ") + e.what();
     }
-    if (every_renewal_) {
+    lock.lock();
+    if (renewed) last_renewed_ = attempt;
+    if (!renewed && problem.find("taken by another") != std::string::npos) taken_by_other_ = true;
+    judge(Clock::now(), problem);
+    if (!renewed && !lost_)
+      log::warn("robot_lease.renew_failed", {{"robot_id", robot_id_}, {"reason", problem}});
+    lock.unlock();
+    // Only after the fence's decision, and only with a store that answers.
+    if (renewed && every_renewal_) {
       try {
         every_renewal_();
       } catch (const std::exception& e) {
         log::warn("robot_lease.sync_failed", {{"reason", e.what()}});
       }
     }
-    const auto now = Clock::now();
-    if (renewed) last_renewed = now;
     lock.lock();
-    if (!renewed && !problem.empty() && problem.find("taken by another") != std::string::npos)
-      taken_by_other_ = true;
-    // Fenced before another craniod may take the lease (kFenceAfter < kStaleAfter): then at
-    // most one of them drives the robot. Taken by another: fenced for good.
-    const bool fenced = taken_by_other_ || now - last_renewed >= kFenceAfter;
-    if (fenced && !lost_) {
-      lost_ = problem + ": the robot is stopped and no session may start" +
-              (taken_by_other_ ? " until this craniod restarts" : " until the store answers");
-      log::error("robot_lease.lost", {{"robot_id", robot_id_}, {"reason", *lost_}});
-      if (fence_) fence_(*lost_);  // under mutex_: set_fence(nullptr) waits for it
-    } else if (!fenced && lost_) {
-      lost_.reset();
-      log::info("robot_lease.renewed", {{"robot_id", robot_id_}});
-    } else if (!renewed && !fenced) {
-      log::warn("robot_lease.renew_failed", {{"robot_id", robot_id_}, {"reason", problem}});
-    }
   }
 }
 

@@ -56,6 +56,8 @@ class RobotLease {
   bool try_take();
   bool renew();
   void renew_loop();
+  void watchdog_loop();
+  void judge(std::chrono::steady_clock::time_point now, const std::string& problem);
 
   storage::Database& db_;
   const std::string robot_id_, holder_;
@@ -65,7 +67,8 @@ class RobotLease {
   bool stopping_ = false, taken_by_other_ = false;
   std::optional<std::string> lost_;
   std::function<void(const std::string&)> fence_;
-  std::thread thread_;
+  std::chrono::steady_clock::time_point last_renewed_;  // under mutex_
+  std::thread thread_, watchdog_;
 };
 
 }  // namespace cranio::server

@@ -150,6 +150,7 @@ TEST_F(Fleet, AStaleLeaseIsTakenOverAndItsOldHolderIsFenced) {
   const std::string admin = a->admin_token();
   auto plan = request(a->port(), http::verb::post, "/api/v1/plans", admin, kPlan);
   ASSERT_EQ(plan.status, 201) << plan.body;
+  const int64_t on_a = run_session(a->port(), admin, plan.body_json()["id"]);
   ASSERT_EQ(::kill(a->pid(), SIGSTOP), 0);
   const auto frozen_at = Clock::now();
   EXPECT_THROW(start("b", "or-1"), std::runtime_error) << "the lease is fresh";
@@ -164,9 +165,12 @@ TEST_F(Fleet, AStaleLeaseIsTakenOverAndItsOldHolderIsFenced) {
   ASSERT_TRUE(b) << "the stale lease was never taken";
   const double waited_s = std::chrono::duration<double>(Clock::now() - frozen_at).count();
   EXPECT_GE(waited_s, 14.0) << "taken before it was stale";
-  // b drives or-1 now; a, thawed, learns at its next renewal that its lease is gone.
+  // b drives or-1 now; a, thawed, has not renewed for far longer than 10 s: it fences itself
+  // at once — its running session is e-stopped — and learns its lease is gone.
   ASSERT_EQ(::kill(a->pid(), SIGCONT), 0);
-  std::this_thread::sleep_for(std::chrono::seconds(5));
+  const json stopped = wait_state(a->port(), admin, on_a, "aborted", 10);
+  EXPECT_NE(stopped.value("reason", "").find("emergency stop"), std::string::npos) << stopped;
+  std::this_thread::sleep_for(std::chrono::seconds(3));
   auto refused = request(a->port(), http::verb::post, "/api/v1/sessions", admin,
                          json{{"plan_id", plan.body_json()["id"]}}.dump());
   EXPECT_EQ(refused.status, 409) << refused.body;
