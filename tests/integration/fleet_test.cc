@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <fstream>
 #include <thread>
 
 #include "../unit/test_database.h"
@@ -123,6 +124,12 @@ TEST_F(Fleet, OneCraniodPerRobotRobotsSideBySideAndACrashedOneTakesItsRobotBack)
                          json{{"plan_id", plan_id}}.dump());
   EXPECT_EQ(blocked.status, 409);
   EXPECT_NE(blocked.body.find("unacknowledged_fault"), std::string::npos) << blocked.body;
+  // It is acknowledged at its robot, by someone who checked that cell: not through or-2.
+  auto elsewhere = request(c->port(), http::verb::post,
+                           "/api/v1/sessions/" + std::to_string(on_1) + "/acknowledge", admin);
+  EXPECT_EQ(elsewhere.status, 409) << elsewhere.body;
+  EXPECT_NE(elsewhere.body.find("other_robot"), std::string::npos) << elsewhere.body;
+  EXPECT_EQ(session(a->port(), admin, on_1)["state"], "fault");
   EXPECT_EQ(request(c->port(), http::verb::post,
                     "/api/v1/sessions/" + std::to_string(on_2) + "/abort", admin)
                 .status,
@@ -177,6 +184,24 @@ TEST_F(Fleet, AStaleLeaseIsTakenOverAndItsOldHolderIsFenced) {
   EXPECT_NE(refused.body.find("robot_lease_lost"), std::string::npos) << refused.body;
   const int64_t on_b = run_session(b->port(), admin, plan.body_json()["id"]);
   EXPECT_EQ(session(b->port(), admin, on_b)["robot_id"], "or-1");
+}
+
+// Without --robot-id the first start names the robot after the host and writes that into the
+// data folder; later starts read it back (a renamed host keeps its robot's faults and runs).
+TEST(RobotId, IsWrittenOnFirstStartAndKeptAfter) {
+  TempDir dir;
+  const fs::path data = dir.path() / "data";
+  std::string first;
+  {
+    Craniod server(data, standard_args(dir.path() / "web"));
+    std::ifstream in(data / "robot-id");
+    ASSERT_TRUE(std::getline(in, first)) << "no robot-id file";
+    EXPECT_FALSE(first.empty());
+  }
+  std::ofstream(data / "robot-id") << "or-7\n";  // as if the host had been renamed since
+  Craniod again(data, standard_args(dir.path() / "web"));
+  EXPECT_NE(again.stderr_text().find("\"robot_id\":\"or-7\""), std::string::npos)
+      << again.stderr_text().substr(0, 2000);
 }
 
 }  // namespace
