@@ -11,6 +11,7 @@
 
 #include "cranio/version.h"
 #include "install_layout.h"
+#include "storage/database.h"
 
 namespace cranio::server {
 namespace {
@@ -32,10 +33,6 @@ T get_number(const json& j, const std::string& key, const std::filesystem::path&
 std::string get_string(const json& j, const std::string& key, const std::filesystem::path& file) {
   if (!j.is_string()) throw ConfigError(file.string() + ": '" + key + "' must be a string");
   return j.get<std::string>();
-}
-
-bool storage_url_or_path(const std::string& d) {
-  return d.starts_with("postgresql://") || d.starts_with("postgres://");
 }
 
 }  // namespace
@@ -163,7 +160,7 @@ void apply_config_file(const std::filesystem::path& file, Config& c) {
       c.igtl_bind = get_string(value, key, file);
     else if (key == "database") {
       const std::string d = get_string(value, key, file);
-      c.database = storage_url_or_path(d) ? d : resolve(d).string();
+      c.database = storage::is_postgres_url(d) ? d : resolve(d).string();
     } else if (key == "blob_dir")
       c.blob_dir = resolve(get_string(value, key, file));
     else if (key == "robot_id")
