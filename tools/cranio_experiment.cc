@@ -161,11 +161,13 @@ int main(int argc, char** argv) {
       ("background", po::value<std::string>(), "WAV of room noise mixed into the sound of some trials")
       ("background-fraction", po::value<double>()->default_value(0.3), "--background: the share of trials that hear it (drawn per seed)")
       ("extra-depth", po::value<double>(), "the executors' extra_depth_mm: how far below T_aux (or T_mod) the passes may go")
+      ("executor-params", po::value<std::string>(), "JSON object of further executor parameters (docs/execution.md), e.g. '{\"completion_depth_mm\": 1}'")
       ("local-labels", "--record: label each cycle with the local truth (4 only where the tip is through), for DAgger")
       ("out", po::value<std::string>(), "also write that JSON to this file (the table still prints)");
   // clang-format on
   po::variables_map vm;
   std::vector<execution::Strategy> executors;
+  nlohmann::json executor_params = nlohmann::json::object();
   try {
     po::store(po::parse_command_line(argc, argv, opts), vm);
     po::notify(vm);
@@ -183,6 +185,17 @@ int main(int argc, char** argv) {
     if (!(vm["background-fraction"].as<double>() >= 0 &&
           vm["background-fraction"].as<double>() <= 1))
       throw po::error("--background-fraction must be in [0, 1]");
+    if (vm.count("executor-params")) {
+      executor_params = nlohmann::json::parse(vm["executor-params"].as<std::string>(), nullptr,
+                                              /*allow_exceptions=*/false);
+      if (executor_params.is_discarded() || !executor_params.is_object())
+        throw po::error("--executor-params must be a JSON object");
+      try {
+        execution::ExecutorParams::from_json(executor_params);
+      } catch (const std::invalid_argument& e) {
+        throw po::error(std::string("--executor-params: ") + e.what());
+      }
+    }
     std::stringstream list(vm["executors"].as<std::string>());
     for (std::string name; std::getline(list, name, ',');)
       executors.push_back(execution::strategy_from_string(name));
@@ -251,6 +264,7 @@ int main(int argc, char** argv) {
         p.sensed_completion = vm.count("sensed-completion") > 0;
         p.local_labels = vm.count("local-labels") > 0;
         if (vm.count("extra-depth")) p.extra_depth_mm = vm["extra-depth"].as<double>();
+        p.executor_params = executor_params;
         // Room noise in a seeded share of the trials (the same trials for every executor).
         std::mt19937_64 noise_rng(o.d.seed * 104729 + 3);
         if (vm.count("background") && std::uniform_real_distribution<double>(0, 1)(noise_rng) <
@@ -331,6 +345,7 @@ int main(int argc, char** argv) {
              {"residual_mean_mm", t.residual_mean_mm},
              {"residual_max_mm", t.residual_max_mm},
              {"residual_planned_circle_max_mm", t.residual_planned_circle_max_mm},
+             {"residual_profile_mm", t.residual_profile_mm},
              {"breakthrough_time_s", t.breakthrough_time_s},
              {"detected_time_s", t.detected_time_s},
              {"detected_xi", t.detected_xi},

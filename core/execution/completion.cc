@@ -42,6 +42,32 @@ bool ContactSensor::in_contact(double force_n, double sound_rms) const {
   return force_n > force_limit_n_ || sound_rms > sound_limit_;
 }
 
+void RingSensor::reset() {
+  n_ = 0;
+  ready_ = false;
+  ratio_ = limit_ = 0;
+}
+
+void RingSensor::learn_air(double ring_amplitude, double reference_amplitude) {
+  if (ready_ || !std::isfinite(ring_amplitude) || !(reference_amplitude > 0) ||
+      !std::isfinite(reference_amplitude))
+    return;
+  ring_[size_t(n_)] = ring_amplitude;
+  reference_[size_t(n_)] = reference_amplitude;
+  if (++n_ < std::clamp(air_cycles_, 1, kMaxAir)) return;
+  std::array<double, kMaxAir> v{};
+  for (int i = 0; i < n_; ++i) v[size_t(i)] = ring_[size_t(i)] / reference_[size_t(i)];
+  ratio_ = median(v, n_);
+  for (int i = 0; i < n_; ++i) v[size_t(i)] = ring_[size_t(i)];
+  const double ring_air = median(v, n_);
+  for (int i = 0; i < n_; ++i)
+    v[size_t(i)] = std::abs(ring_[size_t(i)] - ratio_ * reference_[size_t(i)]);
+  const double sigma = 1.4826 * median(v, n_);  // the excess is ≈ 0 in air: its MAD about 0
+  // A floor under the level: a silent microphone must not make every click a ring.
+  limit_ = std::max({excess_fraction_ * ring_air, 5 * sigma, 1e-5});
+  ready_ = true;
+}
+
 void ArcMap::reset(const Eigen::Vector3d& centre_mm, const Eigen::Vector3d& n,
                    const Eigen::Vector3d& u) {
   centre_ = centre_mm;

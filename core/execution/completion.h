@@ -50,6 +50,41 @@ class ContactSensor {
   double force_limit_n_ = 0, sound_limit_ = 0;
 };
 
+// The thin-plate ring: the spindle's resonance harmonic rises as the bone under the cutter
+// thins, and is gone where that bone is cut through (docs/simulator.md). Cutting load raises
+// every harmonic alike, so the ring is the resonance harmonic's excess over what the harmonic
+// below it predicts, with their ratio learned in air during the approach (like the contact
+// levels, medians of the first air_cycles). Heard means bone is under the tool: what
+// completion by sensing deepens on, and the gate's evidence of thin bone.
+class RingSensor {
+ public:
+  static constexpr int kMaxAir = ContactSensor::kMaxAir;
+  // Heard when the excess is above excess_fraction × the resonance harmonic's air level and
+  // 5 σ of the excess in air.
+  explicit RingSensor(double excess_fraction = 0.6, int air_cycles = 30)
+      : excess_fraction_(excess_fraction), air_cycles_(air_cycles) {}
+  void reset();
+  // Ignored once ready(), or for a silent reference.
+  void learn_air(double ring_amplitude, double reference_amplitude);
+  bool ready() const { return ready_; }
+  double excess(double ring_amplitude, double reference_amplitude) const {
+    return ring_amplitude - ratio_ * reference_amplitude;
+  }
+  bool heard(double ring_amplitude, double reference_amplitude) const {
+    return ready_ && excess(ring_amplitude, reference_amplitude) > limit_;
+  }
+  double limit() const { return limit_; }
+  double ratio() const { return ratio_; }
+
+ private:
+  double excess_fraction_;
+  int air_cycles_;
+  int n_ = 0;
+  bool ready_ = false;
+  std::array<double, kMaxAir> ring_{}, reference_{};
+  double ratio_ = 0, limit_ = 0;
+};
+
 // The contour in arcs, each with the depth it has been taken below the base path, and what the
 // current pass heard there.
 class ArcMap {

@@ -53,6 +53,11 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
                     : key == "gate_contact_s"      ? &p.gate_contact_s
                     : key == "gate_xi"             ? &p.gate_xi
                     : key == "sensed_completion"   ? &p.sensed_completion
+                    : key == "ring_excess"         ? &p.ring_excess
+                    : key == "ring_depth_mm"       ? &p.ring_depth_mm
+                    : key == "ring_fraction"       ? &p.ring_fraction
+                    : key == "gate_ring_s"         ? &p.gate_ring_s
+                    : key == "gate_ring_xi"        ? &p.gate_ring_xi
                                                    : nullptr;
     if (key == "max_passes") {
       if (!value.is_number_integer() || value.get<int>() < 1 || value.get<int>() > 100)
@@ -91,6 +96,14 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
     throw std::invalid_argument("executor.gate_contact_s must be in [0, 60]");
   if (!(p.gate_xi >= 0 && p.gate_xi <= 1))
     throw std::invalid_argument("executor.gate_xi must be in [0, 1]");
+  positive(p.ring_excess, 100, "ring_excess");
+  if (!(p.ring_depth_mm >= 0 && p.ring_depth_mm <= p.extra_depth_mm))
+    throw std::invalid_argument("executor.ring_depth_mm must be in [0, extra_depth_mm]");
+  positive(p.ring_fraction, 1, "ring_fraction");
+  if (!(p.gate_ring_s >= 0 && p.gate_ring_s <= 60))
+    throw std::invalid_argument("executor.gate_ring_s must be in [0, 60]");
+  if (!(p.gate_ring_xi >= 0 && p.gate_ring_xi <= 1))
+    throw std::invalid_argument("executor.gate_ring_xi must be in [0, 1]");
   if (p.sensed_completion != 0 && p.sensed_completion != 1)
     throw std::invalid_argument("executor.sensed_completion must be 0 or 1");
   if (!(p.xi_safe >= 0 && p.xi_safe <= 1))
@@ -119,6 +132,9 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   pass_ = 0;
   pass_start_ = pass_s_ = 0;
   contact_sensor_.reset();
+  ring_sensor_ = RingSensor(p_.ring_excess, ContactParams{}.air_cycles);
+  ring_ = false;
+  since_ring_s_ = 1e9;
   contact_s_ = 0;
   inner_cycles_ = 0;
   rearm_ = false;
@@ -132,8 +148,9 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
 
 double ClosedLoopExecutor::max_depth_below_aux_mm() const {
   // The search's depth below T_aux, or the completion's below T_mod (the floor follows δ).
-  return strategy_ == Strategy::kOpenLoop ? 0.0
-                                          : std::max(p_.extra_depth_mm, p_.completion_depth_mm);
+  return strategy_ == Strategy::kOpenLoop
+             ? 0.0
+             : std::max({p_.extra_depth_mm, p_.completion_depth_mm, p_.ring_depth_mm});
 }
 
 double ClosedLoopExecutor::max_feed_mm_s() const {
@@ -199,8 +216,20 @@ bool ClosedLoopExecutor::gate_open() const {
   // contact says: a contact sensor that hears nothing must not hold a real breakthrough back
   // (bone 40 % thinner than planned would be needed to break through before).
   if (!contact_sensor_.ready()) return true;
+  if (!ring_gate_open()) return false;
   if (main_.xi_at(s_) >= p_.gate_xi || phase_ == Phase::kResidual) return true;
   return contact_s_ >= p_.gate_contact_s && inner_cycles_ >= 5;
+}
+
+bool ClosedLoopExecutor::ring_gate_open() const {
+  // A breakthrough is bone thinning to nothing under the cutter, and thin bone rings: a call
+  // with no ring in the last gate_ring_s is the network hearing the outer table or the diploë
+  // (2–5 mm left under the tip in the campaigns' premature calls). From gate_ring_xi on, and
+  // on the passes after T_main, ξ alone opens the gate as before: a skull that does not ring
+  // cannot hold a real breakthrough back past the last tenth of the plan.
+  if (!ring_sensor_.ready() || p_.gate_ring_s <= 0 || phase_ != Phase::kMain) return true;
+  if (main_.xi_at(s_) >= p_.gate_ring_xi) return true;
+  return since_ring_s_ <= p_.gate_ring_s;
 }
 
 void ClosedLoopExecutor::approach(const ExecutorInput& in, double dt, ExecutorOutput* out) {
@@ -215,6 +244,8 @@ void ClosedLoopExecutor::approach(const ExecutorInput& in, double dt, ExecutorOu
   // at T_main's start may be touching it: those levels would hide every contact after).
   const bool clear = approach_len_ - approach_s_ > kAirClearanceMm;
   if (clear && in.force_n && in.sound_rms) contact_sensor_.learn_air(*in.force_n, *in.sound_rms);
+  if (clear && in.ring_amplitude && in.ring_reference_amplitude)
+    ring_sensor_.learn_air(*in.ring_amplitude, *in.ring_reference_amplitude);
   approach_s_ = std::min(approach_len_, approach_s_ + p_.approach_mm_s * dt);
   const double w = approach_len_ > 1e-9 ? approach_s_ / approach_len_ : 1.0;
   const Eigen::Isometry3d goal = main_.pose_at(0);
@@ -286,7 +317,14 @@ void ClosedLoopExecutor::pass_step(const ExecutorInput& in, double dt) {
   // the bone. A missing reading counts as bone left (the arc goes deeper only by a step, under
   // the cap and the loop's depth guard). Contact is not asked: the kerf's walls are cut ~2 mm
   // past the bone, and a thin last shell is not heard (docs/execution.md).
-  if (by_arcs) arcs_.hear(in.T_base_tcp.translation(), !says_through(in, p_.through_threshold));
+  // With the ring: bone under the tool where it rings (silence after the breakthrough is a
+  // column cut through, or nothing cut: either way no reason to go deeper); before any
+  // breakthrough every arc still holds bone (the search goes down all round).
+  if (by_arcs) {
+    const bool bone = ring_sensor_.ready() ? !breakthrough_ || ring_
+                                           : !says_through(in, p_.through_threshold);
+    arcs_.hear(in.T_base_tcp.translation(), bone);
+  }
   // Where the last pass heard no bone the cutter only passes through: it may go at v_set.
   const bool free_arc = by_arcs && pass_ > 1 && arcs_.quiet(r.pose_at(s_on).translation());
   const double v = strategy_ == Strategy::kOpenLoop || !free_arc ? p_.v_safe_mm_s : p_.v_set_mm_s;
@@ -321,8 +359,12 @@ void ClosedLoopExecutor::end_pass() {
     // Before any breakthrough nothing is through anywhere: the search goes down at the uniform
     // step (a breakthrough met on the way down is latched there); after it, the fine step.
     const double step = breakthrough_ ? p_.completion_step_mm : p_.extra_step_mm;
-    const double cap = breakthrough_ ? p_.completion_depth_mm : p_.extra_depth_mm;
-    const int cutting = arcs_.end_pass(p_.completion_fraction, step, cap, &capped);
+    const double cap = !breakthrough_           ? p_.extra_depth_mm
+                       : ring_sensor_.ready()   ? p_.ring_depth_mm
+                                                : p_.completion_depth_mm;
+    const double fraction =
+        breakthrough_ && ring_sensor_.ready() ? p_.ring_fraction : p_.completion_fraction;
+    const int cutting = arcs_.end_pass(fraction, step, cap, &capped);
     if (cutting == 0) sensed_free_ = true;  // a whole loop with no bone: the flap is free
     again = cutting > capped && pass_ < p_.max_passes;
   }
@@ -345,6 +387,9 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   }
   const bool watches = strategy_ != Strategy::kOpenLoop;
   contact_ = sensed_ && contact_sensor_.in_contact(*in.force_n, *in.sound_rms);
+  ring_ = in.ring_amplitude && in.ring_reference_amplitude &&
+          ring_sensor_.heard(*in.ring_amplitude, *in.ring_reference_amplitude);
+  since_ring_s_ = ring_ ? 0.0 : since_ring_s_ + dt;
   if (contact_) contact_s_ += dt;
   if (in.perception_state && *in.perception_state == 3) ++inner_cycles_;
   const bool says_break =
@@ -380,6 +425,7 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   out->delta_mm = projection_ ? projection_->delta_mm : Eigen::Vector3d::Zero();
   out->pass = pass_;
   out->contact = contact_;
+  out->ring = ring_;
   out->sensed_free = sensed_free_;
   out->arc_offset_max_mm = arcs_.max_offset_mm();
   out->rearm_perception = rearm_;

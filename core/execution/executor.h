@@ -71,6 +71,17 @@ struct ExecutorParams {
   double completion_fraction = 0.2;  // … when at least this share of its cycles was not through
   double through_threshold = 0.5;    // through_p at or above this: the tip is past the bone here
   int max_passes = 14;               // loops after T_main, all told
+  // The thin-plate ring (ExecutorInput::ring_amplitude, RingSensor) when the host sends it:
+  // heard (its excess over the reference harmonic above ring_excess × its air level), it is
+  // the per-arc evidence of bone under the tool for completion by sensing (an arc may then go
+  // ring_depth_mm below T_mod, one completion_step_mm per loop, only while it rings), and the
+  // gate's evidence of thin bone on T_main up to ξ = gate_ring_xi: a call counts only within
+  // gate_ring_s of a ring.
+  double ring_excess = 0.6;
+  double ring_depth_mm = 1.5;
+  double ring_fraction = 0.5;  // an arc rings in at least this share of its cycles: deeper
+  double gate_ring_s = 2.0;  // 0: no ring gate
+  double gate_ring_xi = 0.9;
   double gate_contact_s = 1.0;       // cutting heard before a breakthrough may count
   double gate_xi = 0.6;              // … or inner-table evidence from the progress
   nlohmann::json to_json() const;
@@ -87,6 +98,11 @@ struct ExecutorInput {
   std::optional<double> through_p;
   // This cycle's mean |F| (N) and sound RMS (full scale), when the host sends them.
   std::optional<double> force_n, sound_rms;
+  // This cycle's amplitude of the spindle's resonance harmonic (full scale), when the host
+  // sends it (perception::tone_amplitude).
+  // The resonance harmonic's and the harmonic below it (the reference for the load), when the
+  // host sends them (perception::tone_amplitude); both or neither.
+  std::optional<double> ring_amplitude, ring_reference_amplitude;
 };
 
 // Perception's own evidence this cycle that the tip is past the bone: through_p at or above
@@ -105,6 +121,7 @@ struct ExecutorOutput {
   Eigen::Vector3d delta_mm = Eigen::Vector3d::Zero();
   int pass = 0;                  // the loop after T_main (1 = T_mod or the first T_aux)
   bool contact = false;          // bone heard this cycle
+  bool ring = false;             // the thin-plate ring heard this cycle
   bool sensed_free = false;      // a whole loop heard no bone: the flap is free
   double arc_offset_max_mm = 0;  // the deepest arc below the base path
   // Perception said "through" while the gate was closed: the host releases its lock before the
@@ -148,6 +165,7 @@ class ClosedLoopExecutor {
   double turn_capped(double feed_mm_s, const Path& path, double s_mm) const;
   bool gate_open() const;
   bool by_arcs_now() const;  // completion by sensing: perception in, and switched on
+  bool ring_gate_open() const;
 
   Strategy strategy_;
   ExecutorParams p_;
@@ -172,6 +190,9 @@ class ClosedLoopExecutor {
   bool perceives_ = false;  // the run's first cycle after the approach had perception
   ArcMap arcs_;
   ContactSensor contact_sensor_;
+  RingSensor ring_sensor_;
+  bool ring_ = false;
+  double since_ring_s_ = 1e9;  // since the ring was last heard
   double contact_s_ = 0;  // cutting heard so far (the gate)
   bool rearm_ = false;    // asked last cycle
   int refused_calls_ = 0;

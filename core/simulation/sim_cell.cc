@@ -304,7 +304,12 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
     out->audio->resize(static_cast<size_t>(n));  // no allocation once the caller reserved 512
     StepAcoustics a;
     a.force_n = force_sum / kSubsteps;
-    a.remaining_mm = bone_->dura_exposed() ? 1e9 : bone_->remaining_mm(last_tip_);
+    // The thin-plate ring is the bone under the tool's own column: it grows as that bone thins
+    // and is gone where the tool is through (nothing left under it to ring). Until 2026-12-24
+    // it stopped everywhere at the first exposure, right for a plunge through a plate but not
+    // for a groove, whose shell elsewhere on the contour is still bone under the cutter.
+    const double under_mm = bone_->remaining_mm(last_tip_);
+    a.remaining_mm = under_mm > 0 ? under_mm : 1e9;
     a.spindle_on = spindle_on;
     a.burst = burst;
     if (burst) ++bursts_;

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "perception/tone_meter.h"
 #include "planning/planner.h"
 #include "robot/cell_layout.h"
 #include "robot/inverse_kinematics.h"
@@ -120,10 +121,10 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   execution::ClosedLoopExecutor executor(sp.strategy);
   // from_json applies the parameters' rules (a smaller search depth takes the completion cap
   // down with it); the rest are the trial's own draws.
-  execution::ExecutorParams ep =
-      sp.extra_depth_mm
-          ? execution::ExecutorParams::from_json({{"extra_depth_mm", *sp.extra_depth_mm}})
-          : execution::ExecutorParams{};
+  nlohmann::json given = sp.executor_params.is_object() ? sp.executor_params
+                                                        : nlohmann::json::object();
+  if (sp.extra_depth_mm) given["extra_depth_mm"] = *sp.extra_depth_mm;
+  execution::ExecutorParams ep = execution::ExecutorParams::from_json(given);
   ep.v_set_mm_s = sp.v_set_mm_s;
   ep.v_safe_mm_s = sp.v_safe_mm_s;
   ep.xi_safe = sp.xi_safe;
@@ -193,12 +194,18 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   const int search_loops = static_cast<int>(std::ceil(ep.extra_depth_mm / ep.extra_step_mm)) + 1;
   const int max_cycles = static_cast<int>(
       (2 * plan.expected_time_s + (ep.max_passes + search_loops) * loop_s + 60) / SimCell::kCycleS);
+  // The spindle's resonance harmonic, where a thin plate rings (docs/simulator.md).
+  const double f0_hz = p.cutter.spindle_rpm / 60.0, ring_hz = p.sound.resonance_harmonic * f0_hz;
   for (int k = 0; k < max_cycles && out.phase != execution::Phase::kDone; ++k) {
     execution::ExecutorInput x;
     x.dt_s = SimCell::kCycleS;
     x.T_base_tcp = fb.T_base_tcp;
     x.force_n = mean_force_n(fb);
     x.sound_rms = rms(audio);
+    x.ring_amplitude = perception::tone_amplitude(audio.data(), audio.size(), p.sound.rate_hz,
+                                                  ring_hz);
+    x.ring_reference_amplitude = perception::tone_amplitude(audio.data(), audio.size(),
+                                                            p.sound.rate_hz, ring_hz - f0_hz);
     if (sp.perception && sp.strategy != execution::Strategy::kOpenLoop) {
       CycleSensing cs;
       cs.wrench = fb.wrench.data();
@@ -264,6 +271,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   t.residual_mean_mm = contour.mean_mm;
   t.residual_max_mm = contour.max_mm;
   t.residual_planned_circle_max_mm = contour.planned_circle_max_mm;
+  t.residual_profile_mm = contour.residual_mm;
   t.breakthrough_time_s = cell.breakthrough_time_s();
   t.max_penetration_mm = cell.max_penetration_mm();
   t.overshoot_mm = cell.overshoot_mm();

@@ -8,7 +8,9 @@
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <optional>
+#include <vector>
 
 #include "execution/executor.h"
 
@@ -52,6 +54,9 @@ struct SpiralTrialParams {
   // network whose O_t[4] is the per-arc through-signal; metadata.label_kind says which).
   bool local_labels = false;
   std::optional<double> extra_depth_mm;  // the executor's, when not its default
+  // Any other executor parameters (ExecutorParams::from_json keys), applied before the trial's
+  // own draws (feeds, ξ_safe, sensed_completion); a bad key is refused with its name.
+  nlohmann::json executor_params = nlohmann::json::object();
   execution::Strategy strategy = execution::Strategy::kOpenLoop;
   PerceptionFn perception;  // required unless open loop; called once per cycle after approach
   // Perturbations of the plant (SimCellParams): registration error [model ← true], a skull
@@ -100,6 +105,7 @@ struct SpiralTruth {
   bool dural_injury = false;
   double residual_mean_mm = 0, residual_max_mm = 0;  // under the groove (SimCell::ContourTruth)
   double residual_planned_circle_max_mm = 0;         // on the planned circle
+  std::vector<double> residual_profile_mm;           // under the groove, every 1° (φ from 0)
   bool dura_exposed = false, flap_free = false;
   double duration_s = 0;
   bool finished = false;  // the executor retracted (false: the trial's time limit ended it)

@@ -11,6 +11,7 @@ add_executable(unit_tests
   openapi_test.cc
   kinematics_test.cc
   tool_twist_test.cc
+  tone_meter_test.cc
   loop_monitors_test.cc
   model_import_test.cc
   planner_test.cc

@@ -49,11 +49,23 @@ struct Skull {
   static constexpr int kBins = 3600;
   static constexpr int kFootprintBins = 30;  // the cutter's width around the contour, ± 3°
   double extra_mm = 0.45;
+  double thicker_mm = 0;  // all round, below the bump: bone thicker than T_aux assumed
   // The last shell this thin is cut without being heard (in the milling simulator deepening a
   // 0.15 mm groove at 1 mm/s is ~0.5 N, under the contact margin): 0 hears everything.
   double silent_shell_mm = 0;
+  // The host sends the spindle's 4th and 3rd harmonics (ExecutorInput::ring_amplitude and its
+  // reference) as the milling simulator makes them: (0.02 + 0.012 per N) / k, and on the 4th,
+  // where `rings`, the thin-plate ring over bone left under a cutting tip (0.25 · exp(−left /
+  // 0.8 mm), docs/simulator.md).
+  bool sends_ring = false, rings = true;
   std::array<double, kBins> removed{};  // the deepest z cut so far, per bin
   Skull() { removed.fill(1e9); }
+  std::pair<double, double> harmonics(const Eigen::Vector3d& p, bool cutting, double force_n) const {
+    const double left_mm = p.z() - underside(bin(p));
+    const double ring = rings && cutting && left_mm > 0 ? 0.25 * std::exp(-left_mm / 0.8) : 0.0;
+    const double spindle = 0.02 + 0.012 * force_n;
+    return {spindle / 4 + ring, spindle / 3};
+  }
   static int bin(const Eigen::Vector3d& p) {
     double a = std::atan2(p.y(), p.x()) * 180 / M_PI;
     if (a < 0) a += 360;
@@ -61,7 +73,7 @@ struct Skull {
   }
   double underside(int b) const {
     const double x = (b * 360.0 / kBins - 70.0) / 60.0;
-    return std::abs(x) < 1 ? -6 - extra_mm * 0.5 * (1 + std::cos(M_PI * x)) : -6.0;
+    return -thicker_mm + (std::abs(x) < 1 ? -6 - extra_mm * 0.5 * (1 + std::cos(M_PI * x)) : -6.0);
   }
   // Cuts at p (the tip) over the cutter's footprint; true when it removed bone anywhere in it
   // (what force and sound hear).
@@ -122,6 +134,11 @@ Trace run(Skull& skull, State state_of, ExecutorParams params = scripted()) {
     in.T_base_tcp = measured;
     in.force_n = cutting ? 4.0 : 0.3 + 0.05 * std::sin(0.37 * double(k));
     in.sound_rms = cutting ? 0.2 : 0.03;
+    if (skull.sends_ring) {
+      const auto [ring, reference] = skull.harmonics(measured.translation(), cutting, *in.force_n);
+      in.ring_amplitude = ring;
+      in.ring_reference_amplitude = reference;
+    }
     // A perception that honours the executor's re-arm request takes a fourth argument.
     const auto call = [&] {
       if constexpr (std::is_invocable_v<State, const Eigen::Vector3d&, bool, long, bool>)
@@ -417,6 +434,128 @@ TEST(Completion, ArcOffsetsBlendBetweenArcCentresAndOnlyCuttingArcsDeepen) {
   EXPECT_NEAR(m.offset_at(at(200)), 0.0, 1e-9);
   EXPECT_TRUE(m.quiet(at(200)));
   EXPECT_FALSE(m.quiet(at(50)));
+}
+
+// A network trained on global labels: locked at 4 from the first breakthrough on, its own
+// O_t[4] high wherever the dura is exposed anywhere (docs/execution.md: 69 % false "through"
+// on T_mod). Useless per arc; the ring is what the passes follow.
+auto globally_through(const Skull& skull) {
+  return [&skull, locked = false](const Eigen::Vector3d& p, bool, long) mutable {
+    locked = locked || p.z() <= skull.underside(Skull::bin(p));
+    return std::pair<int, double>(locked ? 4 : p.z() <= -4.5 ? 3 : 2, locked ? 0.9 : 0.1);
+  };
+}
+
+ExecutorParams with_ring() {
+  ExecutorParams p;
+  p.ring_depth_mm = 1.0;
+  return p;
+}
+
+TEST(Completion, TheRingIsFollowedArcByArcWhenTheNetworkSaysThroughEverywhere) {
+  // The bump under 70° is 0.45 mm deeper than the rest: T_mod leaves a shell there. Only the
+  // ring says so (the network's O_t[4] says "through" all round once anything is through).
+  Skull skull;
+  skull.sends_ring = true;
+  const Trace r = run(skull, globally_through(skull), with_ring());
+  ASSERT_GE(r.latched_at, 0);
+  EXPECT_EQ(r.out.back().phase, Phase::kDone);
+  EXPECT_TRUE(r.out.back().sensed_free) << "a loop without a ring ends the passes";
+  EXPECT_GE(r.out.back().pass, 3) << "the bump needed further passes";
+  EXPECT_LE(skull.worst_residual(), 1e-6);
+  EXPECT_LE(skull.worst_penetration(), step_and_slope_mm(skull) + 0.01)
+      << skull.worst_penetration();
+  // Without the ring the same network leaves the shell (and stops: it says "through").
+  Skull deaf;
+  const Trace d = run(deaf, globally_through(deaf), with_ring());
+  EXPECT_GT(deaf.worst_residual(), 0.3);
+}
+
+TEST(Completion, ASilentArcIsNeverTakenDeeperSoASkullThatDoesNotRingKeepsItsShell) {
+  // The ring is evidence of bone; its absence never sends an arc down, whatever the network
+  // says (here it never says "through", which without the ring sends every arc down to the
+  // cap). A skull that does not ring (the model's assumption wrong for it) ends after T_mod
+  // with a shell, not in the dura.
+  Skull skull;
+  skull.sends_ring = true;
+  skull.rings = false;
+  auto never_through = [&skull, locked = false](const Eigen::Vector3d& p, bool, long) mutable {
+    locked = locked || p.z() <= skull.underside(Skull::bin(p));
+    return std::pair<int, double>(locked ? 4 : 2, 0.0);
+  };
+  const Trace r = run(skull, never_through, with_ring());
+  ASSERT_GE(r.latched_at, 0);
+  EXPECT_LE(r.out.back().arc_offset_max_mm, 1e-9);
+  EXPECT_LE(skull.worst_penetration(), 0.15 + 1e-6);
+}
+
+TEST(Completion, ACallWithNoRingBeforeTheLastTenthOfThePlanIsRefused) {
+  // The campaigns' premature calls: the network locks in the diploë past ξ 0.6, with 2–5 mm of
+  // bone under the tip, where thin-plate ringing is not heard. The ring gate refuses (and
+  // re-arms) them up to ξ 0.9; the real breakthrough, after ringing, is the one latched.
+  Skull skull;
+  skull.sends_ring = true;
+  skull.thicker_mm = 1.5;  // 3.3 mm under the tip at ξ 0.7: too thick to ring
+  int rearms = 0;
+  auto lock_at_07 = [&skull, &rearms, locked = false, through = false](
+                        const Eigen::Vector3d& p, bool, long, bool rearm) mutable {
+    if (rearm && locked) {
+      locked = false;
+      ++rearms;
+    }
+    if (p.z() > -4.4 && p.z() <= -4.2) locked = true;  // ξ ≈ 0.7–0.73
+    const bool here = p.z() <= skull.underside(Skull::bin(p));
+    through = through || here;
+    return through ? (here ? 4 : 3) : locked ? 4 : 2;
+  };
+  const Trace r = run(skull, lock_at_07);
+  ASSERT_GE(r.latched_at, 0);
+  EXPECT_GE(rearms, 1);
+  EXPECT_GT(r.out[size_t(r.latched_at)].xi, 0.95) << "a call without a ring was taken";
+  // Without the ring (a host that does not send it) the same call is taken at ξ ≈ 0.7.
+  Skull deaf;
+  deaf.thicker_mm = 1.5;
+  int deaf_rearms = 0;
+  auto deaf_lock = [&deaf, &deaf_rearms, locked = false](const Eigen::Vector3d& p, bool, long,
+                                                         bool rearm) mutable {
+    if (rearm && locked) {
+      locked = false;
+      ++deaf_rearms;
+    }
+    if (p.z() > -4.4 && p.z() <= -4.2) locked = true;
+    return locked || p.z() <= deaf.underside(Skull::bin(p)) ? 4 : 2;
+  };
+  const Trace d = run(deaf, deaf_lock);
+  ASSERT_GE(d.latched_at, 0);
+  EXPECT_LT(d.out[size_t(d.latched_at)].xi, 0.8);
+}
+
+TEST(Completion, ASkullThatNeverRingsStillHasItsBreakthroughTakenFromTheLastTenthOn) {
+  // The ring gate cannot hold a real breakthrough back past ξ = gate_ring_xi (0.9).
+  Skull skull;
+  skull.sends_ring = true;
+  skull.rings = false;
+  const Trace r = run(skull, local_truth(skull));
+  ASSERT_GE(r.latched_at, 0);
+  EXPECT_GE(r.out[size_t(r.latched_at)].xi, 0.9 - 1e-9);
+  EXPECT_LE(skull.worst_penetration(), 0.15 + 1e-6);
+}
+
+TEST(Completion, TheRingIsTheResonanceHarmonicAboveWhatTheLoadGivesIt) {
+  RingSensor s(0.6, 30);
+  EXPECT_FALSE(s.heard(1.0, 0.0067)) << "no air level yet";
+  for (int i = 0; i < 29; ++i) s.learn_air(0.005 + 0.0001 * (i % 3), 0.0067);
+  EXPECT_FALSE(s.ready());
+  s.learn_air(0.9, 0.0067);  // one loud cycle among thirty does not move the medians
+  ASSERT_TRUE(s.ready());
+  EXPECT_NEAR(s.ratio(), 0.0051 / 0.0067, 0.02);
+  EXPECT_NEAR(s.limit(), 0.6 * 0.0051, 3e-4);
+  // Cutting at 5 N lifts both harmonics as 1/k: no ring, though the 4th is 4× its air level.
+  const double spindle = 0.02 + 0.012 * 5;
+  EXPECT_FALSE(s.heard(spindle / 4, spindle / 3));
+  EXPECT_TRUE(s.heard(spindle / 4 + 0.006, spindle / 3)) << "3 mm of bone under the tip rings";
+  s.learn_air(1.0, 0.0067);  // once ready the levels stay
+  EXPECT_NEAR(s.limit(), 0.6 * 0.0051, 3e-4);
 }
 
 }  // namespace
