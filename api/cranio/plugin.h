@@ -36,7 +36,7 @@ extern "C" {
 #endif
 
 #define CRANIO_ABI_VERSION_MAJOR 1
-#define CRANIO_ABI_VERSION_MINOR 3
+#define CRANIO_ABI_VERSION_MINOR 4
 
 /* The one symbol every plugin exports. Type: CranioPluginEntryFn. */
 #define CRANIO_PLUGIN_ENTRY_NAME "cranio_plugin_entry"
@@ -336,6 +336,14 @@ typedef struct CranioExecutorInput {
   double sound_rms;
   int32_t sensed;
   int32_t reserved2;
+  /* Since 1.4 (check struct_size): this cycle's amplitudes (full scale) of the spindle's
+   * resonance harmonic, where a thin plate of bone under the cutter rings, and of the harmonic
+   * below it (the load's reference), valid when `ring_sensed` is non-zero
+   * (docs/execution.md, completion by sensing). */
+  double ring_amplitude;
+  double ring_reference_amplitude;
+  int32_t ring_sensed;
+  int32_t reserved3;
 } CranioExecutorInput;
 
 typedef enum CranioExecutorPhase {

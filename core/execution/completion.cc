@@ -45,7 +45,15 @@ bool ContactSensor::in_contact(double force_n, double sound_rms) const {
 void RingSensor::reset() {
   n_ = 0;
   ready_ = false;
-  ratio_ = limit_ = 0;
+  ratio_ = limit_ = smoothed_ = 0;
+}
+
+bool RingSensor::update(double ring_amplitude, double reference_amplitude, double dt_s) {
+  if (!ready_ || !std::isfinite(ring_amplitude) || !std::isfinite(reference_amplitude))
+    return heard();
+  smoothed_ += (1 - std::exp(-dt_s / 0.1)) * (excess(ring_amplitude, reference_amplitude) -
+                                              smoothed_);
+  return heard();
 }
 
 void RingSensor::learn_air(double ring_amplitude, double reference_amplitude) {

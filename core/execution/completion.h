@@ -70,9 +70,11 @@ class RingSensor {
   double excess(double ring_amplitude, double reference_amplitude) const {
     return ring_amplitude - ratio_ * reference_amplitude;
   }
-  bool heard(double ring_amplitude, double reference_amplitude) const {
-    return ready_ && excess(ring_amplitude, reference_amplitude) > limit_;
-  }
+  // One cycle: the excess smoothed over ~0.1 s (cutting's broadband noise makes a single
+  // cycle's excess scatter by ~2/3 of the limit at 5 N; the ring itself changes as slowly as
+  // the bone thins). True while the smoothed excess is above the limit.
+  bool update(double ring_amplitude, double reference_amplitude, double dt_s);
+  bool heard() const { return ready_ && smoothed_ > limit_; }
   double limit() const { return limit_; }
   double ratio() const { return ratio_; }
 
@@ -82,7 +84,7 @@ class RingSensor {
   int n_ = 0;
   bool ready_ = false;
   std::array<double, kMaxAir> ring_{}, reference_{};
-  double ratio_ = 0, limit_ = 0;
+  double ratio_ = 0, limit_ = 0, smoothed_ = 0;
 };
 
 // The contour in arcs, each with the depth it has been taken below the base path, and what the

@@ -388,7 +388,7 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   const bool watches = strategy_ != Strategy::kOpenLoop;
   contact_ = sensed_ && contact_sensor_.in_contact(*in.force_n, *in.sound_rms);
   ring_ = in.ring_amplitude && in.ring_reference_amplitude &&
-          ring_sensor_.heard(*in.ring_amplitude, *in.ring_reference_amplitude);
+          ring_sensor_.update(*in.ring_amplitude, *in.ring_reference_amplitude, dt);
   since_ring_s_ = ring_ ? 0.0 : since_ring_s_ + dt;
   if (contact_) contact_s_ += dt;
   if (in.perception_state && *in.perception_state == 3) ++inner_cycles_;

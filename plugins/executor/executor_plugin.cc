@@ -137,6 +137,10 @@ class Executor {
       x.force_n = in->force_n;
       x.sound_rms = in->sound_rms;
     }
+    if (in->struct_size >= offsetof(CranioExecutorInput, reserved3) && in->ring_sensed) {  // 1.4
+      x.ring_amplitude = in->ring_amplitude;
+      x.ring_reference_amplitude = in->ring_reference_amplitude;
+    }
     ExecutorOutput y;
     impl_.step(x, &y);
     out->phase = static_cast<CranioExecutorPhase>(y.phase);

@@ -1,5 +1,6 @@
 #include "session/control_loop.h"
 
+#include "perception/tone_meter.h"
 #include "robot/tool_twist.h"
 
 #include <pthread.h>
@@ -400,6 +401,16 @@ bool ControlLoop::execute(const CranioPerceptionOutput* po, CranioExecutorOutput
   in.force_n = samples_.force_mean_n;
   in.sound_rms = fb_.audio_count ? std::sqrt(samples_.sound_sq / double(fb_.audio_count)) : 0;
   in.sensed = fb_.wrench_count > 0 && fb_.audio_count > 0;
+  if (fb_.audio_count >= 16 && fb_.audio_rate_hz > 0) {
+    // The thin-plate ring on the spindle's resonance harmonic, and the harmonic below it.
+    const double f0_hz = options_.spindle_rpm / 60.0;
+    const auto n = static_cast<size_t>(fb_.audio_count);
+    in.ring_amplitude = perception::tone_amplitude(fb_.audio, n, fb_.audio_rate_hz,
+                                                   options_.ring_harmonic * f0_hz);
+    in.ring_reference_amplitude = perception::tone_amplitude(fb_.audio, n, fb_.audio_rate_hz,
+                                                             (options_.ring_harmonic - 1) * f0_hz);
+    in.ring_sensed = 1;
+  }
   enter(Call::kExecutor);
   const CranioStatus st = executor_.executor()->step(executor_.get(), &in, eo, &err_);
   if (!leave(trip) || ended()) return false;

@@ -31,6 +31,9 @@ struct LoopOptions {
   bool realtime = true;  // false: run cycles back to back (simulation, tests, experiments)
   double speed = 1.0;    // realtime only: cycles per 10 ms of wall time (a simulation may hurry)
   double spindle_rpm = 40000;
+  // The spindle harmonic a thin plate of bone rings on (the simulator's 4th, docs/simulator.md),
+  // measured each cycle for the executor's completion by sensing (ABI 1.4).
+  int ring_harmonic = 4;
   int max_cycles = 10'000'000;
   // An e-stop latched outside the loop (the session's, raised before the loop may exist):
   // checked every cycle like the loop's own. May be null. Must outlive the loop.

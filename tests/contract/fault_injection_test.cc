@@ -256,5 +256,58 @@ TEST_F(FaultInjection, TheProjectionExecutorRefusesANonFinitePoseWithAStatus) {
   EXPECT_NE(std::string(err.message).find("not finite"), std::string::npos) << err.message;
 }
 
+// The ring fields (ABI 1.4) reach the executor only from a host whose input holds them: the same
+// breakthrough call at ξ ≈ 0.7 over bone that does not ring is refused (re-armed) by the ring
+// gate from a 1.4 host, and taken from a 1.3 host, whose input ends before them.
+TEST_F(FaultInjection, TheRingGateSeesTheRingOnlyFromAHostThatSendsIt) {
+  for (const bool v14 : {true, false}) {
+    PluginInstance ex(plugin("projection"), "");
+    std::vector<CranioWaypoint> helix(3 * 72 + 1), circle(73);
+    for (size_t i = 0; i < helix.size(); ++i) {
+      const double phi = 2 * M_PI * double(i) / 72;
+      helix[i].pose = {{5 * std::cos(phi), 5 * std::sin(phi), -6.0 * double(i) / 216}, {1, 0, 0, 0}};
+      helix[i].progress = double(i) / 216;
+    }
+    for (size_t i = 0; i < circle.size(); ++i) {
+      const double phi = 2 * M_PI * double(i) / 72;
+      circle[i].pose = {{5 * std::cos(phi), 5 * std::sin(phi), -6.0}, {1, 0, 0, 0}};
+      circle[i].progress = 1;
+    }
+    const CranioTrajectory main_path{helix.data(), helix.size()}, aux{circle.data(), circle.size()};
+    const double T[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    CranioError err{};
+    ASSERT_EQ(ex.executor()->load(ex.get(), &main_path, &aux, T, "{}", 2, &err), CRANIO_OK)
+        << err.message;
+    CranioPerceptionOutput po{};
+    po.struct_size = sizeof po;
+    po.state = CRANIO_STATE_CANCELLOUS;
+    CranioExecutorInput in{};
+    in.struct_size = v14 ? sizeof in : offsetof(CranioExecutorInput, ring_amplitude);
+    in.dt_s = 0.01;
+    in.T_base_tcp = {{5, 0, 5}, {1, 0, 0, 0}};  // 5 mm above T_main's start: air
+    in.perception = &po;
+    in.sensed = 1;
+    in.ring_sensed = 1;
+    CranioExecutorOutput out{};
+    out.struct_size = sizeof out;
+    bool refused = false, latched = false;
+    for (int k = 0; k < 200000 && !latched && !refused; ++k) {
+      const bool air = in.T_base_tcp.position_mm[2] > 0;
+      const double spindle = 0.02 + 0.012 * (air ? 0.0 : 4.0);  // the harmonics fall as 1/k
+      in.force_n = air ? 0.3 : 4.0;
+      in.sound_rms = air ? 0.03 : 0.2;
+      in.ring_amplitude = spindle / 4;  // no ring: 3 mm and more of bone under the tip
+      in.ring_reference_amplitude = spindle / 3;
+      if (out.progress >= 0.7) po.state = CRANIO_STATE_BREAKTHROUGH;
+      ASSERT_EQ(ex.executor()->step(ex.get(), &in, &out, &err), CRANIO_OK) << err.message;
+      refused = out.rearm_perception != 0;
+      latched = out.breakthrough != 0;
+      in.T_base_tcp = out.T_base_tcp_target;  // ideal tracking
+    }
+    EXPECT_EQ(refused, v14) << (v14 ? "1.4" : "1.3");
+    EXPECT_EQ(latched, !v14) << (v14 ? "1.4" : "1.3");
+  }
+}
+
 }  // namespace
 }  // namespace cranio::session

@@ -543,7 +543,7 @@ TEST(Completion, ASkullThatNeverRingsStillHasItsBreakthroughTakenFromTheLastTent
 
 TEST(Completion, TheRingIsTheResonanceHarmonicAboveWhatTheLoadGivesIt) {
   RingSensor s(0.6, 30);
-  EXPECT_FALSE(s.heard(1.0, 0.0067)) << "no air level yet";
+  EXPECT_FALSE(s.update(1.0, 0.0067, 0.01)) << "no air level yet";
   for (int i = 0; i < 29; ++i) s.learn_air(0.005 + 0.0001 * (i % 3), 0.0067);
   EXPECT_FALSE(s.ready());
   s.learn_air(0.9, 0.0067);  // one loud cycle among thirty does not move the medians
@@ -552,8 +552,15 @@ TEST(Completion, TheRingIsTheResonanceHarmonicAboveWhatTheLoadGivesIt) {
   EXPECT_NEAR(s.limit(), 0.6 * 0.0051, 3e-4);
   // Cutting at 5 N lifts both harmonics as 1/k: no ring, though the 4th is 4× its air level.
   const double spindle = 0.02 + 0.012 * 5;
-  EXPECT_FALSE(s.heard(spindle / 4, spindle / 3));
-  EXPECT_TRUE(s.heard(spindle / 4 + 0.006, spindle / 3)) << "3 mm of bone under the tip rings";
+  for (int k = 0; k < 100; ++k) EXPECT_FALSE(s.update(spindle / 4, spindle / 3, 0.01));
+  // 3 mm of bone under the tip rings; heard once the smoothing (0.1 s) has followed it.
+  int cycles = 0;
+  while (!s.update(spindle / 4 + 0.006, spindle / 3, 0.01) && cycles < 100) ++cycles;
+  EXPECT_GE(cycles, 3);
+  EXPECT_LE(cycles, 15);
+  // One loud cycle in cutting noise is not a ring.
+  for (int k = 0; k < 100; ++k) s.update(spindle / 4, spindle / 3, 0.01);
+  EXPECT_FALSE(s.update(spindle / 4 + 0.01, spindle / 3, 0.01));
   s.learn_air(1.0, 0.0067);  // once ready the levels stay
   EXPECT_NEAR(s.limit(), 0.6 * 0.0051, 3e-4);
 }
