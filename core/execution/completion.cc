@@ -51,8 +51,11 @@ void RingSensor::reset() {
 bool RingSensor::update(double ring_amplitude, double reference_amplitude, double dt_s) {
   if (!ready_ || !std::isfinite(ring_amplitude) || !std::isfinite(reference_amplitude))
     return heard();
-  smoothed_ += (1 - std::exp(-dt_s / 0.1)) * (excess(ring_amplitude, reference_amplitude) -
-                                              smoothed_);
+  // Clipped at twice the limit: a loud ring (thin bone, the last cycles before the tip is
+  // through) would otherwise hold the smoothed level above the limit for ~0.4 s after it has
+  // stopped, 0.4–0.8 mm along the contour; clipped, it falls below in 0.07 s.
+  const double e = std::min(excess(ring_amplitude, reference_amplitude), 2 * limit_);
+  smoothed_ += (1 - std::exp(-dt_s / 0.1)) * (e - smoothed_);
   return heard();
 }
 

@@ -70,9 +70,9 @@ class RingSensor {
   double excess(double ring_amplitude, double reference_amplitude) const {
     return ring_amplitude - ratio_ * reference_amplitude;
   }
-  // One cycle: the excess smoothed over ~0.1 s (cutting's broadband noise makes a single
-  // cycle's excess scatter by ~2/3 of the limit at 5 N; the ring itself changes as slowly as
-  // the bone thins). True while the smoothed excess is above the limit.
+  // One cycle: the excess, clipped at twice the limit, smoothed over ~0.1 s (cutting's
+  // broadband noise makes a single cycle's excess scatter by ~2/3 of the limit at 5 N; the
+  // ring itself changes as slowly as the bone thins). True while it is above the limit.
   bool update(double ring_amplitude, double reference_amplitude, double dt_s);
   bool heard() const { return ready_ && smoothed_ > limit_; }
   double limit() const { return limit_; }

@@ -53,6 +53,7 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
                     : key == "gate_contact_s"      ? &p.gate_contact_s
                     : key == "gate_xi"             ? &p.gate_xi
                     : key == "sensed_completion"   ? &p.sensed_completion
+                    : key == "ring_completion"     ? &p.ring_completion
                     : key == "ring_excess"         ? &p.ring_excess
                     : key == "ring_depth_mm"       ? &p.ring_depth_mm
                     : key == "ring_fraction"       ? &p.ring_fraction
@@ -104,6 +105,8 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
     throw std::invalid_argument("executor.gate_ring_s must be in [0, 60]");
   if (!(p.gate_ring_xi >= 0 && p.gate_ring_xi <= 1))
     throw std::invalid_argument("executor.gate_ring_xi must be in [0, 1]");
+  if (p.ring_completion != 0 && p.ring_completion != 1)
+    throw std::invalid_argument("executor.ring_completion must be 0 or 1");
   if (p.sensed_completion != 0 && p.sensed_completion != 1)
     throw std::invalid_argument("executor.sensed_completion must be 0 or 1");
   if (!(p.xi_safe >= 0 && p.xi_safe <= 1))
@@ -206,7 +209,10 @@ void ClosedLoopExecutor::start_retract(const Eigen::Isometry3d& from) {
 
 bool ClosedLoopExecutor::by_arcs_now() const {
   // Decided by the run (perception present when the cut began), not by this cycle.
-  return perceives_ && p_.sensed_completion > 0.5;
+  // With the ring (a 1.4 host) its own switch, on by default; without it the network's
+  // through-signal, off by default (docs/execution.md: it misses half the through cycles).
+  return perceives_ &&
+         (ring_sensor_.ready() ? p_.ring_completion > 0.5 : p_.sensed_completion > 0.5);
 }
 
 bool ClosedLoopExecutor::gate_open() const {

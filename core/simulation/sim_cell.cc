@@ -238,6 +238,7 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
   double bone_below_tip_mm = std::numeric_limits<double>::quiet_NaN();
   uint8_t local_label = 0;
   const Eigen::Vector3d cycle_start_tip = last_tip_;
+  Eigen::Vector3d lowest_in_skull = last_tip_;  // the ball's lowest point, skull frame
   for (int s = 0; s < kSubsteps; ++s) {
     const double t = time_s_ + s * dt;
     q_meas_ += servo * (q_cmd_ - q_meas_);
@@ -280,6 +281,7 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
     last_tip_ = tip;
     const auto& spec = bone_->spec();
     const Eigen::Vector3d lowest = tip_in_skull - r * y - r * spec.c;
+    lowest_in_skull = lowest;
     const Column* col = bone_->column(lowest);
     tip_through = col && col->bone && (lowest - spec.origin_mm).dot(spec.c) < col->z_inner;
     bone_below_tip_mm = col && col->bone ? (lowest - spec.origin_mm).dot(spec.c) - col->z_inner
@@ -304,11 +306,14 @@ void SimCell::cycle(const std::optional<Eigen::Isometry3d>& T_base_target, bool 
     out->audio->resize(static_cast<size_t>(n));  // no allocation once the caller reserved 512
     StepAcoustics a;
     a.force_n = force_sum / kSubsteps;
-    // The thin-plate ring is the bone under the tool's own column: it grows as that bone thins
-    // and is gone where the tool is through (nothing left under it to ring). Until 2026-12-24
-    // it stopped everywhere at the first exposure, right for a plunge through a plate but not
-    // for a groove, whose shell elsewhere on the contour is still bone under the cutter.
-    const double under_mm = bone_->remaining_mm(last_tip_);
+    // The thin-plate ring is the bone left under the ball's lowest point (in the skull's
+    // frame, where the cut is): it grows as that bone thins and is gone where it is cut
+    // through (nothing left under the cutter to ring). Until 2026-12-24 it stopped everywhere
+    // at the first exposure — right for a plunge through a plate, not for a groove, whose
+    // shell elsewhere on the contour is still bone under the cutter — and was read at the
+    // tool's tip column in the cell's frame (off by the skull's shift and the tool's tilt,
+    // which after an exposure is the difference between the groove's wall and its floor).
+    const double under_mm = bone_->remaining_mm(lowest_in_skull);
     a.remaining_mm = under_mm > 0 ? under_mm : 1e9;
     a.spindle_on = spindle_on;
     a.burst = burst;

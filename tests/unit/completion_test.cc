@@ -462,7 +462,9 @@ TEST(Completion, TheRingIsFollowedArcByArcWhenTheNetworkSaysThroughEverywhere) {
   EXPECT_EQ(r.out.back().phase, Phase::kDone);
   EXPECT_TRUE(r.out.back().sensed_free) << "a loop without a ring ends the passes";
   EXPECT_GE(r.out.back().pass, 3) << "the bump needed further passes";
-  EXPECT_LE(skull.worst_residual(), 1e-6);
+  // An arc goes deeper only while it rings on 90 % of its cycles: a film may stay at the ends
+  // of the bump (DESIGN's flap is free under 0.5 mm).
+  EXPECT_LE(skull.worst_residual(), 0.05);
   EXPECT_LE(skull.worst_penetration(), step_and_slope_mm(skull) + 0.01)
       << skull.worst_penetration();
   // Without the ring the same network leaves the shell (and stops: it says "through").
