@@ -98,6 +98,7 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
   if (!(p.gate_xi >= 0 && p.gate_xi <= 1))
     throw std::invalid_argument("executor.gate_xi must be in [0, 1]");
   positive(p.ring_excess, 100, "ring_excess");
+  if (!j.contains("ring_depth_mm")) p.ring_depth_mm = std::min(p.ring_depth_mm, p.extra_depth_mm);
   if (!(p.ring_depth_mm >= 0 && p.ring_depth_mm <= p.extra_depth_mm))
     throw std::invalid_argument("executor.ring_depth_mm must be in [0, extra_depth_mm]");
   positive(p.ring_fraction, 1, "ring_fraction");
