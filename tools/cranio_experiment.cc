@@ -299,7 +299,8 @@ int main(int argc, char** argv) {
     std::ostringstream table, regime_table, notes;
     regime_table << "| executor | regime | cycles | tip through % | false alarms % of cycles not "
                     "through | missed % of cycles through |\n|---|---|---|---|---|---|\n";
-    table << "| executor | trials | flap free | dural injury | premature | missed | residual mm "
+    table << "| executor | trials | flap free | dural injury | premature (> 0.5 mm left) | missed | "
+             "residual mm "
              "(mean ± sd) | residual max mm (mean; worst) | overshoot p99 mm | latency ms "
              "(median; p95) | time s | failures: premature / shell left / no breakthrough "
              "|\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
@@ -307,6 +308,9 @@ int main(int argc, char** argv) {
       const std::string name = execution::to_string(s);
       const bool watches = s != execution::Strategy::kOpenLoop;
       int count = 0, free = 0, injury = 0, missed = 0, premature = 0, failed = 0;
+      // Premature calls with more bone under the tip than a flap may keep (kFreeFlapResidualMm):
+      // a call 0.1–0.4 mm early on thin, ringing bone is one the completion passes finish.
+      int premature_thick = 0;
       int fail_premature = 0, fail_shell = 0, fail_none = 0, unfinished = 0;
       std::vector<double> overshoot, residual, residual_max, latency, time;
       std::array<simulation::RegimeCounts, simulation::kRegimes> regimes{};
@@ -375,8 +379,11 @@ int main(int argc, char** argv) {
         fail_none += cause == "no_breakthrough";
         if (none)
           ++missed;
-        else if (early)
+        else if (early) {
           ++premature;
+          premature_thick += !(t.detected_bone_below_mm <=
+                               simulation::SimCell::kFreeFlapResidualMm);  // NaN: off the bone
+        }
         else if (watches)
           latency.push_back(1000 * (t.detected_time_s - t.breakthrough_time_s));
       }
@@ -387,7 +394,10 @@ int main(int argc, char** argv) {
           "| %s | %d%s | %d | %d | %s | %s | %.2f ± %.2f | %.2f; %.2f | %.3f | %s | %.0f | %d / "
           "%d / %d |\n",
           name.c_str(), count, failed ? (" (+" + std::to_string(failed) + " failed)").c_str() : "",
-          free, injury, dash_or(!watches, std::to_string(premature)).c_str(),
+          free, injury,
+          dash_or(!watches,
+                  std::to_string(premature) + " (" + std::to_string(premature_thick) + ")")
+              .c_str(),
           dash_or(!watches, std::to_string(missed)).c_str(), mean(residual), sd(residual),
           mean(residual_max), percentile(residual_max, 1.0), percentile(overshoot, 0.99),
           dash_or(latency.empty(), std::to_string(int(std::lround(percentile(latency, 0.5)))) +
@@ -435,6 +445,7 @@ int main(int argc, char** argv) {
            {"latency_median_ms", or_null(latency, percentile(latency, 0.5))},
            {"latency_p95_ms", or_null(latency, percentile(latency, 0.95))},
            {"premature", premature},
+           {"premature_over_0_5_mm", premature_thick},
            {"missed", missed},
            {"time_mean_s", mean(time)},
            {"unfinished", unfinished},

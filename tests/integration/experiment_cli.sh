@@ -28,6 +28,10 @@ for k in ("overshoot_p99_mm", "residual_max_worst_mm", "latency_median_ms", "lat
     assert k in p, k
 assert p["perception_by_regime"]["T_main"]["cycles"] > 0, p
 assert all(t["failure"] in ("", "premature", "shell_left", "no_breakthrough") for t in r["trials"])
+# Premature calls counted apart when they left more bone than a free flap may keep, and the
+# residual under the groove per degree.
+assert 0 <= p["premature_over_0_5_mm"] <= p["premature"], p
+assert all(len(t["residual_profile_mm"]) == 360 for t in r["trials"])
 PY
 "$experiment" --trials 1 --seed 3 --perception oracle --radius-min 3 --radius-max 3 --pitch 1.0 \
   --executors open_loop 2>/dev/null | grep -q "^| open_loop | 1 |" || fail "no table row"
@@ -48,4 +52,8 @@ set +e
 [ $rc -eq 2 ] || fail "--trials 0: rc $rc"
 "$experiment" --trials 1 --perception /nonexistent.cpm 2>"$work/err"; rc=$?
 [ $rc -eq 1 ] && grep -q "cannot open" "$work/err" || fail "missing model: rc $rc $(cat "$work/err")"
+"$experiment" --trials 1 --executor-params '{"ring_fraction": 2}' 2>"$work/err"; rc=$?
+[ $rc -eq 2 ] && grep -q "ring_fraction" "$work/err" || fail "bad executor parameter: rc $rc $(cat "$work/err")"
+"$experiment" --trials 1 --executor-params '[1' 2>"$work/err"; rc=$?
+[ $rc -eq 2 ] && grep -q "JSON object" "$work/err" || fail "bad executor JSON: rc $rc $(cat "$work/err")"
 echo "experiment cli: all passed"
