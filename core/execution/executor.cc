@@ -210,8 +210,9 @@ void ClosedLoopExecutor::start_retract(const Eigen::Isometry3d& from) {
 
 bool ClosedLoopExecutor::by_arcs_now() const {
   // Decided by the run (perception present when the cut began), not by this cycle.
-  // With the ring (a 1.4 host) its own switch, on by default; without it the network's
-  // through-signal, off by default (docs/execution.md: it misses half the through cycles).
+  // With the ring (a 1.4 host) its own switch; without it the network's through-signal. Both
+  // off by default (docs/execution.md: the network misses half the through cycles; the ring's
+  // passes injured 5 of 100 on new skulls).
   return perceives_ &&
          (ring_sensor_.ready() ? p_.ring_completion > 0.5 : p_.sensed_completion > 0.5);
 }

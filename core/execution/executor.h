@@ -78,7 +78,9 @@ struct ExecutorParams {
   // gate's evidence of thin bone on T_main up to ξ = gate_ring_xi: a call counts only within
   // gate_ring_s of a ring.
   double ring_excess = 0.6;
-  double ring_completion = 1;  // completion by sensing on the ring when the host sends it
+  // Completion by sensing on the ring when the host sends it. Off by default: on ten skulls it
+  // never saw it freed 92/100 flaps but went > 0.5 mm into the dura in 5 (docs/execution.md).
+  double ring_completion = 0;
   double ring_depth_mm = 1.5;
   double ring_fraction = 0.9;  // an arc rings in at least this share of its cycles: deeper
   double gate_ring_s = 2.0;  // 0: no ring gate

@@ -448,6 +448,7 @@ auto globally_through(const Skull& skull) {
 
 ExecutorParams with_ring() {
   ExecutorParams p;
+  p.ring_completion = 1;
   p.ring_depth_mm = 1.0;
   return p;
 }
