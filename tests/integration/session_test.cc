@@ -95,7 +95,12 @@ class SessionTest : public ::testing::Test {
 };
 
 TEST_F(SessionTest, AWholeCraniotomyFromTheApiWatchedLiveThenReplayedOffline) {
-  const json s = create({{"plan_id", plan_}, {"realtime", false}});
+  // With completion by the ring (off by default, docs/execution.md): the network shipped since
+  // 2026-12-24 calls the breakthrough a few tenths of a millimetre early and only the ring's
+  // passes finish that; the paper's T_mod once left 0.30 mm on this phantom (measured in CI).
+  const json s = create({{"plan_id", plan_},
+                         {"realtime", false},
+                         {"executor_params", {{"ring_completion", 1}}}});
   ASSERT_EQ(s["state"], "armed");
   const int64_t id = s["id"];
   WsClient ws(port(), "/api/v1/sessions/" + std::to_string(id) + "/live?rate_hz=100", viewer_);
