@@ -8,10 +8,12 @@
 #include <chrono>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "perception/abf.h"
 #include "perception/cma_engine.h"
 #include "perception/features.h"
+#include "perception/tone_meter.h"
 #include "perception/train/trainer.h"
 
 namespace {
@@ -113,5 +115,51 @@ void BM_AbfStep(benchmark::State& state) {
 BENCHMARK(BM_AbfStep);
 
 }  // namespace
+
+// The thin-plate ring's pair each cycle (the executor's completion by the ring and its hold):
+// two Hann-windowed Goertzel bins over the cycle's 441 samples, against what one would
+// otherwise write — FFTW's r2c of the windowed cycle (plan made once), reading the nearest bins
+// (100 Hz apart at 441 samples, so 2667 Hz falls between two: less exact as well).
+std::vector<float> cycle_audio() {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g(0, 0.004);
+  std::vector<float> s(441);
+  for (size_t i = 0; i < s.size(); ++i) {
+    const double t = double(i) / 44100;
+    s[i] = float(0.006 * std::sin(2 * M_PI * 2000 * t) + 0.03 * std::sin(2 * M_PI * 2666.7 * t) +
+                 g(rng));
+  }
+  return s;
+}
+
+void BM_RingTones_Goertzel(benchmark::State& state) {
+  const auto s = cycle_audio();
+  for (auto _ : state) {
+    const RingTones t = ring_tones(s.data(), s.size(), 44100, 40000, 4);
+    benchmark::DoNotOptimize(t);
+  }
+}
+BENCHMARK(BM_RingTones_Goertzel);
+
+void BM_Baseline_RingTonesFftw(benchmark::State& state) {
+  const auto s = cycle_audio();
+  const int n = int(s.size());
+  std::vector<double> in(static_cast<size_t>(n)), window(static_cast<size_t>(n));
+  std::vector<fftw_complex> out(static_cast<size_t>(n / 2 + 1));
+  for (int i = 0; i < n; ++i) window[size_t(i)] = 0.5 - 0.5 * std::cos(2 * M_PI * i / (n - 1));
+  fftw_plan plan = fftw_plan_dft_r2c_1d(n, in.data(), out.data(), FFTW_ESTIMATE);
+  for (auto _ : state) {
+    for (int i = 0; i < n; ++i) in[size_t(i)] = window[size_t(i)] * s[size_t(i)];
+    fftw_execute(plan);
+    const auto bin = [&](double hz) {
+      const auto& c = out[size_t(std::lround(hz * n / 44100))];
+      return std::hypot(c[0], c[1]);
+    };
+    benchmark::DoNotOptimize(bin(2666.7));
+    benchmark::DoNotOptimize(bin(2000.0));
+  }
+  fftw_destroy_plan(plan);
+}
+BENCHMARK(BM_Baseline_RingTonesFftw);
 
 BENCHMARK_MAIN();

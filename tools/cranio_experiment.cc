@@ -162,6 +162,7 @@ int main(int argc, char** argv) {
       ("background-fraction", po::value<double>()->default_value(0.3), "--background: the share of trials that hear it (drawn per seed)")
       ("extra-depth", po::value<double>(), "the executors' extra_depth_mm: how far below T_aux (or T_mod) the passes may go")
       ("executor-params", po::value<std::string>(), "JSON object of further executor parameters (docs/execution.md), e.g. '{\"completion_depth_mm\": 1}'")
+      ("scan-truth", "anatomical: mill the synthetic CT's columns as the bone (as before 2026-12-24) instead of the phantom's own anatomy")
       ("local-labels", "--record: label each cycle with the local truth (4 only where the tip is through), for DAgger")
       ("out", po::value<std::string>(), "also write that JSON to this file (the table still prints)");
   // clang-format on
@@ -263,6 +264,7 @@ int main(int argc, char** argv) {
         p.strategy = execution::strategy_from_string(o.executor);
         p.sensed_completion = vm.count("sensed-completion") > 0;
         p.local_labels = vm.count("local-labels") > 0;
+        p.scan_truth = vm.count("scan-truth") > 0;
         if (vm.count("extra-depth")) p.extra_depth_mm = vm["extra-depth"].as<double>();
         p.executor_params = executor_params;
         // Room noise in a seeded share of the trials (the same trials for every executor).
@@ -299,11 +301,12 @@ int main(int argc, char** argv) {
     std::ostringstream table, regime_table, notes;
     regime_table << "| executor | regime | cycles | tip through % | false alarms % of cycles not "
                     "through | missed % of cycles through |\n|---|---|---|---|---|---|\n";
-    table << "| executor | trials | flap free | dural injury | premature (> 0.5 mm left) | missed | "
-             "residual mm "
-             "(mean ± sd) | residual max mm (mean; worst) | overshoot p99 mm | latency ms "
-             "(median; p95) | time s | failures: premature / shell left / no breakthrough "
-             "|\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    table
+        << "| executor | trials | flap free | dural injury | premature (> 0.5 mm left) | missed | "
+           "residual mm "
+           "(mean ± sd) | residual max mm (mean; worst) | overshoot p99 mm | latency ms "
+           "(median; p95) | time s | failures: premature / shell left / no breakthrough "
+           "|\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (auto s : executors) {
       const std::string name = execution::to_string(s);
       const bool watches = s != execution::Strategy::kOpenLoop;
@@ -352,6 +355,7 @@ int main(int argc, char** argv) {
              {"residual_profile_mm", t.residual_profile_mm},
              {"breakthrough_time_s", t.breakthrough_time_s},
              {"detected_time_s", t.detected_time_s},
+             {"tip_through_time_s", t.tip_through_time_s},
              {"detected_xi", t.detected_xi},
              {"detected_delta_n_mm", t.detected_delta_n_mm},
              {"detected_bone_below_mm", std::isfinite(t.detected_bone_below_mm)
@@ -359,6 +363,17 @@ int main(int argc, char** argv) {
                                             : nlohmann::json()},
              {"detected_label", t.detected_label},
              {"refused_calls", t.refused_calls},
+             {"injury",
+              t.injury_time_s < 0
+                  ? nlohmann::json()
+                  : nlohmann::json{{"time_s", t.injury_time_s},
+                                   {"regime", simulation::regime_name(t.injury_regime)},
+                                   {"pass", t.injury_pass},
+                                   {"arc_offset_max_mm", t.injury_arc_offset_mm},
+                                   {"ring", t.injury_ring},
+                                   {"bone_below_mm", std::isfinite(t.injury_bone_below_mm)
+                                                         ? nlohmann::json(t.injury_bone_below_mm)
+                                                         : nlohmann::json()}}},
              {"duration_s", t.duration_s},
              {"finished", t.finished}});
         if (!o.error.empty()) {
@@ -383,8 +398,7 @@ int main(int argc, char** argv) {
           ++premature;
           premature_thick += !(t.detected_bone_below_mm <=
                                simulation::SimCell::kFreeFlapResidualMm);  // NaN: off the bone
-        }
-        else if (watches)
+        } else if (watches)
           latency.push_back(1000 * (t.detected_time_s - t.breakthrough_time_s));
       }
       auto dash_or = [&](bool dash, const std::string& v) { return dash ? std::string("–") : v; };

@@ -45,7 +45,7 @@ bool ContactSensor::in_contact(double force_n, double sound_rms) const {
 void RingSensor::reset() {
   n_ = 0;
   ready_ = false;
-  ratio_ = limit_ = smoothed_ = 0;
+  ratio_ = limit_ = smoothed_ = loudness_ = 0;
 }
 
 bool RingSensor::update(double ring_amplitude, double reference_amplitude, double dt_s) {
@@ -54,8 +54,11 @@ bool RingSensor::update(double ring_amplitude, double reference_amplitude, doubl
   // Clipped at twice the limit: a loud ring (thin bone, the last cycles before the tip is
   // through) would otherwise hold the smoothed level above the limit for ~0.4 s after it has
   // stopped, 0.4–0.8 mm along the contour; clipped, it falls below in 0.07 s.
-  const double e = std::min(excess(ring_amplitude, reference_amplitude), 2 * limit_);
-  smoothed_ += (1 - std::exp(-dt_s / 0.1)) * (e - smoothed_);
+  const double raw = excess(ring_amplitude, reference_amplitude);
+  const double e = std::min(raw, 2 * limit_);
+  const double w = 1 - std::exp(-dt_s / 0.1);
+  smoothed_ += w * (e - smoothed_);
+  loudness_ += w * (raw - loudness_);
   return heard();
 }
 

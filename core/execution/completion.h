@@ -75,6 +75,10 @@ class RingSensor {
   // ring itself changes as slowly as the bone thins). True while it is above the limit.
   bool update(double ring_amplitude, double reference_amplitude, double dt_s);
   bool heard() const { return ready_ && smoothed_ > limit_; }
+  // The same smoothing unclipped, above kLoud × the limit: the ring of thin bone (≲ 2.4 mm
+  // under the cutter in the simulator), not the flicker of 3–3.5 mm at the limit.
+  static constexpr double kLoud = 4.0;
+  bool loud() const { return ready_ && loudness_ > kLoud * limit_; }
   double limit() const { return limit_; }
   double ratio() const { return ratio_; }
 
@@ -84,7 +88,7 @@ class RingSensor {
   int n_ = 0;
   bool ready_ = false;
   std::array<double, kMaxAir> ring_{}, reference_{};
-  double ratio_ = 0, limit_ = 0, smoothed_ = 0;
+  double ratio_ = 0, limit_ = 0, smoothed_ = 0, loudness_ = 0;
 };
 
 // The contour in arcs, each with the depth it has been taken below the base path, and what the

@@ -59,6 +59,7 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
                     : key == "ring_fraction"       ? &p.ring_fraction
                     : key == "gate_ring_s"         ? &p.gate_ring_s
                     : key == "gate_ring_xi"        ? &p.gate_ring_xi
+                    : key == "hold_while_ring"     ? &p.hold_while_ring
                                                    : nullptr;
     if (key == "max_passes") {
       if (!value.is_number_integer() || value.get<int>() < 1 || value.get<int>() > 100)
@@ -108,6 +109,8 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
     throw std::invalid_argument("executor.gate_ring_xi must be in [0, 1]");
   if (p.ring_completion != 0 && p.ring_completion != 1)
     throw std::invalid_argument("executor.ring_completion must be 0 or 1");
+  if (p.hold_while_ring != 0 && p.hold_while_ring != 1)
+    throw std::invalid_argument("executor.hold_while_ring must be 0 or 1");
   if (p.sensed_completion != 0 && p.sensed_completion != 1)
     throw std::invalid_argument("executor.sensed_completion must be 0 or 1");
   if (!(p.xi_safe >= 0 && p.xi_safe <= 1))
@@ -138,7 +141,8 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   contact_sensor_.reset();
   ring_sensor_ = RingSensor(p_.ring_excess, ContactParams{}.air_cycles);
   ring_ = false;
-  since_ring_s_ = 1e9;
+  since_ring_s_ = since_loud_s_ = 1e9;
+  silent_cutting_s_ = 0;
   contact_s_ = 0;
   inner_cycles_ = 0;
   rearm_ = false;
@@ -240,6 +244,20 @@ bool ClosedLoopExecutor::ring_gate_open() const {
   return since_ring_s_ <= p_.gate_ring_s;
 }
 
+bool ClosedLoopExecutor::held_by_ring() const {
+  // A skull that never rang holds nothing. On one that did, the call is taken when a loud ring
+  // has just stopped under a cutter that is cutting: the cut is through under the ball. Bone
+  // rings; silence without cutting (a pass over a groove already cut) says nothing; silence as
+  // a ring begins (the smoothing's first cycles) or after a faint one (3–3.5 mm of bone getting
+  // thicker) is not a stop. On the search passes the bone is at or below T_aux already, and a
+  // hold must not send them down past a breakthrough: a second of cutting in silence is taken.
+  if (p_.hold_while_ring < 0.5 || since_ring_s_ >= 1e9) return false;
+  const bool cutting = !contact_sensor_.ready() || contact_;
+  if (ring_ || !cutting) return true;
+  if (since_ring_s_ <= kLoudWindowS && since_loud_s_ <= kLoudWindowS) return false;
+  return phase_ == Phase::kMain || silent_cutting_s_ < 1.0;
+}
+
 void ClosedLoopExecutor::approach(const ExecutorInput& in, double dt, ExecutorOutput* out) {
   // A straight line from where the tool is to T_main's start, before any cutting; the
   // spindle runs in air meanwhile, which is where the contact levels are learned.
@@ -329,8 +347,8 @@ void ClosedLoopExecutor::pass_step(const ExecutorInput& in, double dt) {
   // column cut through, or nothing cut: either way no reason to go deeper); before any
   // breakthrough every arc still holds bone (the search goes down all round).
   if (by_arcs) {
-    const bool bone = ring_sensor_.ready() ? !breakthrough_ || ring_
-                                           : !says_through(in, p_.through_threshold);
+    const bool bone =
+        ring_sensor_.ready() ? !breakthrough_ || ring_ : !says_through(in, p_.through_threshold);
     arcs_.hear(in.T_base_tcp.translation(), bone);
   }
   // Where the last pass heard no bone the cutter only passes through: it may go at v_set.
@@ -367,9 +385,9 @@ void ClosedLoopExecutor::end_pass() {
     // Before any breakthrough nothing is through anywhere: the search goes down at the uniform
     // step (a breakthrough met on the way down is latched there); after it, the fine step.
     const double step = breakthrough_ ? p_.completion_step_mm : p_.extra_step_mm;
-    const double cap = !breakthrough_           ? p_.extra_depth_mm
-                       : ring_sensor_.ready()   ? p_.ring_depth_mm
-                                                : p_.completion_depth_mm;
+    const double cap = !breakthrough_         ? p_.extra_depth_mm
+                       : ring_sensor_.ready() ? p_.ring_depth_mm
+                                              : p_.completion_depth_mm;
     const double fraction =
         breakthrough_ && ring_sensor_.ready() ? p_.ring_fraction : p_.completion_fraction;
     const int cutting = arcs_.end_pass(fraction, step, cap, &capped);
@@ -398,13 +416,18 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   ring_ = in.ring_amplitude && in.ring_reference_amplitude &&
           ring_sensor_.update(*in.ring_amplitude, *in.ring_reference_amplitude, dt);
   since_ring_s_ = ring_ ? 0.0 : since_ring_s_ + dt;
+  since_loud_s_ = ring_sensor_.loud() ? 0.0 : since_loud_s_ + dt;
+  silent_cutting_s_ = !ring_ && contact_ ? silent_cutting_s_ + dt : 0.0;
   if (contact_) contact_s_ += dt;
   if (in.perception_state && *in.perception_state == 3) ++inner_cycles_;
   const bool says_break =
       watches && !breakthrough_ && in.perception_state && *in.perception_state == 4;
-  const bool reported = says_break && gate_open();
-  // A lock the gate refuses is released, not kept for when the gate opens.
-  const bool refuse = says_break && !reported;
+  const bool open = says_break && gate_open();
+  // A call the ring holds keeps its lock and is taken when the ring stops; one the gate
+  // refuses is released, not kept for when the gate opens.
+  const bool held = open && held_by_ring();
+  const bool reported = open && !held;
+  const bool refuse = says_break && !open;
   if (refuse && !rearm_) ++refused_calls_;
   rearm_ = refuse;
   if (phase_ == Phase::kMain) {

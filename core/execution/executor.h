@@ -83,10 +83,18 @@ struct ExecutorParams {
   double ring_completion = 0;
   double ring_depth_mm = 1.5;
   double ring_fraction = 0.9;  // an arc rings in at least this share of its cycles: deeper
-  double gate_ring_s = 2.0;  // 0: no ring gate
+  double gate_ring_s = 2.0;    // 0: no ring gate
   double gate_ring_xi = 0.9;
-  double gate_contact_s = 1.0;       // cutting heard before a breakthrough may count
-  double gate_xi = 0.6;              // … or inner-table evidence from the progress
+  // On a skull that has rung, a call waits for the ring of thin bone to stop under a cutter
+  // that is cutting: while it rings, bone is still there (the network calls on the ring of the
+  // last tenths, sometimes of 2–3 mm); silence with no cutting (a pass over a groove already
+  // cut) or after a faint ring (3–3.5 mm of bone, at the limit) says nothing. The lock is kept,
+  // not released; the breakthrough is latched the first cycle the ring is gone, in contact,
+  // within kLoudWindowS of a loud ring (on the search passes also after 1 s of cutting in
+  // silence). 0: taken at once, as before 2026-12-24.
+  double hold_while_ring = 1;
+  double gate_contact_s = 1.0;  // cutting heard before a breakthrough may count
+  double gate_xi = 0.6;         // … or inner-table evidence from the progress
   nlohmann::json to_json() const;
   // Throws std::invalid_argument naming the key.
   static ExecutorParams from_json(const nlohmann::json& j);
@@ -195,7 +203,11 @@ class ClosedLoopExecutor {
   ContactSensor contact_sensor_;
   RingSensor ring_sensor_;
   bool ring_ = false;
-  double since_ring_s_ = 1e9;  // since the ring was last heard
+  double since_ring_s_ = 1e9;    // since the ring was last heard
+  double since_loud_s_ = 1e9;    // since it was last loud (RingSensor::loud)
+  double silent_cutting_s_ = 0;  // cutting heard without a ring, this long without a break
+  static constexpr double kLoudWindowS = 0.3;
+  bool held_by_ring() const;
   double contact_s_ = 0;  // cutting heard so far (the gate)
   bool rearm_ = false;    // asked last cycle
   int refused_calls_ = 0;

@@ -12,4 +12,13 @@ namespace cranio::perception {
 // 0 for fewer than 16 samples or a frequency outside (0, rate/2). No allocation.
 double tone_amplitude(const float* samples, size_t n, double rate_hz, double frequency_hz);
 
+// The thin-plate ring's pair, as every host hands it to the executor (ExecutorInput): the
+// spindle's resonance harmonic k and the harmonic k − 1 below it, whose ratio in air lets
+// the executor tell the ring from a cutting load that raises every harmonic alike.
+struct RingTones {
+  double ring_amplitude = 0, reference_amplitude = 0;
+};
+RingTones ring_tones(const float* samples, size_t n, double rate_hz, double spindle_rpm,
+                     int resonance_harmonic);
+
 }  // namespace cranio::perception

@@ -72,4 +72,19 @@ Column phantom_column(const phantom::PhantomSkull& skull, const Eigen::Vector3d&
   return col;
 }
 
+Column anatomy_column(const phantom::AnatomicalSkull& skull, const Eigen::Vector3d& p_mm,
+                      const Eigen::Vector3d& c) {
+  // 20 mm either way: the grid plane lies within a few mm of the outer surface over a window,
+  // and the vault is ≤ 12 mm thick (thickness_map.h).
+  const phantom::LayerDepths l = skull.along_line(p_mm, c, 20.0);
+  Column col{};
+  if (!l.bone) return col;
+  col.z_outer = static_cast<float>(l.outer_mm);
+  col.z_outer_table = static_cast<float>(l.outer_table_mm);
+  col.z_inner_table = static_cast<float>(l.inner_table_mm);
+  col.z_inner = static_cast<float>(l.inner_mm);
+  col.bone = true;
+  return col;
+}
+
 }  // namespace cranio::simulation

@@ -161,8 +161,10 @@ SimCell::SimCell(const robot::KinematicChain& chain, const SimCellParams& params
                              p_.skull.extra_noise_seed);
   bone_ = std::make_unique<BoneDexels>(spec, [&](const Eigen::Vector3d& p_base) {
     const Eigen::Vector3d p = T_true_base * p_base, c = T_true_base.linear() * axis;
-    if (!p_.ct && !p_.mesh) return phantom_column(skull_, p, c);
-    Column col = p_.ct ? p_.ct->column(p, c, p_.ct_params) : p_.mesh->column(p, c);
+    if (!p_.ct && !p_.mesh && !p_.anatomical) return phantom_column(skull_, p, c);
+    Column col = p_.anatomical ? anatomy_column(*p_.anatomical, p, c)
+                 : p_.ct       ? p_.ct->column(p, c, p_.ct_params)
+                               : p_.mesh->column(p, c);
     error.apply(p, &col);
     return col;
   });

@@ -16,6 +16,7 @@
 #include <optional>
 #include <vector>
 
+#include "phantom/anatomical_skull.h"
 #include "phantom/phantom_skull.h"
 #include "robot/kinematic_chain.h"
 #include "simulation/bone_dexels.h"
@@ -35,6 +36,11 @@ struct SimCellParams {
   CtTruthParams ct_params;
   // When set (and no CT), the truth is this two-surface mesh's columns (model frame).
   std::shared_ptr<const MeshColumns> mesh;
+  // When set, the bone's layers are this anatomical phantom's own (along_line), and a CT (its
+  // synthetic scan) gives only the density: the scan is a measurement of the bone, not the bone.
+  // Its 0.8 mm voxels' 300 HU surface has steps: the inner surface under a window rises up to
+  // 0.7 mm in 0.5 mm where the anatomy rises ≤ 0.34 (docs/simulator.md).
+  std::shared_ptr<const phantom::AnatomicalSkull> anatomical;
   Eigen::Vector3d window_center_model_mm = Eigen::Vector3d::Zero();  // where the dexels go
   Eigen::Vector3d window_axis_model = Eigen::Vector3d::UnitZ();      // out of the skull
   double window_half_width_mm = 16;

@@ -80,6 +80,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
     } else {
       p.ct = skull->ct();
       p.ct_params = skull->ct_params();
+      if (!sp.scan_truth) p.anatomical = skull->anatomical();  // its bone; the scan its density
     }
   }
   // The plan is made on the skull as the CT showed it; the truth then differs by the bias.
@@ -121,8 +122,8 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   execution::ClosedLoopExecutor executor(sp.strategy);
   // from_json applies the parameters' rules (a smaller search depth takes the completion cap
   // down with it); the rest are the trial's own draws.
-  nlohmann::json given = sp.executor_params.is_object() ? sp.executor_params
-                                                        : nlohmann::json::object();
+  nlohmann::json given =
+      sp.executor_params.is_object() ? sp.executor_params : nlohmann::json::object();
   if (sp.extra_depth_mm) given["extra_depth_mm"] = *sp.extra_depth_mm;
   execution::ExecutorParams ep = execution::ExecutorParams::from_json(given);
   ep.v_set_mm_s = sp.v_set_mm_s;
@@ -194,18 +195,16 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   const int search_loops = static_cast<int>(std::ceil(ep.extra_depth_mm / ep.extra_step_mm)) + 1;
   const int max_cycles = static_cast<int>(
       (2 * plan.expected_time_s + (ep.max_passes + search_loops) * loop_s + 60) / SimCell::kCycleS);
-  // The spindle's resonance harmonic, where a thin plate rings (docs/simulator.md).
-  const double f0_hz = p.cutter.spindle_rpm / 60.0, ring_hz = p.sound.resonance_harmonic * f0_hz;
   for (int k = 0; k < max_cycles && out.phase != execution::Phase::kDone; ++k) {
     execution::ExecutorInput x;
     x.dt_s = SimCell::kCycleS;
     x.T_base_tcp = fb.T_base_tcp;
     x.force_n = mean_force_n(fb);
     x.sound_rms = rms(audio);
-    x.ring_amplitude = perception::tone_amplitude(audio.data(), audio.size(), p.sound.rate_hz,
-                                                  ring_hz);
-    x.ring_reference_amplitude = perception::tone_amplitude(audio.data(), audio.size(),
-                                                            p.sound.rate_hz, ring_hz - f0_hz);
+    const auto tones = perception::ring_tones(audio.data(), audio.size(), p.sound.rate_hz,
+                                              p.cutter.spindle_rpm, p.sound.resonance_harmonic);
+    x.ring_amplitude = tones.ring_amplitude;
+    x.ring_reference_amplitude = tones.reference_amplitude;
     if (sp.perception && sp.strategy != execution::Strategy::kOpenLoop) {
       CycleSensing cs;
       cs.wrench = fb.wrench.data();
@@ -262,6 +261,20 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
     }
     record(out.T_base_target, out.feed_mm_s, out.xi, static_cast<int>(out.phase));
     rec.cycles.back().state = x.perception_state.value_or(-1);
+    if (t.tip_through_time_s < 0 && fb.tip_through) t.tip_through_time_s = fb.time_s;
+    if (t.injury_time_s < 0 && cell.dural_injury()) {
+      t.injury_time_s = fb.time_s;
+      t.injury_regime = regime;
+      t.injury_pass = out.pass;
+      t.injury_arc_offset_mm = out.arc_offset_max_mm;
+      t.injury_bone_below_mm = fb.bone_below_tip_mm;
+      t.injury_ring = out.ring;
+      rec.events.push_back({fb.time_s,
+                            "dural_injury",
+                            {{"regime", regime_name(regime)},
+                             {"pass", out.pass},
+                             {"arc_offset_max_mm", out.arc_offset_max_mm}}});
+    }
     if (!broke && cell.dura_exposed()) {
       broke = true;
       rec.events.push_back({cell.breakthrough_time_s(), "breakthrough", {{"xi", out.xi}}});
@@ -285,7 +298,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   t.dural_injury = cell.dural_injury();
   t.skull = skull ? skull->name() : "phantom-" + std::to_string(sp.seed);
   t.region = window.region;
-  t.truth_source = p.ct ? "ct" : "phantom";
+  t.truth_source = p.anatomical ? "anatomy" : p.ct ? "ct" : "phantom";
   t.window_centre_mm = window.centre_mm;
   rec.metadata["truth"] = {{"breakthrough_time_s", t.breakthrough_time_s},
                            {"max_penetration_mm", t.max_penetration_mm},

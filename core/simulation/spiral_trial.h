@@ -53,6 +53,10 @@ struct SpiralTrialParams {
   // Record CellFeedback::local_label instead of the global truth label (DAgger data for a
   // network whose O_t[4] is the per-arc through-signal; metadata.label_kind says which).
   bool local_labels = false;
+  // An anatomical skull's bone is its anatomy (SimCellParams::anatomical), its CT only the
+  // density; true: its CT's columns are the bone too, as before 2026-12-24 (the scan's 0.8 mm
+  // staircase then is the dura's shape).
+  bool scan_truth = false;
   std::optional<double> extra_depth_mm;  // the executor's, when not its default
   // Any other executor parameters (ExecutorParams::from_json keys), applied before the trial's
   // own draws (feeds, ξ_safe, sensed_completion); a bad key is refused with its name.
@@ -95,6 +99,10 @@ struct RegimeCounts {
 struct SpiralTruth {
   double breakthrough_time_s = -1, max_penetration_mm = 0, overshoot_mm = 0;
   double detected_time_s = -1;  // when the executor latched a breakthrough (−1: never)
+  // When the ball's lowest point first went past the bone (CellFeedback::tip_through; −1:
+  // never): the local breakthrough, which the dura's first exposure anywhere under the ball
+  // (breakthrough_time_s) can precede by seconds where the underside slopes.
+  double tip_through_time_s = -1;
   Eigen::Vector3d delta_mm = Eigen::Vector3d::Zero();
   // At the latch: ξ, δ along n̂ (> 0: the tip above T_aux), the bone left under the tip by the
   // truth (NaN: never latched, or off the bone) and the local truth label there.
@@ -103,6 +111,14 @@ struct SpiralTruth {
   int detected_label = -1;
   int refused_calls = 0;  // locks the executor's gate refused (re-armed)
   bool dural_injury = false;
+  // Where an injury happened: the cycle the penetration first passed the injury threshold,
+  // its regime, the executor's pass and deepest arc offset, and the bone the truth saw under
+  // the ball's lowest point then (NaN: off the bone). injury_time_s < 0: no injury.
+  double injury_time_s = -1, injury_arc_offset_mm = 0;
+  double injury_bone_below_mm = std::numeric_limits<double>::quiet_NaN();
+  Regime injury_regime = Regime::kApproach;
+  int injury_pass = 0;
+  bool injury_ring = false;                          // the executor heard the ring that cycle
   double residual_mean_mm = 0, residual_max_mm = 0;  // under the groove (SimCell::ContourTruth)
   double residual_planned_circle_max_mm = 0;         // on the planned circle
   std::vector<double> residual_profile_mm;           // under the groove, every 1° (φ from 0)

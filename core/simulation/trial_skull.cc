@@ -104,7 +104,7 @@ WindowChoice TrialSkull::draw_window(double radius_mm, uint64_t seed) const {
     return w;
   }
   if (kind_ == "anatomical") {
-    const auto& skull = *static_cast<const phantom::AnatomicalSkull*>(anatomical_.get());
+    const auto& skull = *anatomical_;
     phantom::WindowLimits limits;
     limits.radius_min_mm = limits.radius_max_mm = radius_mm;
     const auto sites = phantom::draw_window_sites(skull, 1, seed, limits);

@@ -1,11 +1,13 @@
 // The skull a simulated craniotomy trial is planned and milled on:
 //   phantom     the ellipsoid (quick test skull): planned on its mesh, milled analytically;
 //   anatomical  an anatomical phantom (core/phantom: the real outer surface, regional
-//               thickness): its synthetic CT is both the planning model (the 300 HU surface,
-//               as the server imports a scan) and the truth (CT columns), as for a patient;
+//               thickness): planned on its synthetic CT (the 300 HU surface, as the server
+//               imports a scan), milled on its own anatomy with the CT's density — a scan
+//               measures the bone, it is not the bone (until 2026-12-24 the CT's columns were
+//               the truth, and their 0.8 mm staircase the dura's shape; --scan-truth);
 //   a CT file   (.mha, .nii): the same, with the file's bone threshold.
-// Each gives window sites over its vault; a trial plans on `mesh` and mills `ct` (or the
-// phantom) — the session path does the same through the server.
+// Each gives window sites over its vault; a trial plans on `mesh` and mills the truth — the
+// session path does the same through the server (with a CT file's columns).
 #pragma once
 
 #include <Eigen/Core>
@@ -16,6 +18,7 @@
 #include <vector>
 
 #include "geometry/triangle_mesh.h"
+#include "phantom/anatomical_skull.h"
 #include "phantom/phantom_skull.h"
 #include "simulation/ct_columns.h"
 
@@ -43,6 +46,8 @@ class TrialSkull {
   const std::shared_ptr<const CtVolume>& ct() const { return ct_; }
   const CtTruthParams& ct_params() const { return ct_params_; }
   const phantom::PhantomParams& phantom_params() const { return phantom_; }
+  // The anatomical phantom behind the CT (null for the other kinds).
+  const std::shared_ptr<const phantom::AnatomicalSkull>& anatomical() const { return anatomical_; }
 
   // A window of `radius_mm` drawn by `seed` where a surgeon would accept one (the anatomical
   // phantom's limits: thickness, curvature, midline and sinuses; the ellipsoid: within 25° of
@@ -57,7 +62,7 @@ class TrialSkull {
   std::shared_ptr<const CtVolume> ct_;
   CtTruthParams ct_params_;
   phantom::PhantomParams phantom_;
-  std::shared_ptr<const void> anatomical_;  // the AnatomicalSkull, for its window limits
+  std::shared_ptr<const phantom::AnatomicalSkull> anatomical_;
 };
 
 }  // namespace cranio::simulation

@@ -403,12 +403,11 @@ bool ControlLoop::execute(const CranioPerceptionOutput* po, CranioExecutorOutput
   in.sensed = fb_.wrench_count > 0 && fb_.audio_count > 0;
   if (fb_.audio_count >= 16 && fb_.audio_rate_hz > 0) {
     // The thin-plate ring on the spindle's resonance harmonic, and the harmonic below it.
-    const double f0_hz = options_.spindle_rpm / 60.0;
-    const auto n = static_cast<size_t>(fb_.audio_count);
-    in.ring_amplitude = perception::tone_amplitude(fb_.audio, n, fb_.audio_rate_hz,
-                                                   options_.ring_harmonic * f0_hz);
-    in.ring_reference_amplitude = perception::tone_amplitude(fb_.audio, n, fb_.audio_rate_hz,
-                                                             (options_.ring_harmonic - 1) * f0_hz);
+    const auto tones =
+        perception::ring_tones(fb_.audio, static_cast<size_t>(fb_.audio_count), fb_.audio_rate_hz,
+                               options_.spindle_rpm, options_.ring_harmonic);
+    in.ring_amplitude = tones.ring_amplitude;
+    in.ring_reference_amplitude = tones.reference_amplitude;
     in.ring_sensed = 1;
   }
   enter(Call::kExecutor);

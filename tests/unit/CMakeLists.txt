@@ -12,6 +12,7 @@ add_executable(unit_tests
   kinematics_test.cc
   tool_twist_test.cc
   tone_meter_test.cc
+  trial_skull_test.cc
   loop_monitors_test.cc
   model_import_test.cc
   planner_test.cc

@@ -60,7 +60,8 @@ struct Skull {
   bool sends_ring = false, rings = true;
   std::array<double, kBins> removed{};  // the deepest z cut so far, per bin
   Skull() { removed.fill(1e9); }
-  std::pair<double, double> harmonics(const Eigen::Vector3d& p, bool cutting, double force_n) const {
+  std::pair<double, double> harmonics(const Eigen::Vector3d& p, bool cutting,
+                                      double force_n) const {
     const double left_mm = p.z() - underside(bin(p));
     const double ring = rings && cutting && left_mm > 0 ? 0.25 * std::exp(-left_mm / 0.8) : 0.0;
     const double spindle = 0.02 + 0.012 * force_n;
@@ -531,6 +532,101 @@ TEST(Completion, ACallWithNoRingBeforeTheLastTenthOfThePlanIsRefused) {
   const Trace d = run(deaf, deaf_lock);
   ASSERT_GE(d.latched_at, 0);
   EXPECT_LT(d.out[size_t(d.latched_at)].xi, 0.8);
+}
+
+TEST(Completion, ACallOnRingingBoneWaitsForTheRingToStopAndKeepsItsLock) {
+  // The retrained network's premature calls: it locks on the ring of the last tenths (here
+  // 0.4 mm left under the tip). The bone rings, so it is not through there: the call is held,
+  // its lock kept (no re-arm), and the breakthrough is latched where the ring stops, at the
+  // underside. Without the hold (hold_while_ring 0) it is latched with the 0.4 mm still there.
+  for (const double hold : {1.0, 0.0}) {
+    Skull skull;
+    skull.sends_ring = true;
+    int rearms = 0;
+    auto early = [&skull, &rearms, locked = false](const Eigen::Vector3d& p, bool, long,
+                                                   bool rearm) mutable {
+      if (rearm && locked) {
+        locked = false;
+        ++rearms;
+      }
+      if (p.z() - skull.underside(Skull::bin(p)) <= 0.4) locked = true;
+      return locked ? 4 : 2;
+    };
+    ExecutorParams params = scripted();
+    params.hold_while_ring = hold;
+    const Trace r = run(skull, early, params);
+    ASSERT_GT(r.latched_at, 0) << "hold " << hold;
+    // The latch takes the measured pose, which is the last cycle's target here.
+    const Eigen::Vector3d at = r.out[size_t(r.latched_at - 1)].T_base_target.translation();
+    const double left_mm = at.z() - skull.underside(Skull::bin(at));
+    EXPECT_EQ(rearms, 0) << "hold " << hold;
+    if (hold > 0) {
+      EXPECT_LE(left_mm, 0.02) << "latched on bone that still rang";
+      EXPECT_GE(left_mm, -0.15) << "held past the breakthrough";
+    } else {
+      EXPECT_NEAR(left_mm, 0.4, 0.05);
+    }
+    EXPECT_LE(skull.worst_penetration(), step_and_slope_mm(skull) + 1e-6) << "hold " << hold;
+  }
+}
+
+// One cycle by hand: force (N), the ring's excess over the load's harmonic, and s_t.
+struct ByHand {
+  ClosedLoopExecutor e{Strategy::kProjection};
+  Eigen::Isometry3d measured = helix().pose_at(0);
+  ExecutorOutput out;
+  ByHand() {
+    e.load(helix(), circle(-6), Eigen::Vector3d::UnitZ(), scripted());
+    measured.translation().z() += 10;
+    while (out.phase != Phase::kMain) step(0.3, 0, 0);  // the approach, in air
+  }
+  const ExecutorOutput& step(double force_n, double ring, int state) {
+    ExecutorInput in;
+    in.T_base_tcp = measured;
+    in.force_n = force_n;
+    in.sound_rms = force_n > 1 ? 0.2 : 0.03;
+    const double spindle = 0.02 + 0.012 * force_n;
+    in.ring_amplitude = spindle / 4 + ring;
+    in.ring_reference_amplitude = spindle / 3;
+    in.perception_state = state;
+    e.step(in, &out);
+    measured = out.T_base_target;
+    return out;
+  }
+  // n cycles; true if the breakthrough was latched in them.
+  bool run(int n, double force_n, double ring, int state) {
+    for (int k = 0; k < n; ++k)
+      if (step(force_n, ring, state).breakthrough) return true;
+    return false;
+  }
+};
+
+TEST(Completion, AHeldCallIsTakenWhenTheLoudRingStopsWhileCuttingAndNotOnOtherSilences) {
+  // In air the resonance harmonic is 0.005, the ring's limit 0.003: 0.1 is the loud ring of
+  // bone a few tenths thick, 0.006 the faint one of 3–3.5 mm.
+  ByHand h;
+  ASSERT_FALSE(h.run(150, 4, 0.1, 3)) << "cutting, ringing, inner table";
+  EXPECT_FALSE(h.run(30, 4, 0.1, 4)) << "a call while the bone rings is held";
+  EXPECT_FALSE(h.run(60, 0.3, 0, 4)) << "silence without cutting says nothing";
+  EXPECT_FALSE(h.run(30, 4, 0.1, 4)) << "nor the first cycles of a ring, before it is heard";
+  EXPECT_TRUE(h.run(12, 4, 0, 4)) << "the loud ring stopped while cutting: through";
+  EXPECT_EQ(h.out.refused_calls, 0) << "a held call keeps its lock";
+
+  ByHand faint;
+  ASSERT_FALSE(faint.run(150, 4, 0.006, 3));
+  EXPECT_FALSE(faint.run(30, 4, 0.006, 4));
+  EXPECT_FALSE(faint.run(100, 4, 0, 4)) << "silence after a faint ring on T_main: thicker bone";
+  EXPECT_TRUE(faint.run(30, 4, 0.1, 4) || faint.run(12, 4, 0, 4))
+      << "the next loud ring's stop is taken";
+
+  ExecutorParams off = scripted();
+  off.hold_while_ring = 0;
+  ByHand at_once;
+  at_once.e.load(helix(), circle(-6), Eigen::Vector3d::UnitZ(), off);
+  at_once.out = ExecutorOutput{};
+  while (at_once.out.phase != Phase::kMain) at_once.step(0.3, 0, 0);
+  ASSERT_FALSE(at_once.run(150, 4, 0.1, 3));
+  EXPECT_TRUE(at_once.run(2, 4, 0.1, 4)) << "without the hold the call is taken at once";
 }
 
 TEST(Completion, ASkullThatNeverRingsStillHasItsBreakthroughTakenFromTheLastTenthOn) {

@@ -216,9 +216,9 @@ TEST(Algorithm2, ParametersAreCheckedWithTheKeyNamed) {
       message(R"({"extra_depth_mm": 0.3, "completion_depth_mm": 0.4})").find("completion_depth_mm"),
       std::string::npos);
   // … and the ring's (docs/execution.md, completion by the ring), whose keys are checked too.
-  EXPECT_EQ(ExecutorParams::from_json(nlohmann::json::parse(R"({"extra_depth_mm": 0.3})"))
-                .ring_depth_mm,
-            0.3);
+  EXPECT_EQ(
+      ExecutorParams::from_json(nlohmann::json::parse(R"({"extra_depth_mm": 0.3})")).ring_depth_mm,
+      0.3);
   EXPECT_NE(message(R"({"extra_depth_mm": 1, "ring_depth_mm": 1.2})").find("ring_depth_mm"),
             std::string::npos);
   EXPECT_NE(message(R"({"ring_fraction": 0})").find("ring_fraction"), std::string::npos);
@@ -226,6 +226,7 @@ TEST(Algorithm2, ParametersAreCheckedWithTheKeyNamed) {
   EXPECT_NE(message(R"({"ring_completion": 2})").find("ring_completion"), std::string::npos);
   EXPECT_NE(message(R"({"gate_ring_xi": 1.5})").find("gate_ring_xi"), std::string::npos);
   EXPECT_NE(message(R"({"gate_ring_s": 99})").find("gate_ring_s"), std::string::npos);
+  EXPECT_NE(message(R"({"hold_while_ring": 0.5})").find("hold_while_ring"), std::string::npos);
   EXPECT_EQ(message(R"({"v_set_mm_s": 1.5})"), "accepted");
 }
 

@@ -35,8 +35,12 @@ TEST(ToneMeter, ReadsTheAmplitudeOfItsToneWhateverItsPhase) {
 TEST(ToneMeter, TheNeighbouringSpindleHarmonicsAndNoiseDoNotLeakIn) {
   // The idle spindle (harmonics 0.02 / k) and the broadband noise of cutting, no ring: what the
   // fourth harmonic reads is its own 0.005, not its neighbours' 0.0067 and 0.004.
-  const auto s = tones({{kF0, 0.02}, {2 * kF0, 0.01}, {3 * kF0, 0.0067}, {4 * kF0, 0.005},
-                        {5 * kF0, 0.004}, {6 * kF0, 0.0033}},
+  const auto s = tones({{kF0, 0.02},
+                        {2 * kF0, 0.01},
+                        {3 * kF0, 0.0067},
+                        {4 * kF0, 0.005},
+                        {5 * kF0, 0.004},
+                        {6 * kF0, 0.0033}},
                        0.004);
   EXPECT_NEAR(tone_amplitude(s.data(), s.size(), kRate, 4 * kF0), 0.005, 0.0012);
   const auto silent = tones({{3 * kF0, 0.0067}, {5 * kF0, 0.004}}, 0);
@@ -48,6 +52,14 @@ TEST(ToneMeter, TooFewSamplesOrAFrequencyPastNyquistReadNothing) {
   EXPECT_EQ(tone_amplitude(s.data(), 8, kRate, 4 * kF0), 0.0);
   EXPECT_EQ(tone_amplitude(s.data(), s.size(), kRate, 30000), 0.0);
   EXPECT_EQ(tone_amplitude(s.data(), s.size(), kRate, 0), 0.0);
+}
+
+TEST(ToneMeter, TheRingPairIsTheResonanceHarmonicAndTheOneBelowIt) {
+  // Harmonic 4 rings (0.03 over its 0.005), harmonic 3 does not: the pair a host hands on.
+  const auto s = tones({{3 * kF0, 0.0067}, {4 * kF0, 0.035}, {5 * kF0, 0.004}}, 0);
+  const RingTones t = ring_tones(s.data(), s.size(), kRate, 40000, 4);
+  EXPECT_NEAR(t.ring_amplitude, 0.035, 0.035 * 0.02);
+  EXPECT_NEAR(t.reference_amplitude, 0.0067, 0.0067 * 0.05);
 }
 
 }  // namespace
