@@ -91,8 +91,11 @@ struct ExecutorParams {
   // cut) or after a faint ring (3–3.5 mm of bone, at the limit) says nothing. The lock is kept,
   // not released; the breakthrough is latched the first cycle the ring is gone, in contact,
   // within kLoudWindowS of a loud ring (on the search passes also after 1 s of cutting in
-  // silence). 0: taken at once, as before 2026-12-24.
-  double hold_while_ring = 1;
+  // silence). Off by default: on ten new skulls it injured 5 of 100 — where the underside
+  // slopes across the groove the ball's side is in the dura while its lowest point still
+  // rings, and the held spiral (or T_mod from the later, deeper latch) goes on down
+  // (docs/execution.md).
+  double hold_while_ring = 0;
   double gate_contact_s = 1.0;  // cutting heard before a breakthrough may count
   double gate_xi = 0.6;         // … or inner-table evidence from the progress
   nlohmann::json to_json() const;

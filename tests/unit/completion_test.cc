@@ -576,7 +576,9 @@ struct ByHand {
   Eigen::Isometry3d measured = helix().pose_at(0);
   ExecutorOutput out;
   ByHand() {
-    e.load(helix(), circle(-6), Eigen::Vector3d::UnitZ(), scripted());
+    ExecutorParams p = scripted();
+    p.hold_while_ring = 1;  // off by default (docs/execution.md)
+    e.load(helix(), circle(-6), Eigen::Vector3d::UnitZ(), p);
     measured.translation().z() += 10;
     while (out.phase != Phase::kMain) step(0.3, 0, 0);  // the approach, in air
   }
