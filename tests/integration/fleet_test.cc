@@ -171,7 +171,9 @@ TEST_F(Fleet, AStaleLeaseIsTakenOverAndItsOldHolderIsFenced) {
   }
   ASSERT_TRUE(b) << "the stale lease was never taken";
   const double waited_s = std::chrono::duration<double>(Clock::now() - frozen_at).count();
-  EXPECT_GE(waited_s, 14.0) << "taken before it was stale";
+  // Stale 15 s after its last renewal, which came up to 2 s (kRenewEvery) before the freeze:
+  // ≥ 13 s after it. (14 s failed twice in a loaded CI run at 13.6 and 13.8 s: right, not late.)
+  EXPECT_GE(waited_s, 12.9) << "taken before it was stale";
   // b drives or-1 now; a, thawed, has not renewed for far longer than 10 s: it fences itself
   // at once — its running session is e-stopped — and learns its lease is gone.
   ASSERT_EQ(::kill(a->pid(), SIGCONT), 0);
