@@ -79,7 +79,8 @@ struct ExecutorParams {
   // gate_ring_s of a ring.
   double ring_excess = 0.6;
   // Completion by sensing on the ring when the host sends it. Off by default: on ten skulls it
-  // never saw it freed 92/100 flaps but went > 0.5 mm into the dura in 5 (docs/execution.md).
+  // never saw it freed 87/100 flaps but went > 0.5 mm into the dura in 5, the ball's side over
+  // an underside sloping across the groove (docs/execution.md).
   double ring_completion = 0;
   double ring_depth_mm = 1.5;
   double ring_fraction = 0.9;  // an arc rings in at least this share of its cycles: deeper
