@@ -32,6 +32,15 @@ assert all(t["failure"] in ("", "premature", "shell_left", "no_breakthrough") fo
 # residual under the groove per degree.
 assert 0 <= p["premature_over_0_5_mm"] <= p["premature"], p
 assert all(len(t["residual_profile_mm"]) == 360 for t in r["trials"])
+# Where an injury happened (none here: null), when the ball's lowest point first went through
+# (the local breakthrough: a column through, so never before the first exposure), and what was
+# milled.
+assert all(t["injury"] is None for t in r["trials"]), r["trials"]
+for t in r["trials"]:
+    assert t["truth_source"] == "phantom", t
+    if t["tip_through_time_s"] >= 0:
+        assert 0 <= t["breakthrough_time_s"] <= t["tip_through_time_s"], t
+assert any(t["tip_through_time_s"] >= 0 for t in r["trials"]), r["trials"]
 PY
 "$experiment" --trials 1 --seed 3 --perception oracle --radius-min 3 --radius-max 3 --pitch 1.0 \
   --executors open_loop 2>/dev/null | grep -q "^| open_loop | 1 |" || fail "no table row"
