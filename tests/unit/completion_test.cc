@@ -272,17 +272,28 @@ TEST(Completion, ABreakthroughCallBeforeAnyBoneIsIgnoredByConstruction) {
   EXPECT_LE(skull.worst_residual(), 1e-6);
 }
 
-// The closed loop's commonest failure on anatomical skulls (docs/execution.md): the filter
-// locks in the diploë, the gate holds the call, and until re-arming existed the held lock was
-// taken the moment the gate opened (ξ = 0.6), with 2–6 mm of bone under the tip.
-auto locks_in_the_diploe(const Skull& skull, int* rearms) {
-  return [&skull, rearms, locked = false, through = false](const Eigen::Vector3d& p, bool, long,
-                                                           bool rearm) mutable {
+// A filter's lock as the perception plugin keeps it: set when `lock_now`, released (and
+// counted in *rearms) when the executor asks for a re-arm.
+struct RearmableLock {
+  bool locked = false;
+  bool update(bool rearm, bool lock_now, int* rearms) {
     if (rearm && locked) {
       locked = false;
       ++*rearms;
     }
-    if (p.z() > -1.5 && p.z() <= -1.0) locked = true;  // a burst in the diploë: a false lock
+    locked = locked || lock_now;
+    return locked;
+  }
+};
+
+// The closed loop's commonest failure on anatomical skulls (docs/execution.md): the filter
+// locks in the diploë, the gate holds the call, and until re-arming existed the held lock was
+// taken the moment the gate opened (ξ = 0.6), with 2–6 mm of bone under the tip.
+auto locks_in_the_diploe(const Skull& skull, int* rearms) {
+  return [&skull, rearms, lock = RearmableLock{}, through = false](const Eigen::Vector3d& p, bool,
+                                                                   long, bool rearm) mutable {
+    // A burst in the diploë: a false lock.
+    const bool locked = lock.update(rearm, p.z() > -1.5 && p.z() <= -1.0, rearms);
     const bool here = p.z() <= skull.underside(Skull::bin(p));
     through = through || here;
     // After the real breakthrough, where the tip is through (as local_truth).
@@ -501,13 +512,9 @@ TEST(Completion, ACallWithNoRingBeforeTheLastTenthOfThePlanIsRefused) {
   skull.sends_ring = true;
   skull.thicker_mm = 1.5;  // 3.3 mm under the tip at ξ 0.7: too thick to ring
   int rearms = 0;
-  auto lock_at_07 = [&skull, &rearms, locked = false, through = false](
+  auto lock_at_07 = [&skull, &rearms, lock = RearmableLock{}, through = false](
                         const Eigen::Vector3d& p, bool, long, bool rearm) mutable {
-    if (rearm && locked) {
-      locked = false;
-      ++rearms;
-    }
-    if (p.z() > -4.4 && p.z() <= -4.2) locked = true;  // ξ ≈ 0.7–0.73
+    const bool locked = lock.update(rearm, p.z() > -4.4 && p.z() <= -4.2, &rearms);  // ξ ≈ 0.7
     const bool here = p.z() <= skull.underside(Skull::bin(p));
     through = through || here;
     return through ? (here ? 4 : 3) : locked ? 4 : 2;
@@ -520,13 +527,9 @@ TEST(Completion, ACallWithNoRingBeforeTheLastTenthOfThePlanIsRefused) {
   Skull deaf;
   deaf.thicker_mm = 1.5;
   int deaf_rearms = 0;
-  auto deaf_lock = [&deaf, &deaf_rearms, locked = false](const Eigen::Vector3d& p, bool, long,
-                                                         bool rearm) mutable {
-    if (rearm && locked) {
-      locked = false;
-      ++deaf_rearms;
-    }
-    if (p.z() > -4.4 && p.z() <= -4.2) locked = true;
+  auto deaf_lock = [&deaf, &deaf_rearms, lock = RearmableLock{}](const Eigen::Vector3d& p, bool,
+                                                                 long, bool rearm) mutable {
+    const bool locked = lock.update(rearm, p.z() > -4.4 && p.z() <= -4.2, &deaf_rearms);
     return locked || p.z() <= deaf.underside(Skull::bin(p)) ? 4 : 2;
   };
   const Trace d = run(deaf, deaf_lock);
@@ -543,14 +546,9 @@ TEST(Completion, ACallOnRingingBoneWaitsForTheRingToStopAndKeepsItsLock) {
     Skull skull;
     skull.sends_ring = true;
     int rearms = 0;
-    auto early = [&skull, &rearms, locked = false](const Eigen::Vector3d& p, bool, long,
-                                                   bool rearm) mutable {
-      if (rearm && locked) {
-        locked = false;
-        ++rearms;
-      }
-      if (p.z() - skull.underside(Skull::bin(p)) <= 0.4) locked = true;
-      return locked ? 4 : 2;
+    auto early = [&skull, &rearms, lock = RearmableLock{}](const Eigen::Vector3d& p, bool, long,
+                                                           bool rearm) mutable {
+      return lock.update(rearm, p.z() - skull.underside(Skull::bin(p)) <= 0.4, &rearms) ? 4 : 2;
     };
     ExecutorParams params = scripted();
     params.hold_while_ring = hold;
