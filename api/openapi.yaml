@@ -792,6 +792,7 @@ components:
         merge_gap_mm: { type: number, default: 4, description: "air gaps along a wall line narrower than this are inside the bone (0–20 mm); docs/planner.md, Inner surface" }
         max_hole_deg: { type: number, default: 5 }
         max_surface_slope_deg: { type: number, default: 80, description: "contour steps between neighbouring wall lines steeper than this are jumps (contour_discontinuous)" }
+        ball_clearance: { type: boolean, default: true, description: "raise waypoints along n̂ where the ball (not only its tip) would reach below the planned inner surface — its side over a slope across the groove, its underside where the tool leans — by at most half the tool radius (warning ball_clearance_capped beyond); false: the tip on the inner contour, as the paper (docs/planner.md, The ball's clearance)" }
     PlanMeta:
       type: object
       properties:
@@ -832,6 +833,7 @@ components:
         main_length_mm: { type: number }
         aux_length_mm: { type: number }
         expected_time_s: { type: number }
+        ball_clearance: { type: object, description: "the raises the ball's clearance applied (0 when off)", properties: { aux_mean_mm: { type: number }, aux_max_mm: { type: number }, main_max_mm: { type: number } } }
         thickness: { type: object, properties: { min_mm: { type: number }, max_mm: { type: number }, mean_mm: { type: number }, values_mm: { type: array, items: { type: number } } } }
         contours: { type: object, properties: { outer: { $ref: "#/components/schemas/Table" }, inner: { $ref: "#/components/schemas/Table" } } }
         gaps:
@@ -840,7 +842,7 @@ components:
           items: { type: object, properties: { kind: { type: string, enum: [merged, crossed, beyond] }, from_deg: { type: number }, to_deg: { type: number }, lines: { type: integer }, width_mm: { type: array, items: { type: number } }, depth_mm: { type: array, items: { type: number } } } }
         warnings:
           type: array
-          description: air_cavity_crossed, bone_beyond_inner_surface
+          description: air_cavity_crossed, bone_beyond_inner_surface, ball_clearance_capped
           items: { type: object, properties: { code: { type: string }, message: { type: string }, details: { type: object } } }
         main: { $ref: "#/components/schemas/Table" }
         aux: { $ref: "#/components/schemas/Table" }

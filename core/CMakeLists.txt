@@ -37,6 +37,7 @@ add_library(cranio_core STATIC
   phantom/vault_anatomy.cc
   phantom/vault_statistics.cc
   phantom/window_sites.cc
+  planning/ball_clearance.cc
   planning/contours.cc
   planning/gap_report.cc
   planning/inner_surface.cc

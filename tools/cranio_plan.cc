@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
       ("unit", po::value<std::string>(), "unit of a mesh file: mm, cm, m or in")
       ("iso-hu", po::value<double>(), "bone threshold for a CT volume (default 300 HU)")
       ("merge-gap", po::value<double>(), "air gaps narrower than this are inside the bone, mm (default 4)")
+      ("tip-on-contour", "no ball clearance: the tip on the inner contour, as the paper")
       ("json", "write the whole plan as JSON")
       ("csv", po::value<std::string>(), "write one trajectory as CSV: main or aux")
       ("out,o", po::value<std::string>(), "write to this file instead of standard output");
@@ -92,6 +93,7 @@ int main(int argc, char** argv) {
                                                            {"merge-gap", "merge_gap_mm"}};
     for (const auto& [flag, field] : numeric)
       if (vm.count(flag)) request[field] = vm[flag].as<double>();
+    if (vm.count("tip-on-contour")) request["ball_clearance"] = false;
     if (vm.count("csv") && vm["csv"].as<std::string>() != "main" &&
         vm["csv"].as<std::string>() != "aux")
       throw po::error("--csv takes main or aux");

@@ -107,6 +107,7 @@ PlanRequest request_from_json(const json& j) {
                                                "merge_gap_mm",
                                                "max_hole_deg",
                                                "max_surface_slope_deg",
+                                               "ball_clearance",
                                                "model_id",
                                                "planner"};
   for (const auto& [key, value] : j.items())
@@ -152,6 +153,10 @@ PlanRequest request_from_json(const json& j) {
   if (j.contains("max_hole_deg")) r.max_hole_deg = number(j["max_hole_deg"], "max_hole_deg");
   if (j.contains("max_surface_slope_deg"))
     r.max_surface_slope_deg = number(j["max_surface_slope_deg"], "max_surface_slope_deg");
+  if (j.contains("ball_clearance")) {
+    if (!j["ball_clearance"].is_boolean()) bad("ball_clearance", "must be true or false");
+    r.ball_clearance = j["ball_clearance"].get<bool>();
+  }
   return r;
 }
 
@@ -172,7 +177,8 @@ json request_to_json(const PlanRequest& r) {
             {"max_thickness_mm", r.max_thickness_mm},
             {"merge_gap_mm", r.merge_gap_mm},
             {"max_hole_deg", r.max_hole_deg},
-            {"max_surface_slope_deg", r.max_surface_slope_deg}};
+            {"max_surface_slope_deg", r.max_surface_slope_deg},
+            {"ball_clearance", r.ball_clearance}};
   if (r.axis)
     j["axis"] = vec_json(*r.axis);
   else
@@ -202,6 +208,10 @@ json result_to_json(const PlanResult& r, const PlanRequest& request) {
           {"main_length_mm", r.main_length_mm},
           {"aux_length_mm", r.aux_length_mm},
           {"expected_time_s", r.expected_time_s},
+          {"ball_clearance",
+           {{"aux_mean_mm", r.clearance_aux_mean_mm},
+            {"aux_max_mm", r.clearance_aux_max_mm},
+            {"main_max_mm", r.clearance_main_max_mm}}},
           {"thickness",
            {{"min_mm", tmin}, {"max_mm", tmax}, {"mean_mm", tmean}, {"values_mm", r.thickness_mm}}},
           {"contours", {{"outer", contour_json(r.outer)}, {"inner", contour_json(r.inner)}}},

@@ -39,6 +39,10 @@ struct PlanRequest {
   double merge_gap_mm = 4.0;
   double max_hole_deg = 5.0;            // gaps in a contour up to this are interpolated
   double max_surface_slope_deg = 80.0;  // steeper contour steps between wall lines are jumps
+  // Raise waypoints along n̂ where the ball (not only its tip) would reach below the planned
+  // inner surface: its side over a slope across the groove, its underside when the tool leans
+  // (ball_clearance.h). false: the tip on the inner contour, as the paper.
+  bool ball_clearance = true;
 };
 
 struct ContourSample {
@@ -90,6 +94,9 @@ struct PlanResult {
   size_t candidate_triangles = 0;
   std::vector<GapReport> gaps;
   std::vector<PlanWarning> warnings;
+  // The largest raise the ball's clearance applied, and where: T_aux's (mean and largest)
+  // and T_main's largest (0 when request.ball_clearance is false).
+  double clearance_aux_mean_mm = 0, clearance_aux_max_mm = 0, clearance_main_max_mm = 0;
 };
 
 // A plan that cannot be made, with a machine-readable code and details (the φ ranges, the

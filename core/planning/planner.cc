@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "planning/ball_clearance.h"
 #include "planning/contours.h"
 #include "planning/spiral.h"
 #include "planning/tool_orientation.h"
@@ -61,6 +62,43 @@ void finish(const std::vector<SpiralPoint>& main_dense, const std::vector<Spiral
   const std::vector<Eigen::Quaterniond> q_main(q.begin(), split), q_aux(split, q.end());
   out->main_path = resample(main_dense, q_main, req.waypoint_spacing_mm, &out->main_length_mm);
   out->aux_path = resample(aux_dense, q_aux, req.waypoint_spacing_mm, &out->aux_length_mm);
+}
+
+double path_length_mm(const std::vector<Waypoint>& path) {
+  double length = 0;
+  for (size_t k = 1; k < path.size(); ++k)
+    length += (path[k].position_mm - path[k - 1].position_mm).norm();
+  return length;
+}
+
+// The ball kept above the planned inner surface (ball_clearance.h), after the frames: the
+// lean is part of it. A raise larger than half the tool radius is not a slope but an inner
+// surface that differs ring to ring (a pocket taken on one, not the next): the plan warns.
+void apply_ball_clearance(const geometry::TriangleMesh& mesh, const CylinderFrame& frame,
+                          const PlanRequest& req, const Contours& contours, PlanResult* out) {
+  const InnerSurfaceRings rings = inner_rings(mesh, frame, req, contours);
+  const double cap_mm = 0.5 * req.tool_radius_mm;
+  const std::vector<Waypoint> aux_before = out->aux_path;
+  const ClearanceResult main =
+      keep_ball_above(rings, frame, req.tool_radius_mm, cap_mm, &out->main_path);
+  const ClearanceResult aux =
+      keep_ball_above(rings, frame, req.tool_radius_mm, cap_mm, &out->aux_path);
+  double sum = 0;
+  for (size_t k = 0; k < aux_before.size(); ++k)
+    sum += (out->aux_path[k].position_mm - aux_before[k].position_mm).dot(frame.n);
+  out->clearance_aux_mean_mm = aux_before.empty() ? 0 : sum / double(aux_before.size());
+  out->clearance_aux_max_mm = aux.max_raise_mm;
+  out->clearance_main_max_mm = main.max_raise_mm;
+  out->main_length_mm = path_length_mm(out->main_path);
+  out->aux_length_mm = path_length_mm(out->aux_path);
+  if (main.capped + aux.capped > 0)
+    out->warnings.push_back(
+        {"ball_clearance_capped",
+         "the inner surface under the ball would need the path raised more than " +
+             fmt_number(cap_mm) + " mm at " + std::to_string(main.capped + aux.capped) +
+             " waypoints; raised by " + fmt_number(cap_mm) +
+             " mm there (the inner surface differs from one ring about the contour to the next)",
+         {{"waypoints", main.capped + aux.capped}, {"cap_mm", cap_mm}}});
 }
 
 }  // namespace
@@ -128,6 +166,7 @@ PlanResult plan(const geometry::TriangleMesh& mesh, const PlanRequest& req) {
 
   const Eigen::Vector3d x_init = req.x_init.value_or(frame->u);
   finish(spiral.main_path, spiral.aux_path, *frame, x_init, req, &out);
+  if (req.ball_clearance) apply_ball_clearance(mesh, *frame, req, contours, &out);
   out.expected_time_s = (out.main_length_mm + out.aux_length_mm) / req.feed_mm_s;
   return out;
 }

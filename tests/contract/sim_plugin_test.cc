@@ -91,12 +91,18 @@ TEST_F(SimPlugin, CutsThroughTheVertexAndReportsTruth) {
 
 // The plugin drives a real plan end to end: plan a small window on the phantom with the
 // paper's planner, follow T_main then T_aux through the hardware ABI, read the truth.
-TEST_F(SimPlugin, DrivesAPlanEndToEndAndReportsSurgicalTruth) {
+// With the paper's plan (the tip on the inner contour) the leaning ball exposes the dura; with
+// the ball's clearance (the default) it stops on the inner surface: the flap free either way.
+class SimPluginPlan : public SimPlugin, public ::testing::WithParamInterface<bool> {};
+
+TEST_P(SimPluginPlan, DrivesAPlanEndToEndAndReportsSurgicalTruth) {
+  const bool clearance = GetParam();
   const phantom::PhantomSkull skull{phantom::PhantomParams{}};
   planning::PlanRequest req;
   req.center_mm = skull.outer_point_mm(Eigen::Vector3d::UnitZ());
   req.radius_mm = 3;
   req.depth_per_turn_mm = 1.5;
+  req.ball_clearance = clearance;
   const auto plan = planning::plan(skull.mesh(), req);
   PluginInstance sim(host_->loaded()[0],
                      R"({"seed": 2, "window": {"half_width_mm": 6, "radius_mm": 3}})");
@@ -129,11 +135,19 @@ TEST_F(SimPlugin, DrivesAPlanEndToEndAndReportsSurgicalTruth) {
   CranioBuffer truth{nullptr, 0};
   ASSERT_EQ(api->truth(sim.get(), &truth, &err), CRANIO_OK);
   const auto j = nlohmann::json::parse(sim.take(truth));
-  EXPECT_EQ(j["dura_exposed"], true) << j.dump();
+  EXPECT_EQ(j["dura_exposed"], !clearance) << j.dump();
   EXPECT_EQ(j["flap_free"], true) << "residual max " << j["residual_max_mm"];
   EXPECT_EQ(j["dural_injury"], false) << "max penetration " << j["max_penetration_mm"];
   EXPECT_GE(j["overshoot_mm"].get<double>(), 0.0);
+  if (clearance) {
+    EXPECT_LT(j["residual_max_mm"].get<double>(), 0.35);
+  }
 }
+
+std::string plan_name(const ::testing::TestParamInfo<bool>& p) {
+  return p.param ? "BallClear" : "TipOnContour";
+}
+INSTANTIATE_TEST_SUITE_P(TipOrBall, SimPluginPlan, ::testing::Values(false, true), plan_name);
 
 TEST_F(SimPlugin, RefusesSmallBuffersAndBadConfiguration) {
   PluginInstance sim(host_->loaded()[0], R"({"window": {"half_width_mm": 4}})");

@@ -16,6 +16,7 @@ add_executable(unit_tests
   loop_monitors_test.cc
   model_import_test.cc
   planner_test.cc
+  ball_clearance_test.cc
   planner_ct_test.cc
   line_caster.cc
   plan_checker.cc

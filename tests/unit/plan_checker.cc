@@ -78,7 +78,10 @@ Verdict check_plan(const LineCaster& caster, const planning::PlanResult& plan,
         truth_through(caster, plan.origin_mm, plan.n, w.position_mm, half, opt.cavity_gap_mm);
     const double z = (w.position_mm - plan.origin_mm).dot(plan.n);
     if (!t.wall.hit) return fail("T_aux over no bone", w.phi_rad, z, 0);
-    if (std::abs(z - t.inner_z) > tol)
+    // The tip on the inner surface, or above it by the ball's clearance (at most half the tool
+    // radius, ball_clearance.h): never below it.
+    const double above = r.ball_clearance ? 0.5 * r.tool_radius_mm : 0.0;
+    if (z < t.inner_z - tol || z > t.inner_z + above + tol)
       return fail("T_aux off the inner surface", w.phi_rad, z, t.inner_z);
   }
   for (size_t k = 0; k < plan.main_path.size(); k += opt.main_stride) {

@@ -37,6 +37,9 @@ PlanRequest window_request(const SkullCtSpec& spec, double radius_mm) {
   r.radius_mm = radius_mm;
   r.depth_per_turn_mm = 0.5;
   r.tilt_rad = 10 * M_PI / 180;
+  // Which surface the planner takes, to 0.05 mm: the tip on it, without the ball's clearance
+  // (which raises it by ≈ 0.03 mm here; its own tests are ball_clearance_test.cc).
+  r.ball_clearance = false;
   return r;
 }
 

@@ -49,6 +49,7 @@ PlanRequest plate_request() {
   r.radius_mm = 10;
   r.depth_per_turn_mm = 0.7;
   r.waypoint_spacing_mm = 0.5;
+  r.ball_clearance = false;  // eqs. (2)–(3) themselves: the tip on the contours
   return r;
 }
 
@@ -189,7 +190,8 @@ TEST_F(PhantomPlan, SmoothingKeepsFramesUnitAndBoundsTheStep) {
 }
 
 TEST_F(PhantomPlan, WaypointsAreEvenlySpacedAndProgressIsMonotone) {
-  const PlanRequest req = vault_request();
+  PlanRequest req = vault_request();
+  req.ball_clearance = false;  // the resampling's spacing (the clearance raises points after it)
   const PlanResult r = plan(*mesh_, req);
   for (size_t k = 1; k < r.main_path.size(); ++k) {
     EXPECT_LE((r.main_path[k].position_mm - r.main_path[k - 1].position_mm).norm(),
