@@ -19,7 +19,7 @@ rounds=${2:-3}
 trials=${3:-16}
 noise=${NOISE_WAV:-../shared/data/sounds/circular_saw.wav}
 model=${INIT_MODEL:-models/cma-craniotomy.cpm}
-exp="$build/tools/cranio-experiment"
+exp=${EXPERIMENT:-$build/tools/cranio-experiment}  # e.g. a -march=native build for speed
 mkdir -p "$out"
 [ -d "$out/plates" ] || "$build/tools/cranio-sim" plates --count 100 --seed 1000 --out "$out/plates" 2>/dev/null
 data=(--data "$out/plates")
@@ -27,7 +27,7 @@ for r in $(seq 1 "$rounds"); do
   d="$out/round-$r"
   seed=$((600000 + 1000 * r))
   common=(--executors projection --perception "$model" --sensed-completion --local-labels
-    --background "$noise" --radius-min 4 --radius-max 8 --extra-depth 2.5)
+    --background "$noise" --radius-min 4 --radius-max 10 --extra-depth 2.5)
   [ -f "$d/phantom.json" ] || "$exp" "${common[@]}" --trials "$trials" --seed "$seed" \
     --record "$d/phantom" --out "$d/phantom.json" >"$d-phantom.md" 2>/dev/null
   [ -f "$d/anatomical.json" ] || "$exp" "${common[@]}" --trials $((trials / 2)) \
