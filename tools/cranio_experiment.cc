@@ -163,6 +163,7 @@ int main(int argc, char** argv) {
       ("extra-depth", po::value<double>(), "the executors' extra_depth_mm: how far below T_aux (or T_mod) the passes may go")
       ("executor-params", po::value<std::string>(), "JSON object of further executor parameters (docs/execution.md), e.g. '{\"completion_depth_mm\": 1}'")
       ("scan-truth", "anatomical: mill the synthetic CT's columns as the bone (as before 2026-12-24) instead of the phantom's own anatomy")
+      ("tip-on-contour", "plans without the ball's clearance: the tip on the inner contour, as the paper")
       ("local-labels", "--record: label each cycle with the local truth (4 only where the tip is through), for DAgger")
       ("out", po::value<std::string>(), "also write that JSON to this file (the table still prints)");
   // clang-format on
@@ -264,6 +265,7 @@ int main(int argc, char** argv) {
         p.strategy = execution::strategy_from_string(o.executor);
         p.sensed_completion = vm.count("sensed-completion") > 0;
         p.local_labels = vm.count("local-labels") > 0;
+        p.ball_clearance = vm.count("tip-on-contour") == 0;
         p.scan_truth = vm.count("scan-truth") > 0;
         if (vm.count("extra-depth")) p.extra_depth_mm = vm["extra-depth"].as<double>();
         p.executor_params = executor_params;
@@ -470,7 +472,11 @@ int main(int argc, char** argv) {
              {"no_breakthrough", fail_none}}}});
     }
     const nlohmann::json all{
-        {"perception", spec}, {"skull", skull_spec}, {"summary", summary}, {"trials", trials}};
+        {"perception", spec},
+        {"skull", skull_spec},
+        {"plan", vm.count("tip-on-contour") ? "tip_on_contour" : "ball_clearance"},
+        {"summary", summary},
+        {"trials", trials}};
     if (vm.count("out")) {
       std::ofstream out(vm["out"].as<std::string>());
       out << all.dump(2) << "\n";
@@ -479,7 +485,8 @@ int main(int argc, char** argv) {
     if (vm.count("json"))
       std::cout << all.dump(2) << "\n";
     else
-      std::cout << "perception: " << spec << ", skull: " << skull_spec << "\n\n"
+      std::cout << "perception: " << spec << ", skull: " << skull_spec
+                << ", plan: " << all["plan"].get<std::string>() << "\n\n"
                 << table.str() << notes.str()
                 << "\nPerception's through-signal against the local truth, per "
                 << "regime:\n\n"

@@ -61,6 +61,7 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   req.radius_mm = sp.radius_mm;
   req.depth_per_turn_mm = sp.depth_per_turn_mm;
   req.feed_mm_s = sp.v_set_mm_s;
+  req.ball_clearance = sp.ball_clearance;
   WindowChoice window;
   std::shared_ptr<const TrialSkull> skull = sp.skull;
   if (!skull) {

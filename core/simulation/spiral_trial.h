@@ -58,6 +58,9 @@ struct SpiralTrialParams {
   // staircase then is the dura's shape).
   bool scan_truth = false;
   std::optional<double> extra_depth_mm;  // the executor's, when not its default
+  // The plan keeps the ball above the planned inner surface (PlanRequest::ball_clearance);
+  // false: the paper's tip on the inner contour.
+  bool ball_clearance = true;
   // Any other executor parameters (ExecutorParams::from_json keys), applied before the trial's
   // own draws (feeds, ξ_safe, sensed_completion); a bad key is refused with its name.
   nlohmann::json executor_params = nlohmann::json::object();

@@ -8,33 +8,49 @@
 namespace cranio::simulation {
 namespace {
 
-TEST(SpiralTrial, OpenLoopMillsThroughAndFreesTheFlapOnAnExactSkull) {
+// The plan alone on an exact skull (no registration error, the truth's thickness): with the
+// paper's tip on the inner contour the leaning ball goes through; with the ball's clearance
+// (the default) it stops on the inner surface. The flap comes free either way.
+class SpiralTrialPlan : public ::testing::TestWithParam<bool> {};
+
+TEST_P(SpiralTrialPlan, OpenLoopMillsToTheInnerSurfaceAndFreesTheFlapOnAnExactSkull) {
+  const bool clearance = GetParam();
   SpiralTrialParams p;
   p.seed = 2;
   p.radius_mm = 3;  // a small window keeps the test short
   p.depth_per_turn_mm = 1.0;
   p.v_set_mm_s = 4.0;
   p.v_safe_mm_s = 2.0;
+  p.ball_clearance = clearance;
   p.urdf = CRANIO_SHARED_DATA "/robot/iiwa14.urdf";
   SpiralTruth truth;
   const auto rec = simulate_spiral_trial(p, &truth);
   EXPECT_EQ(rec.metadata["trial"], "spiral");
   EXPECT_EQ(rec.wrench.size(), rec.labels.size());
   EXPECT_EQ(rec.wrench.size(), rec.cycles.size() * 10);
-  // Every layer was cut in order, and breakthrough was reached.
+  // Every layer was cut in order; the dura is reached only by the tip-on-contour plan.
   std::array<int, 5> seen{};
   for (uint8_t l : rec.labels) ++seen[l];
-  for (int l = 1; l < 5; ++l) EXPECT_GT(seen[static_cast<size_t>(l)], 0) << "label " << l;
-  EXPECT_TRUE(truth.dura_exposed);
+  for (int l = 1; l < 4; ++l) EXPECT_GT(seen[static_cast<size_t>(l)], 0) << "label " << l;
+  EXPECT_EQ(seen[4] > 0, !clearance);
+  EXPECT_EQ(truth.dura_exposed, !clearance);
   EXPECT_EQ(std::count_if(rec.events.begin(), rec.events.end(),
                           [](const auto& e) { return e.type == "breakthrough"; }),
-            1);
+            clearance ? 0 : 1);
   // T_main ends on the inner contour and T_aux goes round it once more: with no registration
   // error the flap comes free without a deep plunge into the dura.
   EXPECT_TRUE(truth.flap_free) << "residual max " << truth.residual_max_mm << " mm";
-  EXPECT_LT(truth.max_penetration_mm, 2.5);
+  EXPECT_LT(truth.max_penetration_mm, clearance ? 0.05 : 2.5);
+  if (clearance) {
+    EXPECT_LT(truth.residual_max_mm, 0.3);
+  }
   EXPECT_GT(truth.duration_s, 10.0);
 }
+
+std::string plan_name(const ::testing::TestParamInfo<bool>& p) {
+  return p.param ? "BallClear" : "TipOnContour";
+}
+INSTANTIATE_TEST_SUITE_P(TipOrBall, SpiralTrialPlan, ::testing::Values(false, true), plan_name);
 
 }  // namespace
 }  // namespace cranio::simulation
