@@ -36,7 +36,7 @@ extern "C" {
 #endif
 
 #define CRANIO_ABI_VERSION_MAJOR 1
-#define CRANIO_ABI_VERSION_MINOR 4
+#define CRANIO_ABI_VERSION_MINOR 5
 
 /* The one symbol every plugin exports. Type: CranioPluginEntryFn. */
 #define CRANIO_PLUGIN_ENTRY_NAME "cranio_plugin_entry"
@@ -147,7 +147,9 @@ typedef struct CranioWaypoint {
   double alpha;    /* outer→inner blend, eq. (2) */
   double progress; /* ξ in [0, 1] along its trajectory */
   int32_t turn;
-  int32_t reserved;
+  /* Since 1.5 (was reserved, 0): how far the planner raised this point along n̂ to keep the
+   * ball above the planned inner surface, µm (0 from an older planner, or not raised). */
+  int32_t clearance_um;
 } CranioWaypoint;
 
 typedef struct CranioTrajectory {

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace cranio::execution {
 
@@ -92,6 +93,7 @@ void ArcMap::reset(const Eigen::Vector3d& centre_mm, const Eigen::Vector3d& n,
   contact_.fill(0);
   cycles_.fill(0);
   cutting_.fill(true);  // nothing is known to be through yet
+  cap_mm_.fill(std::numeric_limits<double>::infinity());
 }
 
 double ArcMap::angle(const Eigen::Vector3d& p) const {
@@ -126,7 +128,7 @@ int ArcMap::end_pass(double min_fraction, double step_mm, double cap_mm, int* ca
     cutting_[a] = cycles_[a] > 0 && contact_[a] >= min_fraction * cycles_[a];
     if (cutting_[a]) {
       ++cutting;
-      if (offset_mm_[a] + step_mm <= cap_mm + 1e-9)
+      if (offset_mm_[a] + step_mm <= std::min(cap_mm, cap_mm_[a]) + 1e-9)
         offset_mm_[a] += step_mm;
       else
         ++*capped;

@@ -104,9 +104,11 @@ class ArcMap {
   double offset_at(const Eigen::Vector3d& p_mm) const;
   void hear(const Eigen::Vector3d& p_mm, bool contact);
   // Ends a pass: every arc heard cutting in at least `min_fraction` of its cycles goes `step`
-  // deeper, up to `cap`. Returns how many arcs were cutting; `capped` how many of them could
-  // not go deeper.
+  // deeper, up to its cap (`cap_mm`, or the arc's own when set_caps gave one below it).
+  // Returns how many arcs were cutting; `capped` how many of them could not go deeper.
   int end_pass(double min_fraction, double step_mm, double cap_mm, int* capped);
+  // Per-arc limits on the depth below the base path (reset() clears them: no limit).
+  void set_caps(const std::array<double, kArcs>& cap_mm) { cap_mm_ = cap_mm; }
   bool quiet(const Eigen::Vector3d& p_mm) const;  // its arc was not cutting last pass
   double max_offset_mm() const;
   const std::array<double, kArcs>& offsets_mm() const { return offset_mm_; }
@@ -115,6 +117,7 @@ class ArcMap {
   Eigen::Vector3d centre_ = Eigen::Vector3d::Zero(), n_ = Eigen::Vector3d::UnitZ();
   Eigen::Vector3d u_ = Eigen::Vector3d::UnitX(), v_ = Eigen::Vector3d::UnitY();
   std::array<double, kArcs> offset_mm_{};
+  std::array<double, kArcs> cap_mm_{};  // filled with +inf by reset()
   std::array<int, kArcs> contact_{}, cycles_{};
   std::array<bool, kArcs> cutting_{};
   double angle(const Eigen::Vector3d& p_mm) const;  // [0, 2π)

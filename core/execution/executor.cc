@@ -1,7 +1,9 @@
 #include "execution/executor.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace cranio::execution {
@@ -36,31 +38,32 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
   if (!j.is_object()) throw std::invalid_argument("executor parameters must be a JSON object");
   ExecutorParams p;
   for (const auto& [key, value] : j.items()) {
-    double* field = key == "v_set_mm_s"            ? &p.v_set_mm_s
-                    : key == "v_safe_mm_s"         ? &p.v_safe_mm_s
-                    : key == "xi_safe"             ? &p.xi_safe
-                    : key == "accel_mm_s2"         ? &p.accel_mm_s2
-                    : key == "retract_mm"          ? &p.retract_mm
-                    : key == "retract_mm_s"        ? &p.retract_mm_s
-                    : key == "extra_depth_mm"      ? &p.extra_depth_mm
-                    : key == "completion_depth_mm" ? &p.completion_depth_mm
-                    : key == "extra_step_mm"       ? &p.extra_step_mm
-                    : key == "approach_mm_s"       ? &p.approach_mm_s
-                    : key == "max_turn_deg_s"      ? &p.max_turn_deg_s
-                    : key == "completion_step_mm"  ? &p.completion_step_mm
-                    : key == "completion_fraction" ? &p.completion_fraction
-                    : key == "through_threshold"   ? &p.through_threshold
-                    : key == "gate_contact_s"      ? &p.gate_contact_s
-                    : key == "gate_xi"             ? &p.gate_xi
-                    : key == "sensed_completion"   ? &p.sensed_completion
-                    : key == "ring_completion"     ? &p.ring_completion
-                    : key == "ring_excess"         ? &p.ring_excess
-                    : key == "ring_depth_mm"       ? &p.ring_depth_mm
-                    : key == "ring_fraction"       ? &p.ring_fraction
-                    : key == "gate_ring_s"         ? &p.gate_ring_s
-                    : key == "gate_ring_xi"        ? &p.gate_ring_xi
-                    : key == "hold_while_ring"     ? &p.hold_while_ring
-                                                   : nullptr;
+    double* field = key == "v_set_mm_s"                ? &p.v_set_mm_s
+                    : key == "v_safe_mm_s"             ? &p.v_safe_mm_s
+                    : key == "xi_safe"                 ? &p.xi_safe
+                    : key == "accel_mm_s2"             ? &p.accel_mm_s2
+                    : key == "retract_mm"              ? &p.retract_mm
+                    : key == "retract_mm_s"            ? &p.retract_mm_s
+                    : key == "extra_depth_mm"          ? &p.extra_depth_mm
+                    : key == "completion_depth_mm"     ? &p.completion_depth_mm
+                    : key == "extra_step_mm"           ? &p.extra_step_mm
+                    : key == "approach_mm_s"           ? &p.approach_mm_s
+                    : key == "max_turn_deg_s"          ? &p.max_turn_deg_s
+                    : key == "completion_step_mm"      ? &p.completion_step_mm
+                    : key == "completion_fraction"     ? &p.completion_fraction
+                    : key == "through_threshold"       ? &p.through_threshold
+                    : key == "gate_contact_s"          ? &p.gate_contact_s
+                    : key == "gate_xi"                 ? &p.gate_xi
+                    : key == "sensed_completion"       ? &p.sensed_completion
+                    : key == "ring_completion"         ? &p.ring_completion
+                    : key == "ring_excess"             ? &p.ring_excess
+                    : key == "ring_depth_mm"           ? &p.ring_depth_mm
+                    : key == "ring_fraction"           ? &p.ring_fraction
+                    : key == "gate_ring_s"             ? &p.gate_ring_s
+                    : key == "gate_ring_xi"            ? &p.gate_ring_xi
+                    : key == "hold_while_ring"         ? &p.hold_while_ring
+                    : key == "ring_trust_clearance_mm" ? &p.ring_trust_clearance_mm
+                                                       : nullptr;
     if (key == "max_passes") {
       if (!value.is_number_integer() || value.get<int>() < 1 || value.get<int>() > 100)
         throw std::invalid_argument("executor.max_passes must be an integer in [1, 100]");
@@ -103,6 +106,8 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
   if (!(p.ring_depth_mm >= 0 && p.ring_depth_mm <= p.extra_depth_mm))
     throw std::invalid_argument("executor.ring_depth_mm must be in [0, extra_depth_mm]");
   positive(p.ring_fraction, 1, "ring_fraction");
+  if (!(p.ring_trust_clearance_mm >= 0 && p.ring_trust_clearance_mm <= 2))
+    throw std::invalid_argument("executor.ring_trust_clearance_mm must be in [0, 2]");
   if (!(p.gate_ring_s >= 0 && p.gate_ring_s <= 60))
     throw std::invalid_argument("executor.gate_ring_s must be in [0, 60]");
   if (!(p.gate_ring_xi >= 0 && p.gate_ring_xi <= 1))
@@ -311,6 +316,25 @@ void ClosedLoopExecutor::start_passes(const Path& base, double start_s) {
   pass_s_ = 0;
   pass_ = 1;
   reset_arcs(base);  // a new base path: nothing below it yet
+  if (breakthrough_ && ring_sensor_.ready()) limit_untrusted_arcs(base);
+}
+
+void ClosedLoopExecutor::limit_untrusted_arcs(const Path& base) {
+  // Where the plan raised T_aux to keep the ball's side (or its leaning underside) above the
+  // inner surface, the tangent ball still has that much bone under its lowest point: the ring
+  // there goes on after the groove is through, and following it takes the side into the dura
+  // (the injuries of completion by the ring, docs/execution.md). Such arcs go no deeper than
+  // completion_depth_mm; where the raise is small the ring stops about where the ball meets
+  // the dura, and the arc may follow it to ring_depth_mm.
+  std::array<double, ArcMap::kArcs> clearance{}, cap{};
+  for (const auto& p : base.points()) {
+    auto& c = clearance[size_t(arcs_.arc_of(p.p_mm))];
+    c = std::max(c, p.clearance_mm);
+  }
+  for (size_t a = 0; a < cap.size(); ++a)
+    cap[a] = clearance[a] > p_.ring_trust_clearance_mm ? p_.completion_depth_mm
+                                                       : std::numeric_limits<double>::infinity();
+  arcs_.set_caps(cap);
 }
 
 void ClosedLoopExecutor::reset_arcs(const Path& base) {

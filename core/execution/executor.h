@@ -97,6 +97,11 @@ struct ExecutorParams {
   // rings, and the held spiral (or T_mod from the later, deeper latch) goes on down
   // (docs/execution.md).
   double hold_while_ring = 0;
+  // Completion by the ring trusts the ring only on arcs of T_mod whose planned ball clearance
+  // (PathPoint::clearance_mm) is at most this: elsewhere the tangent ball still rings over the
+  // bone under its lowest point when its side is already through, and the arc goes no deeper
+  // than completion_depth_mm. Paths from a planner without clearances (all 0) trust every arc.
+  double ring_trust_clearance_mm = 0.15;
   double gate_contact_s = 1.0;  // cutting heard before a breakthrough may count
   double gate_xi = 0.6;         // … or inner-table evidence from the progress
   nlohmann::json to_json() const;
@@ -170,6 +175,7 @@ class ClosedLoopExecutor {
   void latch_breakthrough(const ExecutorInput& in);
   void start_passes(const Path& base, double start_s);
   void reset_arcs(const Path& base);
+  void limit_untrusted_arcs(const Path& base);
   void pass_step(const ExecutorInput& in, double dt);
   void end_pass();
   void start_retract(const Eigen::Isometry3d& from);

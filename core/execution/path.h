@@ -13,6 +13,7 @@ struct PathPoint {
   double s_mm = 0;             // arc length from the first point
   double xi = 0;               // progress ξ as planned
   double turn_rad_per_mm = 0;  // of the segment from here to the next point
+  double clearance_mm = 0;     // the planner's ball-clearance raise here (Waypoint::clearance_mm)
 };
 
 class Path {

@@ -66,6 +66,7 @@ ClearanceResult keep_ball_above(const InnerSurfaceRings& surface, const Cylinder
     if (raise > cap_mm) ++result.capped;
     const double applied = std::min(raise, cap_mm);
     w.position_mm += applied * frame.n;
+    w.clearance_mm = applied;
     result.max_raise_mm = std::max(result.max_raise_mm, applied);
   }
   return result;

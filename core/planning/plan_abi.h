@@ -3,6 +3,8 @@
 
 #include <cranio/plugin.h>
 
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "planning/plan_types.h"
@@ -23,6 +25,7 @@ inline std::vector<CranioWaypoint> to_abi(const std::vector<Waypoint>& path) {
     c.alpha = w.alpha;
     c.progress = w.progress;
     c.turn = w.turn;
+    c.clearance_um = static_cast<int32_t>(std::lround(std::clamp(w.clearance_mm, 0.0, 1e3) * 1e3));
     out.push_back(c);
   }
   return out;

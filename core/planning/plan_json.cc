@@ -72,15 +72,16 @@ json path_json(const std::vector<Waypoint>& path) {
 }  // namespace
 
 const std::vector<std::string>& waypoint_columns() {
-  static const std::vector<std::string> kColumns = {"x_mm", "y_mm",    "z_mm",  "qw",   "qx", "qy",
-                                                    "qz",   "phi_rad", "alpha", "turn", "xi"};
+  static const std::vector<std::string> kColumns = {"x_mm",  "y_mm", "z_mm", "qw",
+                                                    "qx",    "qy",   "qz",   "phi_rad",
+                                                    "alpha", "turn", "xi",   "clearance_mm"};
   return kColumns;
 }
 
 std::vector<double> waypoint_row(const Waypoint& w) {
   return {w.position_mm.x(), w.position_mm.y(),           w.position_mm.z(), w.orientation.w(),
           w.orientation.x(), w.orientation.y(),           w.orientation.z(), w.phi_rad,
-          w.alpha,           static_cast<double>(w.turn), w.progress};
+          w.alpha,           static_cast<double>(w.turn), w.progress,        w.clearance_mm};
 }
 
 PlanRequest request_from_json(const json& j) {
@@ -222,13 +223,18 @@ json result_to_json(const PlanResult& r, const PlanRequest& request) {
 }
 
 std::vector<Waypoint> waypoints_from_json(const json& table) {
-  if (!table.is_object() || table.value("columns", json()) != json(waypoint_columns()) ||
-      !table.contains("rows") || !table["rows"].is_array())
+  // Plans stored before 2026-12-25 have no clearance column: their points were not raised.
+  const auto& cols = waypoint_columns();
+  const json old_cols(std::vector<std::string>(cols.begin(), cols.end() - 1));
+  const json columns = table.is_object() ? table.value("columns", json()) : json();
+  const bool current = columns == json(cols);
+  if ((!current && columns != old_cols) || !table.contains("rows") || !table["rows"].is_array())
     throw PlanError("invalid_plan", "not a trajectory table with the waypoint columns");
+  const size_t width = columns.size();
   std::vector<Waypoint> out;
   out.reserve(table["rows"].size());
   for (const auto& r : table["rows"]) {
-    if (!r.is_array() || r.size() != waypoint_columns().size())
+    if (!r.is_array() || r.size() != width)
       throw PlanError("invalid_plan", "a trajectory row has the wrong number of columns");
     Waypoint w;
     w.position_mm = {r[0].get<double>(), r[1].get<double>(), r[2].get<double>()};
@@ -239,6 +245,7 @@ std::vector<Waypoint> waypoints_from_json(const json& table) {
     w.alpha = r[8].get<double>();
     w.turn = r[9].get<int>();
     w.progress = r[10].get<double>();
+    if (current) w.clearance_mm = r[11].get<double>();
     out.push_back(w);
   }
   return out;

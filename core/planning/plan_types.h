@@ -79,6 +79,10 @@ struct Waypoint {
   double alpha;
   int turn;
   double progress;  // ξ along its trajectory, by arc length
+  // How far the ball's clearance raised this point along n̂ (ball_clearance.h): the side
+  // excess of the slope under the ball plus its lean. The executor trusts the ring to mean a
+  // shell only where it is small (executor.h, ring_trust_clearance_mm).
+  double clearance_mm = 0;
 };
 
 struct PlanResult {

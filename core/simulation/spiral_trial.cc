@@ -114,10 +114,12 @@ recording::Recording simulate_spiral_trial(const SpiralTrialParams& sp, SpiralTr
   // T_base_model; here the trial maps them itself).
   auto to_base = [&](const std::vector<planning::Waypoint>& w) {
     std::vector<execution::PathPoint> pts;
-    for (const auto& x : w)
+    for (const auto& x : w) {
       pts.push_back({T * x.position_mm,
                      Eigen::Quaterniond(T.linear() * x.orientation.toRotationMatrix()), 0,
                      x.progress});
+      pts.back().clearance_mm = x.clearance_mm;
+    }
     return execution::Path(std::move(pts));
   };
   execution::ClosedLoopExecutor executor(sp.strategy);

@@ -4,6 +4,7 @@
 // "retract_mm_s", "n_model": [x, y, z]} — all optional; n_model is the window axis out of the
 // skull in the model frame (the plan's n); without it, the normal of T_aux's best-fit plane,
 // turned to the side T_main starts on.
+#include <algorithm>
 #include <cranio/plugin.hpp>
 #include <cstddef>
 
@@ -33,6 +34,8 @@ Path to_base(const CranioTrajectory* t, const Eigen::Isometry3d& T_base_model, c
     const Eigen::Isometry3d T = T_base_model * from_abi(t->waypoints[i].pose);
     points.push_back(
         {T.translation(), Eigen::Quaterniond(T.linear()), 0, t->waypoints[i].progress});
+    // ABI 1.5 (an older host sends 0 there: no clearance, every arc's ring trusted).
+    points.back().clearance_mm = std::max(0, t->waypoints[i].clearance_um) * 1e-3;
   }
   try {
     return Path(std::move(points));

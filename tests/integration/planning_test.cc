@@ -80,7 +80,7 @@ TEST_F(PlanningTest, PlansAndServesBothTrajectoriesAsJsonAndCsv) {
                      "/api/v1/plans/" + id + "/trajectory?which=main&format=csv", planner_);
   ASSERT_EQ(csv.status, 200);
   EXPECT_EQ(csv.header("content-type"), "text/csv; charset=utf-8");
-  EXPECT_EQ(csv.body.rfind("x_mm,y_mm,z_mm,qw,qx,qy,qz,phi_rad,alpha,turn,xi\n", 0), 0u);
+  EXPECT_EQ(csv.body.rfind("x_mm,y_mm,z_mm,qw,qx,qy,qz,phi_rad,alpha,turn,xi,clearance_mm\n", 0), 0u);
   const auto lines = std::count(csv.body.begin(), csv.body.end(), '\n');
   EXPECT_EQ(lines, meta["summary"]["main_waypoints"].get<long>() + 1);
   EXPECT_TRUE(is_error(

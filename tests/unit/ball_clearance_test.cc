@@ -8,6 +8,7 @@
 
 #include "geometry/triangle_mesh.h"
 #include "planning/ball_clearance.h"
+#include "planning/plan_abi.h"
 #include "planning/plan_json.h"
 #include "planning/planner.h"
 
@@ -148,6 +149,41 @@ TEST(BallClearance, RaisesArePlannedFiguresAndTheSwitchIsAPlanField) {
   } catch (const PlanError& e) {
     EXPECT_NE(std::string(e.what()).find("ball_clearance"), std::string::npos) << e.what();
   }
+}
+
+TEST(BallClearance, EachWaypointCarriesItsRaiseAndPlansStoredWithoutTheColumnStillLoad) {
+  const PlanResult ball = plan(slab(20), slab_request(6, true));
+  auto table = result_to_json(ball, slab_request(6, true))["aux"];
+  ASSERT_EQ(table["columns"].back(), "clearance_mm");
+  const auto back = waypoints_from_json(table);
+  ASSERT_EQ(back.size(), ball.aux_path.size());
+  double largest = 0;
+  for (size_t k = 0; k < back.size(); ++k) {
+    EXPECT_DOUBLE_EQ(back[k].clearance_mm, ball.aux_path[k].clearance_mm);
+    largest = std::max(largest, back[k].clearance_mm);
+  }
+  EXPECT_DOUBLE_EQ(largest, ball.clearance_aux_max_mm);
+  // A plan stored before the column existed: its points were not raised.
+  table["columns"].erase(table["columns"].size() - 1);
+  for (auto& row : table["rows"]) row.erase(row.size() - 1);
+  const auto old = waypoints_from_json(table);
+  ASSERT_EQ(old.size(), back.size());
+  EXPECT_EQ(old.front().clearance_mm, 0.0);
+  EXPECT_EQ(old.front().position_mm, back.front().position_mm);
+  table["columns"].erase(table["columns"].size() - 1);
+  EXPECT_THROW(waypoints_from_json(table), PlanError);
+}
+
+TEST(BallClearance, TheExecutorAbiCarriesTheRaiseInMicrometres) {
+  Waypoint w{};
+  w.position_mm = Eigen::Vector3d::Zero();
+  w.orientation = Eigen::Quaterniond::Identity();
+  w.clearance_mm = 0.1234;
+  Waypoint flat = w;
+  flat.clearance_mm = 0;
+  const auto abi = to_abi({w, flat});
+  EXPECT_EQ(abi[0].clearance_um, 123);
+  EXPECT_EQ(abi[1].clearance_um, 0);  // what a 1.4 planner left in the reserved field
 }
 
 }  // namespace

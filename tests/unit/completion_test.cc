@@ -121,10 +121,11 @@ ExecutorParams scripted() {
 }
 
 template <typename State>
-Trace run(Skull& skull, State state_of, ExecutorParams params = scripted()) {
+Trace run(Skull& skull, State state_of, ExecutorParams params = scripted(),
+          const Path& aux = circle(-6)) {
   params.sensed_completion = 1;
   ClosedLoopExecutor e(Strategy::kProjection);
-  e.load(helix(), circle(-6), Eigen::Vector3d::UnitZ(), params);
+  e.load(helix(), aux, Eigen::Vector3d::UnitZ(), params);
   Trace r;
   Eigen::Isometry3d measured = helix().pose_at(0);
   measured.translation().z() += 5;  // start in air above T_main
@@ -484,6 +485,42 @@ TEST(Completion, TheRingIsFollowedArcByArcWhenTheNetworkSaysThroughEverywhere) {
   Skull deaf;
   const Trace d = run(deaf, globally_through(deaf), with_ring());
   EXPECT_GT(deaf.worst_residual(), 0.3);
+}
+
+// T_aux at −6 whose points between from_deg and to_deg carry the planner's ball clearance.
+Path circle_with_clearance(double from_deg, double to_deg, double clearance_mm) {
+  std::vector<PathPoint> p = circle(-6).points();
+  for (auto& q : p) {
+    double a = std::atan2(q.p_mm.y(), q.p_mm.x()) * 180 / M_PI;
+    if (a < 0) a += 360;
+    if (a >= from_deg && a <= to_deg) q.clearance_mm = clearance_mm;
+  }
+  return Path(p);
+}
+
+TEST(Completion, AnArcThePlanRaisedForTheBallsSideFollowsTheRingOnlyToTheCompletionCap) {
+  // Where the plan raised T_aux so that the ball's side clears an underside sloping across the
+  // groove, the ball's lowest point still has bone under it when the side is through: its ring
+  // goes on, and following it took the side into the dura (the campaigns' injuries). Those arcs
+  // stop at completion_depth_mm (0.35); the bump here is 0.45 mm deep.
+  Skull trusted;
+  trusted.sends_ring = true;
+  const Trace t = run(trusted, globally_through(trusted), with_ring());
+  EXPECT_GT(t.out.back().arc_offset_max_mm, 0.4) << "with no clearance the ring is followed";
+  Skull steep;
+  steep.sends_ring = true;
+  const Trace r =
+      run(steep, globally_through(steep), with_ring(), circle_with_clearance(10, 130, 0.4));
+  ASSERT_GE(r.latched_at, 0);
+  EXPECT_EQ(r.out.back().phase, Phase::kDone);
+  EXPECT_LE(r.out.back().arc_offset_max_mm, 0.35 + 1e-9);
+  EXPECT_GE(r.out.back().arc_offset_max_mm, 0.3 - 1e-9) << "it still went down to the cap";
+  // A small clearance (the 15° lean's 0.07 mm) trusts the ring as before.
+  Skull lean;
+  lean.sends_ring = true;
+  const Trace l =
+      run(lean, globally_through(lean), with_ring(), circle_with_clearance(0, 360, 0.07));
+  EXPECT_GT(l.out.back().arc_offset_max_mm, 0.4);
 }
 
 TEST(Completion, ASilentArcIsNeverTakenDeeperSoASkullThatDoesNotRingKeepsItsShell) {

@@ -227,6 +227,8 @@ TEST(Algorithm2, ParametersAreCheckedWithTheKeyNamed) {
   EXPECT_NE(message(R"({"gate_ring_xi": 1.5})").find("gate_ring_xi"), std::string::npos);
   EXPECT_NE(message(R"({"gate_ring_s": 99})").find("gate_ring_s"), std::string::npos);
   EXPECT_NE(message(R"({"hold_while_ring": 0.5})").find("hold_while_ring"), std::string::npos);
+  EXPECT_NE(message(R"({"ring_trust_clearance_mm": -0.1})").find("ring_trust_clearance_mm"),
+            std::string::npos);
   EXPECT_EQ(message(R"({"v_set_mm_s": 1.5})"), "accepted");
 }
 
