@@ -331,9 +331,14 @@ void ClosedLoopExecutor::limit_untrusted_arcs(const Path& base) {
     auto& c = clearance[size_t(arcs_.arc_of(p.p_mm))];
     c = std::max(c, p.clearance_mm);
   }
-  for (size_t a = 0; a < cap.size(); ++a)
-    cap[a] = clearance[a] > p_.ring_trust_clearance_mm ? p_.completion_depth_mm
-                                                       : std::numeric_limits<double>::infinity();
+  // An arc is distrusted with its neighbours: the registration's error (≤ 2 mm) can move the
+  // plan's slope by an arc (15°: 1.3 mm at R 5, 2.6 mm at R 10) against the bone.
+  const size_t n = cap.size();
+  for (size_t a = 0; a < n; ++a) {
+    const double c = std::max({clearance[(a + n - 1) % n], clearance[a], clearance[(a + 1) % n]});
+    cap[a] = c > p_.ring_trust_clearance_mm ? p_.completion_depth_mm
+                                            : std::numeric_limits<double>::infinity();
+  }
   arcs_.set_caps(cap);
 }
 
