@@ -78,10 +78,12 @@ struct ExecutorParams {
   // gate's evidence of thin bone on T_main up to ξ = gate_ring_xi: a call counts only within
   // gate_ring_s of a ring.
   double ring_excess = 0.6;
-  // Completion by sensing on the ring when the host sends it. Off by default: on ten skulls it
-  // never saw it freed 87/100 flaps but went > 0.5 mm into the dura in 5, the ball's side over
-  // an underside sloping across the groove (docs/execution.md).
-  double ring_completion = 0;
+  // Completion by sensing on the ring when the host sends it. On by default since 2026-12-25,
+  // with the plan's ball clearance and the ring trusted only where the plan did not raise the
+  // ball for its side (ring_trust_clearance_mm): on the ten skulls it had injured 5/100 on (the
+  // ball's side over an underside sloping across the groove) it freed 42/50 with 1 injury
+  // against 24/50 and 1 with it off (docs/execution.md).
+  double ring_completion = 1;
   double ring_depth_mm = 1.5;
   double ring_fraction = 0.9;  // an arc rings in at least this share of its cycles: deeper
   double gate_ring_s = 2.0;    // 0: no ring gate
