@@ -43,9 +43,11 @@ planning::PlanRequest vault_request() {
   return r;
 }
 
+// Arg 1: with the ball's clearance (the default since 2026-12-25); 0: the tip on the contour.
 void BM_PlanOneMillionTriangles(benchmark::State& state) {
   const auto& mesh = mesh_1m();
-  const auto req = vault_request();
+  auto req = vault_request();
+  req.ball_clearance = state.range(0) != 0;
   size_t waypoints = 0;
   for (auto _ : state) {
     const auto r = planning::plan(mesh, req);
@@ -55,7 +57,7 @@ void BM_PlanOneMillionTriangles(benchmark::State& state) {
   state.counters["triangles"] = static_cast<double>(mesh.triangles.size());
   state.counters["waypoints"] = static_cast<double>(waypoints);
 }
-BENCHMARK(BM_PlanOneMillionTriangles)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PlanOneMillionTriangles)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The contour step alone, ours: filter + bin + 360 line queries.
 void BM_ContoursWallIntersector(benchmark::State& state) {

@@ -27,6 +27,7 @@ class InnerSurfaceRings {
   void add(double rho_mm, std::vector<ContourSample> inner);
   bool empty() const { return rings_.empty(); }
   double z_at(double rho_mm, double phi_rad) const;  // requires !empty()
+  double max_z_mm() const { return max_z_mm_; }      // the highest sample of any ring
 
  private:
   struct Ring {
@@ -34,6 +35,7 @@ class InnerSurfaceRings {
     std::vector<double> z_mm;
   };
   std::vector<Ring> rings_;  // by ascending ρ
+  double max_z_mm_ = -1e300;
   double ring_z(const Ring& r, double phi_rad) const;
 };
 
@@ -48,9 +50,9 @@ struct ClearanceResult {
 ClearanceResult keep_ball_above(const InnerSurfaceRings& surface, const CylinderFrame& frame,
                                 double tool_radius_mm, double cap_mm, std::vector<Waypoint>* path);
 
-// The rings about R a ball (with its lean) can reach: R ± (2r + 0.5) every 0.5 mm, from the
-// walls of the same mesh; a ring whose contours cannot be made (off the skull, a hole) is left
-// out.
+// The rings about R a ball (with its lean) can reach: R ± (2r + 0.5) every 1 mm, from the
+// walls of the same mesh (the triangles near that annulus, filtered once); a ring whose contours
+// cannot be made (off the skull, a hole) is left out.
 InnerSurfaceRings inner_rings(const geometry::TriangleMesh& mesh, const CylinderFrame& frame,
                               const PlanRequest& req, const Contours& at_radius);
 
