@@ -312,7 +312,7 @@ paths:
         - { name: format, in: query, required: false, schema: { type: string, enum: [json, csv], default: json } }
       responses:
         "200":
-          description: "Columns x_mm, y_mm, z_mm, qw, qx, qy, qz, phi_rad, alpha, turn, xi"
+          description: "Columns x_mm, y_mm, z_mm, qw, qx, qy, qz, phi_rad, alpha, turn, xi, clearance_mm (the ball-clearance raise, mm)"
           content:
             application/json: { schema: { $ref: "#/components/schemas/Table" } }
             text/csv: { schema: { type: string } }

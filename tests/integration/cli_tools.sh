@@ -13,7 +13,7 @@ grep -q '"triangles":28320' "$work/info.json" || fail "phantom size: $(cat "$wor
   --json --out "$work/plan.json"
 grep -q '"n_turns"' "$work/plan.json" || fail "no plan JSON"
 "$planner" "$work/skull.stl" --center 0,0,71 --csv aux --out "$work/aux.csv"
-head -1 "$work/aux.csv" | grep -q '^x_mm,y_mm,z_mm,qw,qx,qy,qz,phi_rad,alpha,turn,xi$' || fail "csv header"
+head -1 "$work/aux.csv" | grep -q '^x_mm,y_mm,z_mm,qw,qx,qy,qz,phi_rad,alpha,turn,xi,clearance_mm$' || fail "csv header"
 [ "$(wc -l <"$work/aux.csv")" -gt 50 ] || fail "aux too short"
 
 set +e
