@@ -8,6 +8,10 @@
 
 namespace cranio::planning {
 
+bool InnerSurfaceRings::below(double rho_mm, const Ring& ring) {
+  return rho_mm < ring.rho_mm;
+}
+
 void InnerSurfaceRings::add(double rho_mm, std::vector<ContourSample> inner) {
   if (inner.empty()) throw std::invalid_argument("inner surface ring: no samples");
   if (!rings_.empty() && inner.size() != rings_.front().z_mm.size())
@@ -18,9 +22,7 @@ void InnerSurfaceRings::add(double rho_mm, std::vector<ContourSample> inner) {
     r.z_mm.push_back(s.z_mm);
     max_z_mm_ = std::max(max_z_mm_, s.z_mm);
   }
-  rings_.insert(std::upper_bound(rings_.begin(), rings_.end(), rho_mm,
-                                 [](double rho, const Ring& g) { return rho < g.rho_mm; }),
-                std::move(r));
+  rings_.insert(std::upper_bound(rings_.begin(), rings_.end(), rho_mm, below), std::move(r));
 }
 
 double InnerSurfaceRings::ring_z(const Ring& r, double phi_rad) const {
@@ -36,8 +38,7 @@ double InnerSurfaceRings::ring_z(const Ring& r, double phi_rad) const {
 double InnerSurfaceRings::z_at(double rho_mm, double phi_rad) const {
   if (rho_mm <= rings_.front().rho_mm) return ring_z(rings_.front(), phi_rad);
   if (rho_mm >= rings_.back().rho_mm) return ring_z(rings_.back(), phi_rad);
-  const auto hi = std::upper_bound(rings_.begin(), rings_.end(), rho_mm,
-                                   [](double rho, const Ring& g) { return rho < g.rho_mm; });
+  const auto hi = std::upper_bound(rings_.begin(), rings_.end(), rho_mm, below);
   const auto lo = hi - 1;
   const double w = (rho_mm - lo->rho_mm) / (hi->rho_mm - lo->rho_mm);
   return (1 - w) * ring_z(*lo, phi_rad) + w * ring_z(*hi, phi_rad);

@@ -37,6 +37,7 @@ class InnerSurfaceRings {
   std::vector<Ring> rings_;  // by ascending ρ
   double max_z_mm_ = -1e300;
   double ring_z(const Ring& r, double phi_rad) const;
+  static bool below(double rho_mm, const Ring& ring);  // the rings' order, for upper_bound
 };
 
 struct ClearanceResult {

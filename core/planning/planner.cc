@@ -78,15 +78,13 @@ void apply_ball_clearance(const geometry::TriangleMesh& mesh, const CylinderFram
                           const PlanRequest& req, const Contours& contours, PlanResult* out) {
   const InnerSurfaceRings rings = inner_rings(mesh, frame, req, contours);
   const double cap_mm = 0.5 * req.tool_radius_mm;
-  const std::vector<Waypoint> aux_before = out->aux_path;
   const ClearanceResult main =
       keep_ball_above(rings, frame, req.tool_radius_mm, cap_mm, &out->main_path);
   const ClearanceResult aux =
       keep_ball_above(rings, frame, req.tool_radius_mm, cap_mm, &out->aux_path);
   double sum = 0;
-  for (size_t k = 0; k < aux_before.size(); ++k)
-    sum += (out->aux_path[k].position_mm - aux_before[k].position_mm).dot(frame.n);
-  out->clearance_aux_mean_mm = aux_before.empty() ? 0 : sum / double(aux_before.size());
+  for (const auto& w : out->aux_path) sum += w.clearance_mm;
+  out->clearance_aux_mean_mm = out->aux_path.empty() ? 0 : sum / double(out->aux_path.size());
   out->clearance_aux_max_mm = aux.max_raise_mm;
   out->clearance_main_max_mm = main.max_raise_mm;
   out->main_length_mm = path_length_mm(out->main_path);
