@@ -11,6 +11,7 @@
 #include "planning/plan_abi.h"
 #include "planning/plan_json.h"
 #include "planning/planner.h"
+#include "slab_mesh.h"
 
 namespace cranio::planning {
 namespace {
@@ -18,32 +19,8 @@ namespace {
 using geometry::TriangleMesh;
 
 // A slab: top face z = +3 facing +z, bottom face z = −3 + tan(slope)·x facing −z.
-TriangleMesh slab(double slope_deg, double half_width_mm = 30, int cells = 41) {
-  TriangleMesh m;
-  const double k = std::tan(slope_deg * M_PI / 180);
-  auto add_face = [&](bool top) {
-    const auto base = static_cast<uint32_t>(m.vertices_mm.size());
-    for (int i = 0; i <= cells; ++i)
-      for (int j = 0; j <= cells; ++j) {
-        const double x = -half_width_mm + 2 * half_width_mm * i / cells;
-        const double y = -half_width_mm + 2 * half_width_mm * j / cells;
-        m.vertices_mm.emplace_back(x, y, top ? 3.0 : -3.0 + k * x);
-      }
-    auto at = [&](int i, int j) { return base + static_cast<uint32_t>(i * (cells + 1) + j); };
-    for (int i = 0; i < cells; ++i)
-      for (int j = 0; j < cells; ++j) {
-        if (top) {
-          m.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
-          m.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
-        } else {
-          m.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i + 1, j)});
-          m.triangles.push_back({at(i, j), at(i, j + 1), at(i + 1, j + 1)});
-        }
-      }
-  };
-  add_face(true);
-  add_face(false);
-  return m;
+TriangleMesh slab(double slope_deg) {
+  return testing::slab_mesh(30, 41, 3.0, -3.0, std::tan(slope_deg * M_PI / 180));
 }
 
 PlanRequest slab_request(double radius_mm, bool clearance) {

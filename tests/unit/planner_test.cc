@@ -10,36 +10,16 @@
 #include "planning/plan_json.h"
 #include "planning/planner.h"
 #include "planning/wall_profile.h"
+#include "slab_mesh.h"
 
 namespace cranio::planning {
 namespace {
 
 using geometry::TriangleMesh;
 
-// A square plate: top face at z = +d/2 facing +z, bottom at z = -d/2 facing -z, side walls.
+// A square plate: top face at z = +d/2 facing +z, bottom at z = -d/2 facing -z.
 TriangleMesh plate(double half_width_mm, double thickness_mm, int cells) {
-  TriangleMesh m;
-  auto add_face = [&](double z, bool up) {
-    const auto base = static_cast<uint32_t>(m.vertices_mm.size());
-    for (int i = 0; i <= cells; ++i)
-      for (int j = 0; j <= cells; ++j)
-        m.vertices_mm.emplace_back(-half_width_mm + 2 * half_width_mm * i / cells,
-                                   -half_width_mm + 2 * half_width_mm * j / cells, z);
-    auto at = [&](int i, int j) { return base + static_cast<uint32_t>(i * (cells + 1) + j); };
-    for (int i = 0; i < cells; ++i)
-      for (int j = 0; j < cells; ++j) {
-        if (up) {
-          m.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
-          m.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
-        } else {
-          m.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i + 1, j)});
-          m.triangles.push_back({at(i, j), at(i, j + 1), at(i + 1, j + 1)});
-        }
-      }
-  };
-  add_face(0.5 * thickness_mm, true);
-  add_face(-0.5 * thickness_mm, false);
-  return m;
+  return testing::slab_mesh(half_width_mm, cells, 0.5 * thickness_mm, -0.5 * thickness_mm);
 }
 
 PlanRequest plate_request() {
