@@ -46,7 +46,7 @@ bool ContactSensor::in_contact(double force_n, double sound_rms) const {
 void RingSensor::reset() {
   n_ = 0;
   ready_ = false;
-  ratio_ = limit_ = smoothed_ = loudness_ = 0;
+  ratio_ = limit_ = smoothed_ = loudness_ = ring_air_ = 0;
 }
 
 bool RingSensor::update(double ring_amplitude, double reference_amplitude, double dt_s) {
@@ -80,7 +80,14 @@ void RingSensor::learn_air(double ring_amplitude, double reference_amplitude) {
   const double sigma = 1.4826 * median(v, n_);  // the excess is ≈ 0 in air: its MAD about 0
   // A floor under the level: a silent microphone must not make every click a ring.
   limit_ = std::max({excess_fraction_ * ring_air, 5 * sigma, 1e-5});
+  ring_air_ = ring_air;
   ready_ = true;
+}
+
+double RingSensor::remaining_mm(double gain_at_0, double decay_mm) const {
+  if (!heard() || !(ring_air_ > 0) || !(loudness_ > 0))
+    return std::numeric_limits<double>::infinity();
+  return std::max(0.0, decay_mm * std::log(gain_at_0 * ring_air_ / loudness_));
 }
 
 void ArcMap::reset(const Eigen::Vector3d& centre_mm, const Eigen::Vector3d& n,
@@ -94,6 +101,7 @@ void ArcMap::reset(const Eigen::Vector3d& centre_mm, const Eigen::Vector3d& n,
   cycles_.fill(0);
   cutting_.fill(true);  // nothing is known to be through yet
   cap_mm_.fill(std::numeric_limits<double>::infinity());
+  thinnest_mm_.fill(std::numeric_limits<double>::infinity());
 }
 
 double ArcMap::angle(const Eigen::Vector3d& p) const {
@@ -115,27 +123,21 @@ double ArcMap::offset_at(const Eigen::Vector3d& p) const {
   return (1 - w) * offset_mm_[size_t(i)] + w * offset_mm_[size_t(j)];
 }
 
-void ArcMap::hear(const Eigen::Vector3d& p, bool contact) {
+void ArcMap::hear(const Eigen::Vector3d& p, bool contact, double remaining_mm) {
   const size_t a = size_t(arc_of(p));
   ++cycles_[a];
   if (contact) ++contact_[a];
+  thinnest_mm_[a] = std::min(thinnest_mm_[a], remaining_mm);
 }
 
 int ArcMap::end_pass(double min_fraction, double step_mm, double cap_mm, int* capped) {
-  int cutting = 0;
-  *capped = 0;
-  for (size_t a = 0; a < size_t(kArcs); ++a) {
-    cutting_[a] = cycles_[a] > 0 && contact_[a] >= min_fraction * cycles_[a];
-    if (cutting_[a]) {
-      ++cutting;
-      if (offset_mm_[a] + step_mm <= std::min(cap_mm, cap_mm_[a]) + 1e-9)
-        offset_mm_[a] += step_mm;
-      else
-        ++*capped;
-    }
-    contact_[a] = cycles_[a] = 0;
-  }
-  return cutting;
+  return end_pass_by(
+      min_fraction,
+      [&](int, double offset_mm, double, double arc_cap_mm) {
+        return offset_mm + step_mm <= std::min(cap_mm, arc_cap_mm) + 1e-9 ? offset_mm + step_mm
+                                                                          : offset_mm;
+      },
+      capped);
 }
 
 bool ArcMap::quiet(const Eigen::Vector3d& p) const {

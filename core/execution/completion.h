@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <limits>
 
 namespace cranio::execution {
 
@@ -79,6 +80,11 @@ class RingSensor {
   // under the cutter in the simulator), not the flicker of 3–3.5 mm at the limit.
   static constexpr double kLoud = 4.0;
   bool loud() const { return ready_ && loudness_ > kLoud * limit_; }
+  // The bone left under the ball's lowest point the ring says, by the spindle's calibration:
+  // the ring's excess is gain_at_0 × the harmonic's idle level at no bone and falls as
+  // exp(−remaining / decay_mm). Infinite while not heard (no ring: no estimate). A louder
+  // ring than calibrated (room noise adds to it) reads as less bone: the safe side.
+  double remaining_mm(double gain_at_0, double decay_mm) const;
   double limit() const { return limit_; }
   double ratio() const { return ratio_; }
 
@@ -88,7 +94,7 @@ class RingSensor {
   int n_ = 0;
   bool ready_ = false;
   std::array<double, kMaxAir> ring_{}, reference_{};
-  double ratio_ = 0, limit_ = 0, smoothed_ = 0, loudness_ = 0;
+  double ratio_ = 0, limit_ = 0, smoothed_ = 0, loudness_ = 0, ring_air_ = 0;
 };
 
 // The contour in arcs, each with the depth it has been taken below the base path, and what the
@@ -102,11 +108,19 @@ class ArcMap {
   int arc_of(const Eigen::Vector3d& p_mm) const;
   // The extra depth at p, blended linearly between arc centres (no step in the path).
   double offset_at(const Eigen::Vector3d& p_mm) const;
-  void hear(const Eigen::Vector3d& p_mm, bool contact);
+  // remaining_mm: this cycle's estimate of the bone under the tool, if any (the arc keeps the
+  // pass's smallest).
+  void hear(const Eigen::Vector3d& p_mm, bool contact,
+            double remaining_mm = std::numeric_limits<double>::infinity());
   // Ends a pass: every arc heard cutting in at least `min_fraction` of its cycles goes `step`
   // deeper, up to its cap (`cap_mm`, or the arc's own when set_caps gave one below it).
   // Returns how many arcs were cutting; `capped` how many of them could not go deeper.
   int end_pass(double min_fraction, double step_mm, double cap_mm, int* capped);
+  // The same with the new depth of each cutting arc decided by `deeper(arc, offset_mm,
+  // thinnest_mm, cap_mm)` (the arc's depth so far, the pass's smallest estimate, its own cap):
+  // an arc whose depth does not grow counts as capped.
+  template <class Deeper>
+  int end_pass_by(double min_fraction, Deeper deeper, int* capped);
   // Per-arc limits on the depth below the base path (reset() clears them: no limit).
   void set_caps(const std::array<double, kArcs>& cap_mm) { cap_mm_ = cap_mm; }
   bool quiet(const Eigen::Vector3d& p_mm) const;  // its arc was not cutting last pass
@@ -120,7 +134,28 @@ class ArcMap {
   std::array<double, kArcs> cap_mm_{};  // filled with +inf by reset()
   std::array<int, kArcs> contact_{}, cycles_{};
   std::array<bool, kArcs> cutting_{};
+  std::array<double, kArcs> thinnest_mm_{};         // this pass's smallest estimate (+inf: none)
   double angle(const Eigen::Vector3d& p_mm) const;  // [0, 2π)
 };
+
+template <class Deeper>
+int ArcMap::end_pass_by(double min_fraction, Deeper deeper, int* capped) {
+  int cutting = 0;
+  *capped = 0;
+  for (size_t a = 0; a < size_t(kArcs); ++a) {
+    cutting_[a] = cycles_[a] > 0 && contact_[a] >= min_fraction * cycles_[a];
+    if (cutting_[a]) {
+      ++cutting;
+      const double next = deeper(int(a), offset_mm_[a], thinnest_mm_[a], cap_mm_[a]);
+      if (next > offset_mm_[a] + 1e-9)
+        offset_mm_[a] = next;
+      else
+        ++*capped;
+    }
+    contact_[a] = cycles_[a] = 0;
+    thinnest_mm_[a] = std::numeric_limits<double>::infinity();
+  }
+  return cutting;
+}
 
 }  // namespace cranio::execution

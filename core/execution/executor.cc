@@ -61,6 +61,11 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
                     : key == "ring_fraction"           ? &p.ring_fraction
                     : key == "gate_ring_s"             ? &p.gate_ring_s
                     : key == "gate_ring_xi"            ? &p.gate_ring_xi
+                    : key == "ring_estimate"           ? &p.ring_estimate
+                    : key == "ring_gain_at_0"          ? &p.ring_gain_at_0
+                    : key == "ring_decay_mm"           ? &p.ring_decay_mm
+                    : key == "ring_max_step_mm"        ? &p.ring_max_step_mm
+                    : key == "ring_side_through_mm"    ? &p.ring_side_through_mm
                     : key == "hold_while_ring"         ? &p.hold_while_ring
                     : key == "ring_trust_clearance_mm" ? &p.ring_trust_clearance_mm
                                                        : nullptr;
@@ -114,6 +119,13 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
     throw std::invalid_argument("executor.gate_ring_xi must be in [0, 1]");
   if (p.ring_completion != 0 && p.ring_completion != 1)
     throw std::invalid_argument("executor.ring_completion must be 0 or 1");
+  if (p.ring_estimate != 0 && p.ring_estimate != 1)
+    throw std::invalid_argument("executor.ring_estimate must be 0 or 1");
+  positive(p.ring_gain_at_0, 10000, "ring_gain_at_0");
+  positive(p.ring_decay_mm, 5, "ring_decay_mm");
+  positive(p.ring_max_step_mm, 1, "ring_max_step_mm");
+  if (!(p.ring_side_through_mm >= 0 && p.ring_side_through_mm <= 0.3))
+    throw std::invalid_argument("executor.ring_side_through_mm must be in [0, 0.3]");
   if (p.hold_while_ring != 0 && p.hold_while_ring != 1)
     throw std::invalid_argument("executor.hold_while_ring must be 0 or 1");
   if (p.sensed_completion != 0 && p.sensed_completion != 1)
@@ -140,6 +152,9 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   hint_ = 0;
   breakthrough_ = sensed_free_ = contact_ = sensed_ = perceives_ = false;
   projection_.reset();
+  up_mm_ = 0;
+  settled_s_ = 0;
+  keep_mm_.fill(0);
   base_ = nullptr;
   pass_ = 0;
   pass_start_ = pass_s_ = 0;
@@ -303,6 +318,7 @@ void ClosedLoopExecutor::latch_breakthrough(const ExecutorInput& in) {
   p_breakthrough_ = in.T_base_tcp.translation();
   if (strategy_ == Strategy::kStop) return start_retract(in.T_base_tcp);
   projection_ = project_on_aux(p_breakthrough_, aux_, n_);
+  up_mm_ = std::max(0.0, projection_->delta_mm.dot(n_));
   mod_.assign_translated(aux_, projection_->delta_mm);
   feed_ = std::min(feed_, p_.v_safe_mm_s);
   start_passes(mod_, projection_->s_ref_mm);
@@ -336,10 +352,33 @@ void ClosedLoopExecutor::limit_untrusted_arcs(const Path& base) {
   const size_t n = cap.size();
   for (size_t a = 0; a < n; ++a) {
     const double c = std::max({clearance[(a + n - 1) % n], clearance[a], clearance[(a + 1) % n]});
-    cap[a] = c > p_.ring_trust_clearance_mm ? p_.completion_depth_mm
-                                            : std::numeric_limits<double>::infinity();
+    const bool trusted = c <= p_.ring_trust_clearance_mm;
+    cap[a] = trusted ? std::numeric_limits<double>::infinity() : p_.completion_depth_mm;
+    keep_mm_[a] = trusted ? 0.0 : c;
   }
   arcs_.set_caps(cap);
+}
+
+double ClosedLoopExecutor::deeper_by_ring(double offset_mm, double thinnest_mm, double keep_mm,
+                                          double arc_cap_mm) const {
+  // The fine step while it rings, within the arc's own cap, as without the estimate but
+  // down to ring_depth_mm below the lower of T_mod and T_aux …
+  const double fine = p_.completion_step_mm;
+  const double floor_mm = p_.ring_depth_mm + up_mm_;
+  double next =
+      offset_mm + fine <= std::min(floor_mm, arc_cap_mm) + 1e-9 ? offset_mm + fine : offset_mm;
+  // … or, when more, toward the bone the ring says is left: all of it where the ring is
+  // trusted (it stops at the silence), else down to the planned clearance less
+  // ring_side_through_mm (the ball's side just through). Far from there, half the way:
+  // halving keeps the step inside the bone under an estimate up to twice too thick.
+  if (!std::isfinite(thinnest_mm)) return next;
+  const double spare = thinnest_mm - (keep_mm > 0 ? keep_mm - p_.ring_side_through_mm : 0.0);
+  const double step = std::min(p_.ring_max_step_mm, spare / 2);
+  // Where the ring is trusted the fine step is the smallest (it stops at the silence); where
+  // it is not, the halving goes on to within 2 × kMinStepMm of the clearance.
+  if (step >= (keep_mm > 0 ? kMinStepMm : fine))
+    next = std::max(next, std::min(offset_mm + step, floor_mm));
+  return next;
 }
 
 void ClosedLoopExecutor::reset_arcs(const Path& base) {
@@ -378,7 +417,12 @@ void ClosedLoopExecutor::pass_step(const ExecutorInput& in, double dt) {
   if (by_arcs) {
     const bool bone =
         ring_sensor_.ready() ? !breakthrough_ || ring_ : !says_through(in, p_.through_threshold);
-    arcs_.hear(in.T_base_tcp.translation(), bone);
+    // The estimate only once the arc's new depth is reached and the ring's smoothing has
+    // followed it: read while the tool still plunges, it lags and says more bone than is left.
+    const double remaining_mm = ring_sensor_.ready() && settled_s_ >= kSettleS
+                                    ? ring_sensor_.remaining_mm(p_.ring_gain_at_0, p_.ring_decay_mm)
+                                    : std::numeric_limits<double>::infinity();
+    arcs_.hear(in.T_base_tcp.translation(), bone, remaining_mm);
   }
   // Where the last pass heard no bone the cutter only passes through: it may go at v_set.
   const bool free_arc = by_arcs && pass_ > 1 && arcs_.quiet(r.pose_at(s_on).translation());
@@ -395,6 +439,7 @@ void ClosedLoopExecutor::pass_step(const ExecutorInput& in, double dt) {
   // A new pass's step deeper is taken gradually (at kPlungeMmS), not as a jump in the target.
   const double max_change = kPlungeMmS * dt;
   offset_mm_ += std::clamp(wanted_mm - offset_mm_, -max_change, max_change);
+  settled_s_ = std::abs(wanted_mm - offset_mm_) < 1e-3 ? settled_s_ + dt : 0.0;
   target_.translation() -= offset_mm_ * n_;
   const double run = r.closed() ? length : length - pass_start_;
   if (pass_s_ >= run) end_pass();
@@ -419,7 +464,16 @@ void ClosedLoopExecutor::end_pass() {
                                               : p_.completion_depth_mm;
     const double fraction =
         breakthrough_ && ring_sensor_.ready() ? p_.ring_fraction : p_.completion_fraction;
-    const int cutting = arcs_.end_pass(fraction, step, cap, &capped);
+    const bool by_estimate = breakthrough_ && ring_sensor_.ready() && p_.ring_estimate > 0.5;
+    const int cutting =
+        by_estimate
+            ? arcs_.end_pass_by(
+                  fraction,
+                  [this](int a, double offset_mm, double thinnest_mm, double arc_cap_mm) {
+                    return deeper_by_ring(offset_mm, thinnest_mm, keep_mm_[size_t(a)], arc_cap_mm);
+                  },
+                  &capped)
+            : arcs_.end_pass(fraction, step, cap, &capped);
     if (cutting == 0) sensed_free_ = true;  // a whole loop with no bone: the flap is free
     again = cutting > capped && pass_ < p_.max_passes;
   }

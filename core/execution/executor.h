@@ -23,6 +23,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <array>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -104,6 +105,18 @@ struct ExecutorParams {
   // bone under its lowest point when its side is already through, and the arc goes no deeper
   // than completion_depth_mm. Paths from a planner without clearances (all 0) trust every arc.
   double ring_trust_clearance_mm = 0.15;
+  // Completion by the ring's estimate of the bone left (RingSensor::remaining_mm): an arc that
+  // rings takes a step of half that estimate (less its planned clearance where the plan raised
+  // the ball for its side), up to ring_max_step_mm, when that is more than the fine step —
+  // past the untrusted arcs' completion_depth_mm too, and down to ring_depth_mm below the lower
+  // of T_mod and T_aux: a call with 1–2.5 mm of bone still under the tool otherwise leaves it
+  // there (the blind seeds' failures, docs/execution.md). The calibration is the spindle's:
+  // the simulator's resonance (0.25 at no bone, 0.8 mm decay, over the idle harmonic's 0.005).
+  double ring_estimate = 0;
+  double ring_gain_at_0 = 50;
+  double ring_decay_mm = 0.8;
+  double ring_max_step_mm = 0.5;
+  double ring_side_through_mm = 0.1;
   double gate_contact_s = 1.0;  // cutting heard before a breakthrough may count
   double gate_xi = 0.6;         // … or inner-table evidence from the progress
   nlohmann::json to_json() const;
@@ -200,6 +213,14 @@ class ClosedLoopExecutor {
   bool breakthrough_ = false;
   Eigen::Vector3d p_breakthrough_ = Eigen::Vector3d::Zero();
   std::optional<Projection> projection_;
+  double up_mm_ = 0;  // T_mod above T_aux along n̂ (0 when below)
+  // Per arc of T_mod the ball clearance the plan gave it and its neighbours (0 where trusted).
+  std::array<double, ArcMap::kArcs> keep_mm_{};
+  double deeper_by_ring(double offset_mm, double thinnest_mm, double keep_mm,
+                        double arc_cap_mm) const;
+  static constexpr double kMinStepMm = 0.05;  // a smaller step is not worth a loop
+  static constexpr double kSettleS = 0.3;     // the ring's smoothing (0.1 s) three times
+  double settled_s_ = 0;                      // the passes' depth has held this long
   Eigen::Isometry3d retract_from_ = Eigen::Isometry3d::Identity(),
                     target_ = Eigen::Isometry3d::Identity();
   // The passes after T_main: round `base_` (T_aux, or T_mod once latched) from pass_start_.

@@ -5,6 +5,7 @@ add_executable(unit_tests
   import_budget_test.cc
   bone_dexels_test.cc
   completion_test.cc
+  ring_estimate_test.cc
   config_test.cc
   executor_test.cc
   ct_truth_test.cc

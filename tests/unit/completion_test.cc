@@ -523,6 +523,71 @@ TEST(Completion, AnArcThePlanRaisedForTheBallsSideFollowsTheRingOnlyToTheComplet
   EXPECT_GT(l.out.back().arc_offset_max_mm, 0.4);
 }
 
+// A network that calls the breakthrough with `left_mm` of bone still under the tip and then
+// says "through" everywhere (the blind seeds' failures: 2.4 mm left at the call).
+auto calls_early(const Skull& skull, double left_mm) {
+  return [&skull, left_mm, locked = false](const Eigen::Vector3d& p, bool, long) mutable {
+    locked = locked || p.z() - skull.underside(Skull::bin(p)) <= left_mm;
+    return std::pair<int, double>(locked ? 4 : p.z() <= -4.5 ? 3 : 2, locked ? 0.9 : 0.1);
+  };
+}
+
+TEST(Completion, ACallWithTwoMillimetresLeftIsFollowedDownByTheRingsEstimate) {
+  // Reproduces the blind seeds 900005 and 900017 (2026-12-25): the call came with 2.4 mm of
+  // bone under the tool, T_mod went round 1.4 mm above T_aux, and the ring's fine steps were
+  // capped 1.5 mm below it: the flap stayed attached with ~1 mm all round. The ring's estimate
+  // of the bone left takes each arc down by half of it per loop, then the fine steps finish.
+  for (const double estimate : {0.0, 1.0}) {
+    Skull skull;
+    skull.sends_ring = true;
+    ExecutorParams params;
+    params.ring_estimate = estimate;
+    const Trace r = run(skull, calls_early(skull, 2.0), params);
+    ASSERT_GE(r.latched_at, 0);
+    EXPECT_NEAR(r.out.back().delta_mm.z(), 2.0, 0.2) << "T_mod above T_aux";
+    EXPECT_EQ(r.out.back().phase, Phase::kDone);
+    EXPECT_LE(skull.worst_penetration(), step_and_slope_mm(skull) + 0.01) << estimate;
+    if (estimate > 0) {
+      EXPECT_TRUE(r.out.back().sensed_free);
+      EXPECT_LE(skull.worst_residual(), 0.05);
+      EXPECT_LE(r.out.back().pass, 10) << "half the bone left per loop, not 0.15 mm";
+    } else {
+      EXPECT_GT(skull.worst_residual(), 0.4);
+    }
+  }
+}
+
+TEST(Completion, TheEstimateTakesAnArcThePlanRaisedOnlyToItsClearanceLessTheSidesMargin) {
+  // Where the plan raised the ball for its side (0.4 mm here, from 10° to 130°) the estimate
+  // stops the arc with the clearance less ring_side_through_mm (0.1) under the lowest point:
+  // the side just through, not the ring's silence.
+  Skull skull;
+  skull.sends_ring = true;
+  skull.extra_mm = 0;
+  ExecutorParams params;
+  params.ring_estimate = 1;
+  const Trace r = run(skull, calls_early(skull, 2.0), params, circle_with_clearance(10, 130, 0.4));
+  ASSERT_GE(r.latched_at, 0);
+  double least_left = 1e9, most_left = 0;
+  for (int b = 0; b < Skull::kBins; ++b) {
+    const double deg = b * 360.0 / Skull::kBins;
+    if (deg < 35 || deg > 105) continue;  // the arcs whose neighbours are raised too
+    const double left = skull.removed[size_t(b)] - skull.underside(b);
+    least_left = std::min(least_left, left);
+    most_left = std::max(most_left, left);
+  }
+  EXPECT_GE(least_left, 0.3 - 0.1) << "past the clearance";
+  EXPECT_LE(most_left, 0.3 + 0.2) << "short of what the estimate allows";
+  double trusted_left = 0;  // the trusted arcs are freed
+  for (int b = 0; b < Skull::kBins; ++b) {
+    const double deg = b * 360.0 / Skull::kBins;
+    if (deg > 160 && deg < 340)
+      trusted_left = std::max(trusted_left, skull.removed[size_t(b)] - skull.underside(b));
+  }
+  EXPECT_LE(trusted_left, 0.05);
+  EXPECT_LE(skull.worst_penetration(), 0.15 + 0.01);
+}
+
 TEST(Completion, ASilentArcIsNeverTakenDeeperSoASkullThatDoesNotRingKeepsItsShell) {
   // The ring is evidence of bone; its absence never sends an arc down, whatever the network
   // says (here it never says "through", which without the ring sends every arc down to the

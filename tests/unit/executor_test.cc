@@ -229,6 +229,15 @@ TEST(Algorithm2, ParametersAreCheckedWithTheKeyNamed) {
   EXPECT_NE(message(R"({"hold_while_ring": 0.5})").find("hold_while_ring"), std::string::npos);
   EXPECT_NE(message(R"({"ring_trust_clearance_mm": -0.1})").find("ring_trust_clearance_mm"),
             std::string::npos);
+  // The ring's estimate of the bone left (its switch and the spindle's calibration).
+  EXPECT_NE(message(R"({"ring_estimate": 3})").find("ring_estimate"), std::string::npos);
+  EXPECT_NE(message(R"({"ring_gain_at_0": 0})").find("ring_gain_at_0"), std::string::npos);
+  EXPECT_NE(message(R"({"ring_decay_mm": -0.8})").find("ring_decay_mm"), std::string::npos);
+  EXPECT_NE(message(R"({"ring_max_step_mm": 2})").find("ring_max_step_mm"), std::string::npos);
+  EXPECT_NE(message(R"({"ring_side_through_mm": 0.5})").find("ring_side_through_mm"),
+            std::string::npos);
+  EXPECT_EQ(message(R"({"ring_estimate": 1, "ring_gain_at_0": 40, "ring_decay_mm": 0.7})"),
+            "accepted");
   EXPECT_EQ(message(R"({"v_set_mm_s": 1.5})"), "accepted");
 }
 
