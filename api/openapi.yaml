@@ -438,7 +438,7 @@ paths:
                 v_set_mm_s: { type: number }
                 v_safe_mm_s: { type: number }
                 xi_safe: { type: number }
-                executor_params: { type: object, description: "accel_mm_s2, retract_mm, retract_mm_s, extra_depth_mm (default 2.5), extra_step_mm, approach_mm_s, max_turn_deg_s, gate_contact_s, gate_xi, sensed_completion (0|1, default 0), completion_step_mm, completion_fraction, completion_depth_mm (default 0.35), through_threshold, max_passes, ring_completion (0|1, default 1), ring_excess (0.6), ring_fraction (0.9), ring_depth_mm (1.5), gate_ring_s (2), gate_ring_xi (0.9), hold_while_ring (0|1, default 0), ring_trust_clearance_mm (0.15: arcs of T_mod whose planned ball clearance is larger follow the ring only to completion_depth_mm) (docs/execution.md)" }
+                executor_params: { type: object, description: "accel_mm_s2, retract_mm, retract_mm_s, extra_depth_mm (default 2.5), extra_step_mm, approach_mm_s, max_turn_deg_s, gate_contact_s, gate_xi, sensed_completion (0|1, default 0), completion_step_mm, completion_fraction, completion_depth_mm (default 0.35), through_threshold, max_passes, ring_completion (0|1, default 1), ring_excess (0.6), ring_fraction (0.9), ring_depth_mm (1.5), gate_ring_s (2), gate_ring_xi (0.9), hold_while_ring (0|1, default 0), ring_trust_clearance_mm (0.15: arcs of T_mod whose planned ball clearance is larger follow the ring only to completion_depth_mm), ring_estimate (0|1, default 1: arcs step half the bone the ring's level says is left), ring_gain_at_0 (50) and ring_decay_mm (0.8) (the spindle's ring calibration), ring_max_step_mm (0.5), ring_side_through_mm (0.1) (docs/execution.md)" }
                 limits:
                   type: object
                   properties:

@@ -24,6 +24,7 @@ add_library(cranio_core STATIC
   perception/model_file.cc
   perception/net_config.cc
   perception/threshold_detector.cc
+  perception/ring_calibration.cc
   perception/tone_meter.cc
   phantom/anatomical_skull.cc
   phantom/ct_tissue.cc

@@ -31,6 +31,11 @@ target_link_libraries(cranio-eval PRIVATE cranio::core Boost::program_options)
 target_compile_options(cranio-eval PRIVATE ${CRANIO_WARNINGS})
 install(TARGETS cranio-eval RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
+add_executable(cranio-ring-calibrate cranio_ring_calibrate.cc)
+target_link_libraries(cranio-ring-calibrate PRIVATE cranio::core Boost::program_options)
+target_compile_options(cranio-ring-calibrate PRIVATE ${CRANIO_WARNINGS})
+install(TARGETS cranio-ring-calibrate RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
 add_executable(cranio-experiment cranio_experiment.cc)
 target_link_libraries(cranio-experiment PRIVATE cranio::core Boost::program_options)
 target_compile_options(cranio-experiment PRIVATE ${CRANIO_WARNINGS})

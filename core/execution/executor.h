@@ -112,7 +112,9 @@ struct ExecutorParams {
   // of T_mod and T_aux: a call with 1–2.5 mm of bone still under the tool otherwise leaves it
   // there (the blind seeds' failures, docs/execution.md). The calibration is the spindle's:
   // the simulator's resonance (0.25 at no bone, 0.8 mm decay, over the idle harmonic's 0.005).
-  double ring_estimate = 0;
+  // On by default since 2026-12-25 (session 15): on the ten diagnosed skulls it freed 47/50
+  // against 42/50 with the same one injury (docs/execution.md has the blind figures).
+  double ring_estimate = 1;
   double ring_gain_at_0 = 50;
   double ring_decay_mm = 0.8;
   double ring_max_step_mm = 0.5;

@@ -44,7 +44,8 @@ set_tests_properties(rest_examples PROPERTIES TIMEOUT 180)
 add_test(NAME cli_tools
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_tools.sh $<TARGET_FILE:cranio-phantom>
           $<TARGET_FILE:cranio-plan> ${CRANIO_SHARED_DATA} $<TARGET_FILE:cranio-sim>
-          $<TARGET_FILE:cranio-camera> $<TARGET_FILE:cranio-registration-eval>)
+          $<TARGET_FILE:cranio-camera> $<TARGET_FILE:cranio-registration-eval>
+          $<TARGET_FILE:cranio-ring-calibrate>)
 set_tests_properties(cli_tools PROPERTIES TIMEOUT 120)
 
 add_test(NAME perception_cli

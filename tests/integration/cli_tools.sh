@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The command-line tools as a script would call them: exit codes and outputs.
 set -euo pipefail
-phantom=$1 planner=$2 shared=$3 sim=$4 camera=$5 regeval=$6
+phantom=$1 planner=$2 shared=$3 sim=$4 camera=$5 regeval=$6 ringcal=$7
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
@@ -39,6 +39,15 @@ grep -q "4 breakthrough" "$work/p.svg" || fail "plot has no label legend"
 grep -q '"flap_free"' "$work/sp/index.json" || fail "spiral index has no truth"
 "$sim" plates --out "$work/x" --count 0 2>/dev/null; rc=$?
 [ $rc -eq 2 ] || fail "cranio-sim accepted --count 0: rc $rc"
+# The ring calibration from plates of known thickness, as executor parameters.
+"$sim" plates --count 4 --seed 40 --out "$work/cal" 2>/dev/null
+"$ringcal" --data "$work/cal" --json >"$work/cal.json" || fail "cranio-ring-calibrate failed"
+python3 -c "import json,sys; p=json.load(open(sys.argv[1]))['executor_params']; sys.exit(0 if abs(p['ring_gain_at_0']-50)<7.5 and abs(p['ring_decay_mm']-0.8)<0.08 else 1)" \
+  "$work/cal.json" || fail "ring calibration: $(cat "$work/cal.json")"
+"$ringcal" --data "$work/sp" 2>"$work/err"; rc=$?
+[ $rc -eq 1 ] && grep -q "not a plate" "$work/err" || fail "calibrated on a spiral: rc $rc $(cat "$work/err")"
+"$ringcal" --data "$work/nothing" 2>"$work/err"; rc=$?
+[ $rc -eq 1 ] && grep -q "not a folder" "$work/err" || fail "missing --data folder: rc $rc"
 "$camera" --out "$work/a.pcd" --skull anatomical --skull-seed 5 --hd --mesh-out "$work/a.stl" \
   >"$work/a.json" || fail "cranio-camera --skull anatomical failed"
 grep -q '"anatomical phantom 5"' "$work/a.json" || fail "camera JSON names no skull"

@@ -1,14 +1,17 @@
 // The ring's estimate of the bone left under the tool, through the whole chain a host runs:
 // the simulator's spindle sound, the tone meter's ring pair per 10 ms cycle, the ring sensor's
-// air levels and smoothing, and the executor's default calibration (ExecutorParams).
+// air levels and smoothing, and the executor's default calibration (ExecutorParams); and that
+// calibration fitted back from simulated plates of known thickness (ring_calibration.h).
 #include <gtest/gtest.h>
 
 #include <vector>
 
 #include "execution/completion.h"
 #include "execution/executor.h"
+#include "perception/ring_calibration.h"
 #include "perception/tone_meter.h"
 #include "simulation/cutting_force.h"
+#include "simulation/plate_trial.h"
 #include "simulation/sound_synth.h"
 
 namespace cranio::execution {
@@ -74,3 +77,58 @@ TEST(RingEstimate, NoRingNoEstimate) {
 
 }  // namespace
 }  // namespace cranio::execution
+
+namespace cranio::perception {
+namespace {
+
+std::vector<recording::Recording> simulated_plates(int count, uint64_t first_seed) {
+  std::vector<recording::Recording> plates;
+  for (int i = 0; i < count; ++i) {
+    simulation::PlateTrialParams p;
+    p.seed = first_seed + uint64_t(i);
+    p.start_above_mm = 1.5;  // a second of air at the slowest feed: the idle levels
+    plates.push_back(simulation::simulate_plate_trial(p));
+  }
+  return plates;
+}
+
+TEST(RingCalibration, PlatesOfKnownThicknessGiveBackTheSimulatorsResonance) {
+  // The simulator's ring: 0.25 · exp(−left / 0.8 mm) over the idle 4th harmonic's 0.02 / 4.
+  const RingCalibration c = fit_ring_calibration(simulated_plates(6, 4100));
+  EXPECT_EQ(c.plates, 6);
+  EXPECT_GT(c.cycles, 200);
+  EXPECT_NEAR(c.gain_at_0, 50, 50 * 0.15);
+  EXPECT_NEAR(c.decay_mm, 0.8, 0.8 * 0.1);
+  EXPECT_LT(c.rms_mm, 0.2);
+  // … and what the executor ships with is that calibration.
+  const execution::ExecutorParams defaults;
+  EXPECT_NEAR(defaults.ring_gain_at_0, c.gain_at_0, 50 * 0.15);
+  EXPECT_NEAR(defaults.ring_decay_mm, c.decay_mm, 0.8 * 0.1);
+}
+
+TEST(RingCalibration, ARecordingThatIsNotAPlateOrHasNoAirIsRefusedByName) {
+  auto plates = simulated_plates(1, 4200);
+  auto message = [](const std::vector<recording::Recording>& r) {
+    try {
+      fit_ring_calibration(r);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message({}).find("no plate recordings"), std::string::npos);
+  auto spiral = plates[0];
+  spiral.metadata["trial"] = "spiral";
+  EXPECT_NE(message({plates[0], spiral}).find("plate recording 1: not a plate"), std::string::npos);
+  auto no_layers = plates[0];
+  no_layers.metadata.erase("layers_mm");
+  EXPECT_NE(message({no_layers}).find("layers_mm"), std::string::npos);
+  simulation::PlateTrialParams p;
+  p.seed = 4201;
+  p.start_above_mm = 0.01;  // starts on the plate: no air
+  EXPECT_NE(message({simulation::simulate_plate_trial(p)}).find("cycles in air"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace cranio::perception
