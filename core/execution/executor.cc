@@ -61,6 +61,7 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
                     : key == "ring_fraction"           ? &p.ring_fraction
                     : key == "gate_ring_s"             ? &p.gate_ring_s
                     : key == "gate_ring_xi"            ? &p.gate_ring_xi
+                    : key == "gate_ring_loud"          ? &p.gate_ring_loud
                     : key == "ring_estimate"           ? &p.ring_estimate
                     : key == "ring_gain_at_0"          ? &p.ring_gain_at_0
                     : key == "ring_decay_mm"           ? &p.ring_decay_mm
@@ -126,6 +127,8 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
   positive(p.ring_max_step_mm, 1, "ring_max_step_mm");
   if (!(p.ring_side_through_mm >= 0 && p.ring_side_through_mm <= 0.3))
     throw std::invalid_argument("executor.ring_side_through_mm must be in [0, 0.3]");
+  if (p.gate_ring_loud != 0 && p.gate_ring_loud != 1)
+    throw std::invalid_argument("executor.gate_ring_loud must be 0 or 1");
   if (p.hold_while_ring != 0 && p.hold_while_ring != 1)
     throw std::invalid_argument("executor.hold_while_ring must be 0 or 1");
   if (p.sensed_completion != 0 && p.sensed_completion != 1)
@@ -261,7 +264,7 @@ bool ClosedLoopExecutor::ring_gate_open() const {
   // cannot hold a real breakthrough back past the last tenth of the plan.
   if (!ring_sensor_.ready() || p_.gate_ring_s <= 0 || phase_ != Phase::kMain) return true;
   if (main_.xi_at(s_) >= p_.gate_ring_xi) return true;
-  return since_ring_s_ <= p_.gate_ring_s;
+  return (p_.gate_ring_loud > 0.5 ? since_loud_s_ : since_ring_s_) <= p_.gate_ring_s;
 }
 
 bool ClosedLoopExecutor::held_by_ring() const {

@@ -89,6 +89,11 @@ struct ExecutorParams {
   double ring_fraction = 0.9;  // an arc rings in at least this share of its cycles: deeper
   double gate_ring_s = 2.0;    // 0: no ring gate
   double gate_ring_xi = 0.9;
+  // The gate's ring must have been loud (RingSensor::loud: ≲ 2.4 mm of bone under the ball),
+  // not only heard: the flicker of 2.5–3.5 mm at the limit let calls through that left
+  // 2.4–3.4 mm (the blind seeds 900029, 890025), where the ring's estimate has nothing to
+  // follow (a true breakthrough always comes after a loud ring: its last 2 mm ring loud).
+  double gate_ring_loud = 0;
   // On a skull that has rung, a call waits for the ring of thin bone to stop under a cutter
   // that is cutting: while it rings, bone is still there (the network calls on the ring of the
   // last tenths, sometimes of 2–3 mm); silence with no cutting (a pass over a groove already

@@ -639,6 +639,39 @@ TEST(Completion, ACallWithNoRingBeforeTheLastTenthOfThePlanIsRefused) {
   EXPECT_LT(d.out[size_t(d.latched_at)].xi, 0.8);
 }
 
+TEST(Completion, ACallOnAFaintRingIsRefusedWhenTheGateWantsALoudOne) {
+  // Reproduces the blind seeds 900029 and 890025 (2026-12-25): calls with 3.3–3.4 mm of bone
+  // left, let through by the flicker of a ring at its limit; the ring's estimate has nothing
+  // to follow there (no ring after the call) and the flap stays attached. 2.8 mm left here:
+  // heard (2.5× the limit), not loud (4×).
+  for (const double loud : {0.0, 1.0}) {
+    Skull skull;
+    skull.sends_ring = true;
+    skull.thicker_mm = 1.1;
+    int rearms = 0;
+    auto lock_at_07 = [&skull, &rearms, lock = RearmableLock{}, through = false](
+                          const Eigen::Vector3d& p, bool, long, bool rearm) mutable {
+      const bool locked = lock.update(rearm, p.z() > -4.4 && p.z() <= -4.2, &rearms);
+      const bool here = p.z() <= skull.underside(Skull::bin(p));
+      through = through || here;
+      return through ? (here ? 4 : 3) : locked ? 4 : 2;
+    };
+    ExecutorParams params;
+    params.gate_ring_loud = loud;
+    const Trace r = run(skull, lock_at_07, params);
+    ASSERT_GE(r.latched_at, 0);
+    const double xi = r.out[size_t(r.latched_at)].xi;
+    if (loud > 0) {
+      EXPECT_GE(rearms, 1);
+      EXPECT_GT(xi, 0.95) << "a call on a faint ring was taken";
+      EXPECT_LE(skull.worst_residual(), 0.05);
+    } else {
+      EXPECT_LT(xi, 0.8) << "the plain ring gate took it (what the loud one mends)";
+    }
+    EXPECT_LE(skull.worst_penetration(), step_and_slope_mm(skull) + 0.01) << loud;
+  }
+}
+
 TEST(Completion, ACallOnRingingBoneWaitsForTheRingToStopAndKeepsItsLock) {
   // The retrained network's premature calls: it locks on the ring of the last tenths (here
   // 0.4 mm left under the tip). The bone rings, so it is not through there: the call is held,
