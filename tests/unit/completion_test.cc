@@ -606,6 +606,17 @@ TEST(Completion, ASilentArcIsNeverTakenDeeperSoASkullThatDoesNotRingKeepsItsShel
   EXPECT_LE(skull.worst_penetration(), 0.15 + 1e-6);
 }
 
+// A false lock at ξ ≈ 0.7 (z −4.2 to −4.4, re-armable), then the truth where the tip is through.
+auto locks_at_07(const Skull& skull, int* rearms) {
+  return [&skull, rearms, lock = RearmableLock{}, through = false](const Eigen::Vector3d& p, bool,
+                                                                   long, bool rearm) mutable {
+    const bool locked = lock.update(rearm, p.z() > -4.4 && p.z() <= -4.2, rearms);
+    const bool here = p.z() <= skull.underside(Skull::bin(p));
+    through = through || here;
+    return through ? (here ? 4 : 3) : locked ? 4 : 2;
+  };
+}
+
 TEST(Completion, ACallWithNoRingBeforeTheLastTenthOfThePlanIsRefused) {
   // The campaigns' premature calls: the network locks in the diploë past ξ 0.6, with 2–5 mm of
   // bone under the tip, where thin-plate ringing is not heard. The ring gate refuses (and
@@ -614,14 +625,7 @@ TEST(Completion, ACallWithNoRingBeforeTheLastTenthOfThePlanIsRefused) {
   skull.sends_ring = true;
   skull.thicker_mm = 1.5;  // 3.3 mm under the tip at ξ 0.7: too thick to ring
   int rearms = 0;
-  auto lock_at_07 = [&skull, &rearms, lock = RearmableLock{}, through = false](
-                        const Eigen::Vector3d& p, bool, long, bool rearm) mutable {
-    const bool locked = lock.update(rearm, p.z() > -4.4 && p.z() <= -4.2, &rearms);  // ξ ≈ 0.7
-    const bool here = p.z() <= skull.underside(Skull::bin(p));
-    through = through || here;
-    return through ? (here ? 4 : 3) : locked ? 4 : 2;
-  };
-  const Trace r = run(skull, lock_at_07);
+  const Trace r = run(skull, locks_at_07(skull, &rearms));
   ASSERT_GE(r.latched_at, 0);
   EXPECT_GE(rearms, 1);
   EXPECT_GT(r.out[size_t(r.latched_at)].xi, 0.95) << "a call without a ring was taken";
@@ -649,16 +653,9 @@ TEST(Completion, ACallOnAFaintRingIsRefusedWhenTheGateWantsALoudOne) {
     skull.sends_ring = true;
     skull.thicker_mm = 1.1;
     int rearms = 0;
-    auto lock_at_07 = [&skull, &rearms, lock = RearmableLock{}, through = false](
-                          const Eigen::Vector3d& p, bool, long, bool rearm) mutable {
-      const bool locked = lock.update(rearm, p.z() > -4.4 && p.z() <= -4.2, &rearms);
-      const bool here = p.z() <= skull.underside(Skull::bin(p));
-      through = through || here;
-      return through ? (here ? 4 : 3) : locked ? 4 : 2;
-    };
     ExecutorParams params;
     params.gate_ring_loud = loud;
-    const Trace r = run(skull, lock_at_07, params);
+    const Trace r = run(skull, locks_at_07(skull, &rearms), params);
     ASSERT_GE(r.latched_at, 0);
     const double xi = r.out[size_t(r.latched_at)].xi;
     if (loud > 0) {
