@@ -93,7 +93,9 @@ struct ExecutorParams {
   // not only heard: the flicker of 2.5–3.5 mm at the limit let calls through that left
   // 2.4–3.4 mm (the blind seeds 900029, 890025), where the ring's estimate has nothing to
   // follow (a true breakthrough always comes after a loud ring: its last 2 mm ring loud).
-  double gate_ring_loud = 0;
+  // On by default since 2026-12-25 (session 15): on the blind seeds 910000–910099 it freed
+  // 97/100 against 94/100, no trial worse, no injury (docs/execution.md).
+  double gate_ring_loud = 1;
   // On a skull that has rung, a call waits for the ring of thin bone to stop under a cutter
   // that is cutting: while it rings, bone is still there (the network calls on the ring of the
   // last tenths, sometimes of 2–3 mm); silence with no cutting (a pass over a groove already
