@@ -7,9 +7,10 @@
 // Why it cannot go deeper than the bone: an arc only goes deeper after a full pass in which it
 // was heard cutting (bone is still there); each step (0.15 mm) is well under an inner table's
 // thickness, so at most one step can pass the bone's underside before the next pass hears
-// nothing there; with the ring's estimate of the bone left an arc steps at most half of what
-// is left; every arc's extra depth is capped (ring_depth_mm below the lower of T_mod and
-// T_aux), and the control loop's depth guard bounds every target independently of all this.
+// nothing there; a step by the ring's estimate of the bone left is at most half of what the
+// estimate says is left (exact only as far as the spindle's calibration is); every arc's extra
+// depth is capped (ring_depth_mm below the lower of T_mod and T_aux), and the control loop's depth
+// guard bounds every target independently of all this.
 #pragma once
 
 #include <Eigen/Core>

@@ -332,6 +332,7 @@ void ClosedLoopExecutor::start_passes(const Path& base, double start_s) {
   offset_mm_ = 0;
   base_ = &base;
   pass_start_ = start_s;
+  settled_s_ = 0;
   pass_s_ = 0;
   pass_ = 1;
   reset_arcs(base);  // a new base path: nothing below it yet
@@ -375,10 +376,12 @@ double ClosedLoopExecutor::deeper_by_ring(double offset_mm, double thinnest_mm, 
   // ring_side_through_mm (the ball's side just through). Far from there, half the way:
   // halving keeps the step inside the bone under an estimate up to twice too thick.
   if (!std::isfinite(thinnest_mm)) return next;
-  const double spare = thinnest_mm - (keep_mm > 0 ? keep_mm - p_.ring_side_through_mm : 0.0);
+  const double spare =
+      thinnest_mm - (keep_mm > 0 ? std::max(0.0, keep_mm - p_.ring_side_through_mm) : 0.0);
   const double step = std::min(p_.ring_max_step_mm, spare / 2);
   // Where the ring is trusted the fine step is the smallest (it stops at the silence); where
-  // it is not, the halving goes on to within 2 × kMinStepMm of the clearance.
+  // it is not, the halving goes on to within 2 × kMinStepMm of the clearance less
+  // ring_side_through_mm.
   if (step >= (keep_mm > 0 ? kMinStepMm : fine))
     next = std::max(next, std::min(offset_mm + step, floor_mm));
   return next;
@@ -502,7 +505,9 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   ring_ = in.ring_amplitude && in.ring_reference_amplitude &&
           ring_sensor_.update(*in.ring_amplitude, *in.ring_reference_amplitude, dt);
   since_ring_s_ = ring_ ? 0.0 : since_ring_s_ + dt;
-  since_loud_s_ = ring_sensor_.loud() ? 0.0 : since_loud_s_ + dt;
+  // Loud only while heard this cycle: a stale level (no ring data this cycle) or one click
+  // in the unclipped smoothing is not a ring.
+  since_loud_s_ = ring_ && ring_sensor_.loud() ? 0.0 : since_loud_s_ + dt;
   silent_cutting_s_ = !ring_ && contact_ ? silent_cutting_s_ + dt : 0.0;
   if (contact_) contact_s_ += dt;
   if (in.perception_state && *in.perception_state == 3) ++inner_cycles_;

@@ -109,8 +109,9 @@ struct ExecutorParams {
   double hold_while_ring = 0;
   // Completion by the ring trusts the ring only on arcs of T_mod whose planned ball clearance
   // (PathPoint::clearance_mm) is at most this: elsewhere the tangent ball still rings over the
-  // bone under its lowest point when its side is already through, and the arc goes no deeper
-  // than completion_depth_mm. Paths from a planner without clearances (all 0) trust every arc.
+  // bone under its lowest point when its side is already through, and the arc follows the
+  // ring's fine steps no deeper than completion_depth_mm (the estimate below may take it on,
+  // to its clearance). Paths from a planner without clearances (all 0) trust every arc.
   double ring_trust_clearance_mm = 0.15;
   // Completion by the ring's estimate of the bone left (RingSensor::remaining_mm): an arc that
   // rings takes a step of half that estimate (less its planned clearance where the plan raised
@@ -119,6 +120,9 @@ struct ExecutorParams {
   // of T_mod and T_aux: a call with 1–2.5 mm of bone still under the tool otherwise leaves it
   // there (the blind seeds' failures, docs/execution.md). The calibration is the spindle's:
   // the simulator's resonance (0.25 at no bone, 0.8 mm decay, over the idle harmonic's 0.005).
+  // A gain off by a factor k shifts every estimate by ring_decay_mm · ln k (0.32 mm at 1.5×)
+  // rather than scaling it, so near the bottom the halving does not absorb it: the numbers
+  // must be the spindle's own (cranio-ring-calibrate on plates of known thickness).
   // On by default since 2026-12-25 (session 15): on the ten diagnosed skulls it freed 47/50
   // against 42/50 with the same one injury (docs/execution.md has the blind figures).
   double ring_estimate = 1;
@@ -185,7 +189,8 @@ class ClosedLoopExecutor {
   void step(const ExecutorInput& in, ExecutorOutput* out);
 
   Strategy strategy() const { return strategy_; }
-  // The deepest any target of this run may go below T_aux (or T_mod) along n̂.
+  // The deepest any target of this run may go below T_aux along n̂ (T_mod's arcs reach at
+  // most ring_depth_mm below the lower of T_mod and T_aux, within this).
   double max_depth_below_aux_mm() const;
   double max_feed_mm_s() const;
   const Path& t_mod() const { return mod_; }

@@ -26,16 +26,27 @@ std::vector<Sample> plate_samples(const recording::Recording& rec, size_t index,
                                   const RingCalibrationOptions& o) {
   const std::string where = "plate recording " + std::to_string(index) + ": ";
   const auto& m = rec.metadata;
-  if (m.value("trial", "") != "plate") throw std::invalid_argument(where + "not a plate trial");
+  const auto number = [&](const char* key) {
+    return m.contains(key) && m[key].is_number() ? m[key].get<double>() : 0.0;
+  };
+  if (!m.contains("trial") || m["trial"] != "plate")
+    throw std::invalid_argument(where + "not a plate trial");
   if (!m.contains("layers_mm") || !m["layers_mm"].is_array() || m["layers_mm"].empty())
     throw std::invalid_argument(where + "no layers_mm in its metadata");
   double thickness_mm = 0;
-  for (const auto& t : m["layers_mm"]) thickness_mm += t.get<double>();
-  const double rate_hz = m.value("audio_rate_hz", 0.0), rpm = m.value("spindle_rpm", 0.0);
+  for (const auto& t : m["layers_mm"]) {
+    if (!t.is_number() || !(t.get<double>() >= 0))
+      throw std::invalid_argument(where + "layers_mm must hold thicknesses in mm");
+    thickness_mm += t.get<double>();
+  }
+  const double rate_hz = number("audio_rate_hz"), rpm = number("spindle_rpm");
   if (!(rate_hz > 0) || !(rpm > 0))
     throw std::invalid_argument(where + "no audio_rate_hz or spindle_rpm in its metadata");
-  const size_t per_cycle = static_cast<size_t>(std::lround(rate_hz / 100.0));
-  if (rec.audio.size() < per_cycle * rec.cycles.size())
+  // Cycle c's audio as the recorder cut it: [round(c·rate/100), round((c+1)·rate/100)).
+  const auto sample_at = [&](size_t c) {
+    return static_cast<size_t>(std::llround(static_cast<double>(c) * rate_hz / 100.0));
+  };
+  if (rec.audio.size() < sample_at(rec.cycles.size()))
     throw std::invalid_argument(where + "its audio is shorter than its cycles");
   // The plate's surface at z = 0, its underside at −thickness; the tip is the ball's lowest
   // point, straight down.
@@ -44,8 +55,8 @@ std::vector<Sample> plate_samples(const recording::Recording& rec, size_t index,
   bool touched = false;
   for (size_t c = 0; c < rec.cycles.size(); ++c) {
     const double tip_z = rec.cycles[c].tcp_measured[2];
-    const RingTones t =
-        ring_tones(rec.audio.data() + c * per_cycle, per_cycle, rate_hz, rpm, o.harmonic);
+    const RingTones t = ring_tones(rec.audio.data() + sample_at(c), sample_at(c + 1) - sample_at(c),
+                                   rate_hz, rpm, o.harmonic);
     touched = touched || tip_z <= o.air_above_mm;
     if (!touched) {
       if (t.reference_amplitude > 0) {
@@ -76,6 +87,7 @@ std::vector<Sample> plate_samples(const recording::Recording& rec, size_t index,
 RingCalibration fit_ring_calibration(const std::vector<recording::Recording>& plates,
                                      const RingCalibrationOptions& o) {
   if (plates.empty()) throw std::invalid_argument("no plate recordings to calibrate the ring on");
+  if (o.min_air_cycles < 1) throw std::invalid_argument("min_air_cycles must be at least 1");
   std::vector<Sample> all;
   for (size_t i = 0; i < plates.size(); ++i) {
     const auto s = plate_samples(plates[i], i, o);

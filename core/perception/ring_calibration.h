@@ -6,6 +6,9 @@
 // left under the tip (the measured tip above the plate's underside); in air before the first
 // contact, the harmonics' idle levels. The excess of the ring over what the load gives it,
 // over the idle level, is fitted as gain · exp(−left / decay) by least squares on its log.
+// The recording's frame is the plate's: its surface at z = 0, the measured TCP the ball's
+// lowest point, milled straight down along −z (as `cranio-sim plates` writes them); a real
+// plate is recorded the same way.
 #pragma once
 
 #include <vector>

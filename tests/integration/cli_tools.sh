@@ -40,7 +40,7 @@ grep -q '"flap_free"' "$work/sp/index.json" || fail "spiral index has no truth"
 "$sim" plates --out "$work/x" --count 0 2>/dev/null; rc=$?
 [ $rc -eq 2 ] || fail "cranio-sim accepted --count 0: rc $rc"
 # The ring calibration from plates of known thickness, as executor parameters.
-"$sim" plates --count 4 --seed 40 --out "$work/cal" 2>/dev/null
+"$sim" plates --count 4 --seed 40 --out "$work/cal" 2>/dev/null || fail "cranio-sim plates for the calibration"
 "$ringcal" --data "$work/cal" --json >"$work/cal.json" || fail "cranio-ring-calibrate failed"
 python3 -c "import json,sys; p=json.load(open(sys.argv[1]))['executor_params']; sys.exit(0 if abs(p['ring_gain_at_0']-50)<7.5 and abs(p['ring_decay_mm']-0.8)<0.08 else 1)" \
   "$work/cal.json" || fail "ring calibration: $(cat "$work/cal.json")"

@@ -433,6 +433,43 @@ TEST(Completion, ALatchAtALaggingMeasuredPoseDoesNotJumpTheTarget) {
   }
 }
 
+TEST(Completion, APerArcRuleSeesEachArcsThinnestEstimateOfThePassAndCountsTheArcsItHeldBack) {
+  ArcMap m;
+  m.reset(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX());
+  auto at = [](double deg) {
+    return Eigen::Vector3d(std::cos(deg * M_PI / 180), std::sin(deg * M_PI / 180), 0);
+  };
+  for (double d = 0; d < 360; d += 1)  // arcs 0 and 1 cut; arc 1's thinnest reading 0.4 mm
+    m.hear(at(d), d < 30, d >= 15 && d < 30 ? 1.0 - 0.02 * (d - 15) : 9.0);
+  std::array<double, ArcMap::kArcs> seen;
+  seen.fill(-1);
+  int capped = 0;
+  const int cutting = m.end_pass_by(
+      0.5,
+      [&](int a, double offset_mm, double thinnest_mm, double) {
+        seen[size_t(a)] = thinnest_mm;
+        return a == 1 ? offset_mm + thinnest_mm / 2 : offset_mm;  // arc 0 held back
+      },
+      &capped);
+  EXPECT_EQ(cutting, 2);
+  EXPECT_EQ(capped, 1);
+  EXPECT_DOUBLE_EQ(seen[0], 9.0);
+  EXPECT_NEAR(seen[1], 0.72, 1e-9);  // the pass's smallest, at 29°
+  EXPECT_EQ(seen[2], -1) << "a quiet arc is not asked";
+  EXPECT_NEAR(m.offsets_mm()[1], 0.36, 1e-9);
+  EXPECT_EQ(m.offsets_mm()[0], 0.0);
+  // The next pass starts with no estimate.
+  for (double d = 15; d < 30; d += 1) m.hear(at(d), true);
+  m.end_pass_by(
+      0.5,
+      [&](int a, double offset_mm, double thinnest_mm, double) {
+        seen[size_t(a)] = thinnest_mm;
+        return offset_mm;
+      },
+      &capped);
+  EXPECT_TRUE(std::isinf(seen[1]));
+}
+
 TEST(Completion, ArcOffsetsBlendBetweenArcCentresAndOnlyCuttingArcsDeepen) {
   ArcMap m;
   m.reset(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX());
