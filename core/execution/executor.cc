@@ -244,6 +244,10 @@ bool ClosedLoopExecutor::by_arcs_now() const {
          (ring_sensor_.ready() ? p_.ring_completion > 0.5 : p_.sensed_completion > 0.5);
 }
 
+bool ClosedLoopExecutor::by_estimate_now() const {
+  return breakthrough_ && ring_sensor_.ready() && p_.ring_estimate > 0.5;
+}
+
 bool ClosedLoopExecutor::gate_open() const {
   // A run without air levels (no force/sound, or an approach that began on the bone):
   // perception alone, as in 1.0. Decided by the run, so a cycle with late samples cannot
@@ -425,7 +429,9 @@ void ClosedLoopExecutor::pass_step(const ExecutorInput& in, double dt) {
         ring_sensor_.ready() ? !breakthrough_ || ring_ : !says_through(in, p_.through_threshold);
     // The estimate only once the arc's new depth is reached and the ring's smoothing has
     // followed it: read while the tool still plunges, it lags and says more bone than is left.
-    const double remaining_mm = ring_sensor_.ready() && settled_s_ >= kSettleS
+    // Only the passes after the breakthrough use it (by_estimate_now): no logarithm per cycle
+    // otherwise.
+    const double remaining_mm = by_estimate_now() && settled_s_ >= kSettleS
                                     ? ring_sensor_.remaining_mm(p_.ring_gain_at_0, p_.ring_decay_mm)
                                     : std::numeric_limits<double>::infinity();
     arcs_.hear(in.T_base_tcp.translation(), bone, remaining_mm);
@@ -470,9 +476,8 @@ void ClosedLoopExecutor::end_pass() {
                                               : p_.completion_depth_mm;
     const double fraction =
         breakthrough_ && ring_sensor_.ready() ? p_.ring_fraction : p_.completion_fraction;
-    const bool by_estimate = breakthrough_ && ring_sensor_.ready() && p_.ring_estimate > 0.5;
     const int cutting =
-        by_estimate
+        by_estimate_now()
             ? arcs_.end_pass_by(
                   fraction,
                   [this](int a, double offset_mm, double thinnest_mm, double arc_cap_mm) {

@@ -214,7 +214,8 @@ class ClosedLoopExecutor {
   // The feed at which the tool frame turns no faster than max_turn_deg_s at s on `path`.
   double turn_capped(double feed_mm_s, const Path& path, double s_mm) const;
   bool gate_open() const;
-  bool by_arcs_now() const;  // completion by sensing: perception in, and switched on
+  bool by_arcs_now() const;      // completion by sensing: perception in, and switched on
+  bool by_estimate_now() const;  // … its steps after the breakthrough by the ring's estimate
   bool ring_gate_open() const;
 
   Strategy strategy_;
