@@ -4,6 +4,7 @@ add_library(cranio_core STATIC
   auth/roles.cc
   auth/token_store.cc
   execution/completion.cc
+  execution/groove_floor.cc
   execution/executor.cc
   execution/path.cc
   execution/projection.cc

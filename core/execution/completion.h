@@ -125,6 +125,8 @@ class ArcMap {
   int end_pass_by(double min_fraction, Deeper deeper, int* capped);
   // Per-arc limits on the depth below the base path (reset() clears them: no limit).
   void set_caps(const std::array<double, kArcs>& cap_mm) { cap_mm_ = cap_mm; }
+  const Eigen::Vector3d& centre() const { return centre_; }
+  const Eigen::Vector3d& u() const { return u_; }
   bool quiet(const Eigen::Vector3d& p_mm) const;  // its arc was not cutting last pass
   double max_offset_mm() const;
   const std::array<double, kArcs>& offsets_mm() const { return offset_mm_; }

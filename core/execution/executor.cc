@@ -67,6 +67,7 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
                     : key == "ring_decay_mm"           ? &p.ring_decay_mm
                     : key == "ring_max_step_mm"        ? &p.ring_max_step_mm
                     : key == "ring_side_through_mm"    ? &p.ring_side_through_mm
+                    : key == "groove_floor"            ? &p.groove_floor
                     : key == "hold_while_ring"         ? &p.hold_while_ring
                     : key == "ring_trust_clearance_mm" ? &p.ring_trust_clearance_mm
                                                        : nullptr;
@@ -129,6 +130,8 @@ ExecutorParams ExecutorParams::from_json(const nlohmann::json& j) {
     throw std::invalid_argument("executor.ring_side_through_mm must be in [0, 0.3]");
   if (p.gate_ring_loud != 0 && p.gate_ring_loud != 1)
     throw std::invalid_argument("executor.gate_ring_loud must be 0 or 1");
+  if (p.groove_floor != 0 && p.groove_floor != 1)
+    throw std::invalid_argument("executor.groove_floor must be 0 or 1");
   if (p.hold_while_ring != 0 && p.hold_while_ring != 1)
     throw std::invalid_argument("executor.hold_while_ring must be 0 or 1");
   if (p.sensed_completion != 0 && p.sensed_completion != 1)
@@ -148,6 +151,7 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   main_ = std::move(main);
   aux_ = std::move(aux);
   mod_ = aux_;  // T_mod's storage, so that the breakthrough cycle does not allocate
+  lower_mm_.assign(aux_.points().size(), 0.0);
   n_ = n_base;
   p_ = params;
   phase_ = Phase::kMain;
@@ -174,6 +178,7 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   approach_s_ = approach_len_ = 0;
   have_last_q_ = have_last_p_ = false;
   reset_arcs(aux_);
+  floor_.reset(arcs_.centre(), n_, arcs_.u());
   target_ = main_.pose_at(0);
 }
 
@@ -341,6 +346,45 @@ void ClosedLoopExecutor::start_passes(const Path& base, double start_s) {
   pass_ = 1;
   reset_arcs(base);  // a new base path: nothing below it yet
   if (breakthrough_ && ring_sensor_.ready()) limit_untrusted_arcs(base);
+  if (breakthrough_ && by_arcs_now() && p_.groove_floor > 0.5 && &base == &mod_)
+    follow_groove_floor();
+}
+
+void ClosedLoopExecutor::follow_groove_floor() {
+  // T_mod goes down, point by point, to the floor T_main already cut where that is deeper
+  // (less kFloorMarginMm), and where that floor rang a fine step into the bone the ring
+  // heard under it (at most half of it, and not past the ball's side where the plan raised
+  // it): there the ball cuts, and is heard, again. Never below T_aux (the completion's depth
+  // and the loop's guard count from there), and the lowering's slope along the path is
+  // limited (kFloorSlope) by taking less, never more.
+  const auto& pts = mod_.points();
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const Eigen::Vector3d& p = pts[i].p_mm;
+    const double up_mm = floor_.above_mm(p);
+    double into_mm = 0;
+    if (up_mm > -GrooveFloor::kAtFloorMm) {
+      const double spare =
+          floor_.bone_under_mm(p) -
+          std::max(0.0, keep_mm_[size_t(arcs_.arc_of(p))] - p_.ring_side_through_mm);
+      if (std::isfinite(spare) && spare / 2 >= kMinStepMm)
+        into_mm = std::min(p_.completion_step_mm, spare / 2);
+    }
+    const double wanted_mm = into_mm > 0 ? up_mm + into_mm : up_mm - kFloorMarginMm;
+    lower_mm_[i] = std::clamp(wanted_mm, 0.0, up_mm_);
+  }
+  // The slope limit: two sweeps each way (the loop is closed).
+  const size_t n = pts.size();
+  for (int sweep = 0; sweep < 2; ++sweep) {
+    for (size_t i = 1; i < n; ++i)
+      lower_mm_[i] =
+          std::min(lower_mm_[i], lower_mm_[i - 1] + kFloorSlope * (pts[i].s_mm - pts[i - 1].s_mm));
+    lower_mm_[0] = std::min(lower_mm_[0], lower_mm_[n - 1]);
+    for (size_t i = n - 1; i-- > 0;)
+      lower_mm_[i] =
+          std::min(lower_mm_[i], lower_mm_[i + 1] + kFloorSlope * (pts[i + 1].s_mm - pts[i].s_mm));
+    lower_mm_[n - 1] = std::min(lower_mm_[n - 1], lower_mm_[0]);
+  }
+  mod_.lower(lower_mm_, n_);
 }
 
 void ClosedLoopExecutor::limit_untrusted_arcs(const Path& base) {
@@ -371,17 +415,22 @@ double ClosedLoopExecutor::deeper_by_ring(double offset_mm, double thinnest_mm, 
                                           double arc_cap_mm) const {
   // The fine step while it rings, within the arc's own cap, as without the estimate but
   // down to ring_depth_mm below the lower of T_mod and T_aux …
-  const double fine = p_.completion_step_mm;
   const double floor_mm = p_.ring_depth_mm + up_mm_;
-  double next =
-      offset_mm + fine <= std::min(floor_mm, arc_cap_mm) + 1e-9 ? offset_mm + fine : offset_mm;
   // … or, when more, toward the bone the ring says is left: all of it where the ring is
   // trusted (it stops at the silence), else down to the planned clearance less
   // ring_side_through_mm (the ball's side just through). Far from there, half the way:
   // halving keeps the step inside the bone under an estimate up to twice too thick.
-  if (!std::isfinite(thinnest_mm)) return next;
   const double spare =
       thinnest_mm - (keep_mm > 0 ? std::max(0.0, keep_mm - p_.ring_side_through_mm) : 0.0);
+  // Where the plan raised the ball, the ring goes on under its lowest point after its side is
+  // through: the fine step too stops there when the estimate says so (890032: an arc planned
+  // 0.6 mm clear, 0.3 mm down by fine steps with ~0.2 mm ringing under it, cut the dura).
+  double fine = p_.completion_step_mm;
+  if (keep_mm > 0 && std::isfinite(thinnest_mm))
+    fine = spare >= kMinStepMm ? std::min(fine, spare) : 0.0;
+  double next =
+      offset_mm + fine <= std::min(floor_mm, arc_cap_mm) + 1e-9 ? offset_mm + fine : offset_mm;
+  if (!std::isfinite(thinnest_mm)) return next;
   const double step = std::min(p_.ring_max_step_mm, spare / 2);
   // Where the ring is trusted the fine step is the smallest (it stops at the silence); where
   // it is not, the halving goes on to within 2 × kMinStepMm of the clearance less
@@ -514,6 +563,13 @@ void ClosedLoopExecutor::step(const ExecutorInput& in, ExecutorOutput* out) {
   // in the unclipped smoothing is not a ring.
   since_loud_s_ = ring_ && ring_sensor_.loud() ? 0.0 : since_loud_s_ + dt;
   silent_cutting_s_ = !ring_ && contact_ ? silent_cutting_s_ + dt : 0.0;
+  // Where the ball has been before the breakthrough, and what rang under it there: the floor
+  // T_mod follows (follow_groove_floor).
+  if (!breakthrough_ && p_.groove_floor > 0.5)
+    floor_.reach(in.T_base_tcp.translation(),
+                 ring_ && p_.ring_estimate > 0.5
+                     ? ring_sensor_.remaining_mm(p_.ring_gain_at_0, p_.ring_decay_mm)
+                     : std::numeric_limits<double>::infinity());
   if (contact_) contact_s_ += dt;
   if (in.perception_state && *in.perception_state == 3) ++inner_cycles_;
   const bool says_break =

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "execution/completion.h"
+#include "execution/groove_floor.h"
 #include "execution/path.h"
 #include "execution/projection.h"
 
@@ -130,6 +131,13 @@ struct ExecutorParams {
   double ring_decay_mm = 0.8;
   double ring_max_step_mm = 0.5;
   double ring_side_through_mm = 0.1;
+  // T_mod follows the groove T_main already cut where that is deeper (GrooveFloor; less 0.1 mm,
+  // and a fine step into the bone that rang under it): T_mod is T_aux moved by one δ, and
+  // where the plan's bone is thinner than at the call T_main had gone deeper than that — the
+  // ball passed over its own groove's floor cutting nothing, in silence, which reads as
+  // "through", and the shell under it stayed (the diagnosed 890032: 0.6 mm; docs/execution.md).
+  // On by default since 2026-12-25 (session 16).
+  double groove_floor = 1;
   double gate_contact_s = 1.0;  // cutting heard before a breakthrough may count
   double gate_xi = 0.6;         // … or inner-table evidence from the progress
   nlohmann::json to_json() const;
@@ -205,6 +213,7 @@ class ClosedLoopExecutor {
   void start_passes(const Path& base, double start_s);
   void reset_arcs(const Path& base);
   void limit_untrusted_arcs(const Path& base);
+  void follow_groove_floor();
   void pass_step(const ExecutorInput& in, double dt);
   void end_pass();
   void start_retract(const Eigen::Isometry3d& from);
@@ -248,6 +257,10 @@ class ClosedLoopExecutor {
   bool sensed_ = false, sensed_free_ = false, contact_ = false;
   bool perceives_ = false;  // the run's first cycle after the approach had perception
   ArcMap arcs_;
+  GrooveFloor floor_;
+  static constexpr double kFloorMarginMm = 0.1;  // the tool's tilt and servo lag between passes
+  static constexpr double kFloorSlope = 0.5;     // mm of T_mod's lowering per mm along it
+  std::vector<double> lower_mm_;                 // per point of T_mod (sized by load)
   ContactSensor contact_sensor_;
   RingSensor ring_sensor_;
   bool ring_ = false;

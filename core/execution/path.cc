@@ -80,4 +80,10 @@ void Path::assign_translated(const Path& from, const Eigen::Vector3d& offset_mm)
   closed_ = from.closed_;
 }
 
+void Path::lower(const std::vector<double>& by_mm, const Eigen::Vector3d& n) {
+  if (by_mm.size() != points_.size())
+    throw std::invalid_argument("path lowering: one depth per point is needed");
+  for (size_t i = 0; i < points_.size(); ++i) points_[i].p_mm -= by_mm[i] * n;
+}
+
 }  // namespace cranio::execution

@@ -40,6 +40,9 @@ class Path {
   // has as many points (a copy of `from` made beforehand), so a control cycle may call it.
   // Throws std::invalid_argument for a non-finite offset.
   void assign_translated(const Path& from, const Eigen::Vector3d& offset_mm);
+  // Point i moves by −by_mm[i]·n, in place (a control cycle may call it). Arc lengths are
+  // kept: the path's parameter, not its length, after a move along n.
+  void lower(const std::vector<double>& by_mm, const Eigen::Vector3d& n);
 
  private:
   size_t segment(double s_mm, size_t* hint) const;

@@ -6,6 +6,7 @@ add_executable(unit_tests
   bone_dexels_test.cc
   completion_test.cc
   ring_estimate_test.cc
+  groove_floor_test.cc
   config_test.cc
   executor_test.cc
   ct_truth_test.cc

@@ -122,12 +122,12 @@ ExecutorParams scripted() {
 
 template <typename State>
 Trace run(Skull& skull, State state_of, ExecutorParams params = scripted(),
-          const Path& aux = circle(-6)) {
+          const Path& aux = circle(-6), const Path& main = helix()) {
   params.sensed_completion = 1;
   ClosedLoopExecutor e(Strategy::kProjection);
-  e.load(helix(), aux, Eigen::Vector3d::UnitZ(), params);
+  e.load(main, aux, Eigen::Vector3d::UnitZ(), params);
   Trace r;
-  Eigen::Isometry3d measured = helix().pose_at(0);
+  Eigen::Isometry3d measured = main.pose_at(0);
   measured.translation().z() += 5;  // start in air above T_main
   bool rearm = false;
   for (long k = 0; k < 400000; ++k) {
@@ -551,7 +551,17 @@ TEST(Completion, AnArcThePlanRaisedForTheBallsSideFollowsTheRingOnlyToTheComplet
   ASSERT_GE(r.latched_at, 0);
   EXPECT_EQ(r.out.back().phase, Phase::kDone);
   EXPECT_LE(r.out.back().arc_offset_max_mm, 0.35 + 1e-9);
-  EXPECT_GE(r.out.back().arc_offset_max_mm, 0.3 - 1e-9) << "it still went down to the cap";
+  // The ring's estimate (on by default) stops the fine steps where it says the side is
+  // through (0.3 mm under the lowest point): without it they go on to the cap.
+  EXPECT_LT(r.out.back().arc_offset_max_mm, 0.3);
+  Skull blind;
+  blind.sends_ring = true;
+  ExecutorParams no_estimate = with_ring();
+  no_estimate.ring_estimate = 0;
+  const Trace b =
+      run(blind, globally_through(blind), no_estimate, circle_with_clearance(10, 130, 0.4));
+  EXPECT_LE(b.out.back().arc_offset_max_mm, 0.35 + 1e-9);
+  EXPECT_GE(b.out.back().arc_offset_max_mm, 0.3 - 1e-9) << "it still went down to the cap";
   // A small clearance (the 15° lean's 0.07 mm) trusts the ring as before.
   Skull lean;
   lean.sends_ring = true;
@@ -623,6 +633,66 @@ TEST(Completion, TheEstimateTakesAnArcThePlanRaisedOnlyToItsClearanceLessTheSide
   }
   EXPECT_LE(trusted_left, 0.05);
   EXPECT_LE(skull.worst_penetration(), 0.15 + 0.01);
+}
+
+// A plan whose bone is `thin_mm` thinner than 6 mm around 250° (cosine over ±50°): T_main's
+// depth at progress ξ is ξ × the planned thickness (the adaptive spiral), T_aux the underside.
+double planned_mm(double deg, double thin_mm) {
+  const double x = (deg - 250.0) / 50.0;
+  return 6.0 - (std::abs(x) < 1 ? thin_mm * 0.5 * (1 + std::cos(M_PI * x)) : 0.0);
+}
+
+Path adaptive_helix(double thin_mm) {  // 12 turns: ξ 1/12 (0.4–0.5 mm) a turn
+  std::vector<PathPoint> p;
+  const int n = 12 * 72;
+  for (int i = 0; i <= n; ++i) {
+    const double phi = 2 * M_PI * i / 72.0, xi = double(i) / n;
+    const double deg = std::fmod(phi * 180 / M_PI, 360.0);
+    p.push_back({{kR * std::cos(phi), kR * std::sin(phi), -xi * planned_mm(deg, thin_mm)},
+                 Eigen::Quaterniond::Identity(),
+                 0,
+                 xi});
+  }
+  return Path(p);
+}
+
+Path planned_underside(double thin_mm) {
+  std::vector<PathPoint> p = circle(-6).points();
+  for (auto& q : p) {
+    double a = std::atan2(q.p_mm.y(), q.p_mm.x()) * 180 / M_PI;
+    if (a < 0) a += 360;
+    q.p_mm.z() = -planned_mm(a, thin_mm);
+  }
+  return Path(p);
+}
+
+TEST(Completion, WhereTMainCutDeeperThanTModItsArcsStartAtThatFloorAndFollowTheRingOn) {
+  // Reproduces the diagnosed 890032 (oracle, 2026-12-25): T_mod is T_aux moved by one δ, and
+  // where the plan's bone is thinner than at the call T_main had already cut deeper than
+  // that; where the bone there is really as thick as elsewhere (the CT's error) the ball of
+  // T_mod passes over its own floor cutting nothing, in silence, which reads as through — the
+  // shell under that floor stayed (0.6 mm there). Here the plan says 2 mm thinner around 250°,
+  // the bone is 6 mm all round, the call comes with 1 mm left.
+  for (const double follow : {0.0, 1.0}) {
+    Skull skull;
+    skull.sends_ring = true;
+    skull.extra_mm = 0;
+    ExecutorParams params;
+    params.groove_floor = follow;
+    const Trace r =
+        run(skull, calls_early(skull, 1.0), params, planned_underside(2.0), adaptive_helix(2.0));
+    ASSERT_GE(r.latched_at, 0);
+    EXPECT_EQ(r.out.back().phase, Phase::kDone);
+    EXPECT_LE(skull.worst_penetration(), 0.15 + 0.01) << follow;
+    if (follow > 0) {
+      // A film under one fine step may stay where an arc rang on less than 90 % of its
+      // cycles (the DESIGN's flap is free under 0.5 mm).
+      EXPECT_TRUE(r.out.back().sensed_free);
+      EXPECT_LE(skull.worst_residual(), 0.15);
+    } else {
+      EXPECT_GT(skull.worst_residual(), 0.5) << "the shell under T_main's floor";
+    }
+  }
 }
 
 TEST(Completion, ASilentArcIsNeverTakenDeeperSoASkullThatDoesNotRingKeepsItsShell) {

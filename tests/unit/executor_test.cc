@@ -232,6 +232,7 @@ TEST(Algorithm2, ParametersAreCheckedWithTheKeyNamed) {
   // The ring's estimate of the bone left (its switch and the spindle's calibration).
   EXPECT_NE(message(R"({"ring_estimate": 3})").find("ring_estimate"), std::string::npos);
   EXPECT_NE(message(R"({"gate_ring_loud": 0.5})").find("gate_ring_loud"), std::string::npos);
+  EXPECT_NE(message(R"({"groove_floor": 2})").find("groove_floor"), std::string::npos);
   EXPECT_NE(message(R"({"ring_gain_at_0": 0})").find("ring_gain_at_0"), std::string::npos);
   EXPECT_NE(message(R"({"ring_decay_mm": -0.8})").find("ring_decay_mm"), std::string::npos);
   EXPECT_NE(message(R"({"ring_max_step_mm": 2})").find("ring_max_step_mm"), std::string::npos);
