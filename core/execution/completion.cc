@@ -102,6 +102,7 @@ void ArcMap::reset(const Eigen::Vector3d& centre_mm, const Eigen::Vector3d& n,
   cutting_.fill(true);  // nothing is known to be through yet
   cap_mm_.fill(std::numeric_limits<double>::infinity());
   thinnest_mm_.fill(std::numeric_limits<double>::infinity());
+  heard_before_seam_.fill(false);
 }
 
 double ArcMap::angle(const Eigen::Vector3d& p) const {
@@ -123,8 +124,10 @@ double ArcMap::offset_at(const Eigen::Vector3d& p) const {
   return (1 - w) * offset_mm_[size_t(i)] + w * offset_mm_[size_t(j)];
 }
 
-void ArcMap::hear(const Eigen::Vector3d& p, bool contact, double remaining_mm) {
+void ArcMap::hear(const Eigen::Vector3d& p, bool contact, double remaining_mm, bool seam) {
   const size_t a = size_t(arc_of(p));
+  if (seam && heard_before_seam_[a]) return;
+  if (!seam) heard_before_seam_[a] = true;
   ++cycles_[a];
   if (contact) ++contact_[a];
   thinnest_mm_[a] = std::min(thinnest_mm_[a], remaining_mm);

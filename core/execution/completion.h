@@ -14,6 +14,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <limits>
@@ -111,9 +112,11 @@ class ArcMap {
   // The extra depth at p, blended linearly between arc centres (no step in the path).
   double offset_at(const Eigen::Vector3d& p_mm) const;
   // remaining_mm: this cycle's estimate of the bone under the tool, if any (the arc keeps the
-  // pass's smallest).
+  // pass's smallest). `seam`: the loop's end, where the ball comes back over what it cut at
+  // the pass's start at the same depth and hears nothing — not counted where the arc was
+  // heard earlier in the pass (a seam arc read as silent never deepened).
   void hear(const Eigen::Vector3d& p_mm, bool contact,
-            double remaining_mm = std::numeric_limits<double>::infinity());
+            double remaining_mm = std::numeric_limits<double>::infinity(), bool seam = false);
   // Ends a pass: every arc heard cutting in at least `min_fraction` of its cycles goes `step`
   // deeper, up to its cap (`cap_mm`, or the arc's own when set_caps gave one below it).
   // Returns how many arcs were cutting; `capped` how many of them could not go deeper.
@@ -125,6 +128,9 @@ class ArcMap {
   int end_pass_by(double min_fraction, Deeper deeper, int* capped);
   // Per-arc limits on the depth below the base path (reset() clears them: no limit).
   void set_caps(const std::array<double, kArcs>& cap_mm) { cap_mm_ = cap_mm; }
+  void lower_caps(const std::array<double, kArcs>& cap_mm) {
+    for (size_t a = 0; a < cap_mm_.size(); ++a) cap_mm_[a] = std::min(cap_mm_[a], cap_mm[a]);
+  }
   const Eigen::Vector3d& centre() const { return centre_; }
   const Eigen::Vector3d& u() const { return u_; }
   bool quiet(const Eigen::Vector3d& p_mm) const;  // its arc was not cutting last pass
@@ -138,6 +144,7 @@ class ArcMap {
   std::array<double, kArcs> cap_mm_{};  // filled with +inf by reset()
   std::array<int, kArcs> contact_{}, cycles_{};
   std::array<bool, kArcs> cutting_{};
+  std::array<bool, kArcs> heard_before_seam_{};     // this pass, before its seam
   std::array<double, kArcs> thinnest_mm_{};         // this pass's smallest estimate (+inf: none)
   double angle(const Eigen::Vector3d& p_mm) const;  // [0, 2π)
 };
@@ -158,6 +165,7 @@ int ArcMap::end_pass_by(double min_fraction, Deeper deeper, int* capped) {
     }
     contact_[a] = cycles_[a] = 0;
     thinnest_mm_[a] = std::numeric_limits<double>::infinity();
+    heard_before_seam_[a] = false;
   }
   return cutting;
 }

@@ -159,7 +159,8 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   hint_ = 0;
   breakthrough_ = sensed_free_ = contact_ = sensed_ = perceives_ = false;
   projection_.reset();
-  up_mm_ = 0;
+  up_mm_ = ring_floor_mm_ = lower_max_mm_ = 0;
+  arc_floor_mm_.fill(0);
   settled_s_ = 0;
   keep_mm_.fill(0);
   base_ = nullptr;
@@ -330,7 +331,19 @@ void ClosedLoopExecutor::latch_breakthrough(const ExecutorInput& in) {
   p_breakthrough_ = in.T_base_tcp.translation();
   if (strategy_ == Strategy::kStop) return start_retract(in.T_base_tcp);
   projection_ = project_on_aux(p_breakthrough_, aux_, n_);
-  up_mm_ = std::max(0.0, projection_->delta_mm.dot(n_));
+  const double up_mm = projection_->delta_mm.dot(n_);
+  up_mm_ = std::max(0.0, up_mm);
+  // The ring's arcs go down to ring_depth_mm below the lower of T_mod and T_aux; after a call
+  // on the search passes, down to the search's own floor (extra_depth_mm below T_aux): the
+  // search was going there on no evidence at all (920000: a call on T_aux with 2.15 mm left
+  // kept 0.66 mm at the 1.5 mm floor)
+  // (never past it: the loop's depth guard is the search's floor).
+  const bool searching = phase_ == Phase::kResidual;
+  ring_floor_mm_ = searching ? std::max(0.0, p_.extra_depth_mm + up_mm) : p_.ring_depth_mm + up_mm_;
+  // T_mod follows the groove no deeper than T_aux — or, after a call on the search passes,
+  // than the search's floor.
+  lower_max_mm_ = searching ? ring_floor_mm_ : up_mm_;
+  arc_floor_mm_.fill(ring_floor_mm_);
   mod_.assign_translated(aux_, projection_->delta_mm);
   feed_ = std::min(feed_, p_.v_safe_mm_s);
   start_passes(mod_, projection_->s_ref_mm);
@@ -370,7 +383,7 @@ void ClosedLoopExecutor::follow_groove_floor() {
         into_mm = std::min(p_.completion_step_mm, spare / 2);
     }
     const double wanted_mm = into_mm > 0 ? up_mm + into_mm : up_mm - kFloorMarginMm;
-    lower_mm_[i] = std::clamp(wanted_mm, 0.0, up_mm_);
+    lower_mm_[i] = std::clamp(wanted_mm, 0.0, lower_max_mm_);
   }
   // The slope limit: two sweeps each way (the loop is closed).
   const size_t n = pts.size();
@@ -385,6 +398,18 @@ void ClosedLoopExecutor::follow_groove_floor() {
     lower_mm_[n - 1] = std::min(lower_mm_[n - 1], lower_mm_[0]);
   }
   mod_.lower(lower_mm_, n_);
+  // The arcs' depth below the lowered T_mod counts from there: each arc's floor is the ring's
+  // less the most any point blending into it was lowered, so no target goes deeper than before.
+  std::array<double, ArcMap::kArcs> lowered{};
+  for (size_t i = 0; i < n; ++i) {
+    auto& l = lowered[size_t(arcs_.arc_of(pts[i].p_mm))];
+    l = std::max(l, lower_mm_[i]);
+  }
+  const size_t m = lowered.size();
+  for (size_t a = 0; a < m; ++a)
+    arc_floor_mm_[a] = std::max(0.0, ring_floor_mm_ - std::max({lowered[(a + m - 1) % m],
+                                                                lowered[a], lowered[(a + 1) % m]}));
+  arcs_.lower_caps(arc_floor_mm_);
 }
 
 void ClosedLoopExecutor::limit_untrusted_arcs(const Path& base) {
@@ -412,10 +437,9 @@ void ClosedLoopExecutor::limit_untrusted_arcs(const Path& base) {
 }
 
 double ClosedLoopExecutor::deeper_by_ring(double offset_mm, double thinnest_mm, double keep_mm,
-                                          double arc_cap_mm) const {
+                                          double arc_cap_mm, double floor_mm) const {
   // The fine step while it rings, within the arc's own cap, as without the estimate but
-  // down to ring_depth_mm below the lower of T_mod and T_aux …
-  const double floor_mm = p_.ring_depth_mm + up_mm_;
+  // down to the ring's floor (arc_floor_mm_) …
   // … or, when more, toward the bone the ring says is left: all of it where the ring is
   // trusted (it stops at the silence), else down to the planned clearance less
   // ring_side_through_mm (the ball's side just through). Far from there, half the way:
@@ -483,7 +507,9 @@ void ClosedLoopExecutor::pass_step(const ExecutorInput& in, double dt) {
     const double remaining_mm = by_estimate_now() && settled_s_ >= kSettleS
                                     ? ring_sensor_.remaining_mm(p_.ring_gain_at_0, p_.ring_decay_mm)
                                     : std::numeric_limits<double>::infinity();
-    arcs_.hear(in.T_base_tcp.translation(), bone, remaining_mm);
+    const bool seam =
+        r.closed() && pass_s_ > (r.closed() ? length : length - pass_start_) - kSeamMm;
+    arcs_.hear(in.T_base_tcp.translation(), bone, remaining_mm, seam);
   }
   // Where the last pass heard no bone the cutter only passes through: it may go at v_set.
   const bool free_arc = by_arcs && pass_ > 1 && arcs_.quiet(r.pose_at(s_on).translation());
@@ -530,7 +556,8 @@ void ClosedLoopExecutor::end_pass() {
             ? arcs_.end_pass_by(
                   fraction,
                   [this](int a, double offset_mm, double thinnest_mm, double arc_cap_mm) {
-                    return deeper_by_ring(offset_mm, thinnest_mm, keep_mm_[size_t(a)], arc_cap_mm);
+                    return deeper_by_ring(offset_mm, thinnest_mm, keep_mm_[size_t(a)], arc_cap_mm,
+                                          arc_floor_mm_[size_t(a)]);
                   },
                   &capped)
             : arcs_.end_pass(fraction, step, cap, &capped);

@@ -237,13 +237,17 @@ class ClosedLoopExecutor {
   bool breakthrough_ = false;
   Eigen::Vector3d p_breakthrough_ = Eigen::Vector3d::Zero();
   std::optional<Projection> projection_;
-  double up_mm_ = 0;  // T_mod above T_aux along n̂ (0 when below)
+  double up_mm_ = 0;          // T_mod above T_aux along n̂ (0 when below)
+  double ring_floor_mm_ = 0;  // the deepest the ring's arcs go below T_mod (latch_breakthrough)
+  double lower_max_mm_ = 0;   // the most follow_groove_floor lowers T_mod
+  std::array<double, ArcMap::kArcs> arc_floor_mm_{};  // ring_floor_mm_ less the arc's lowering
   // Per arc of T_mod the ball clearance the plan gave it and its neighbours (0 where trusted).
   std::array<double, ArcMap::kArcs> keep_mm_{};
-  double deeper_by_ring(double offset_mm, double thinnest_mm, double keep_mm,
-                        double arc_cap_mm) const;
+  double deeper_by_ring(double offset_mm, double thinnest_mm, double keep_mm, double arc_cap_mm,
+                        double floor_mm) const;
   static constexpr double kMinStepMm = 0.05;  // a smaller step is not worth a loop
   static constexpr double kSettleS = 0.3;     // the ring's smoothing (0.1 s) three times
+  static constexpr double kSeamMm = 2.0;      // a loop's end heard over its start: a burr's radius
   double settled_s_ = 0;                      // the passes' depth has held this long
   Eigen::Isometry3d retract_from_ = Eigen::Isometry3d::Identity(),
                     target_ = Eigen::Isometry3d::Identity();

@@ -671,8 +671,9 @@ TEST(Completion, WhereTMainCutDeeperThanTModItsArcsStartAtThatFloorAndFollowTheR
   // where the plan's bone is thinner than at the call T_main had already cut deeper than
   // that; where the bone there is really as thick as elsewhere (the CT's error) the ball of
   // T_mod passes over its own floor cutting nothing, in silence, which reads as through — the
-  // shell under that floor stayed (0.6 mm there). Here the plan says 2 mm thinner around 250°,
-  // the bone is 6 mm all round, the call comes with 1 mm left.
+  // shell under that floor stayed (0.6 mm there). Here the plan says 1.2 mm thinner around
+  // 250°, the bone is 6 mm all round (1.2 mm below T_aux there: within the ring's 1.5 mm), the
+  // call comes with 1.2 mm left.
   for (const double follow : {0.0, 1.0}) {
     Skull skull;
     skull.sends_ring = true;
@@ -680,7 +681,7 @@ TEST(Completion, WhereTMainCutDeeperThanTModItsArcsStartAtThatFloorAndFollowTheR
     ExecutorParams params;
     params.groove_floor = follow;
     const Trace r =
-        run(skull, calls_early(skull, 1.0), params, planned_underside(2.0), adaptive_helix(2.0));
+        run(skull, calls_early(skull, 1.2), params, planned_underside(1.2), adaptive_helix(1.2));
     ASSERT_GE(r.latched_at, 0);
     EXPECT_EQ(r.out.back().phase, Phase::kDone);
     EXPECT_LE(skull.worst_penetration(), 0.15 + 0.01) << follow;
@@ -692,6 +693,31 @@ TEST(Completion, WhereTMainCutDeeperThanTModItsArcsStartAtThatFloorAndFollowTheR
     } else {
       EXPECT_GT(skull.worst_residual(), 0.5) << "the shell under T_main's floor";
     }
+  }
+}
+
+TEST(Completion, ACallOnTheSearchPassesIsFollowedDownToTheSearchsOwnFloor) {
+  // Reproduces 920000 (2026-12-25): the bone 2.3 mm thicker than T_aux, the call on the
+  // second search pass (0.5 mm below T_aux) with 1.8 mm left. The ring's arcs stopped at
+  // ring_depth_mm (1.5) below T_mod and 0.3 mm stayed; the search itself was allowed down to
+  // extra_depth_mm (2.5) below T_aux on no evidence at all, so the ring may take them there.
+  for (const double extra_depth_mm : {2.0, 2.5}) {
+    Skull skull;
+    skull.sends_ring = true;
+    skull.extra_mm = 0;
+    skull.thicker_mm = 2.3;
+    ExecutorParams params;
+    params.extra_depth_mm = extra_depth_mm;
+    const Trace r = run(skull, calls_early(skull, 1.9), params);
+    ASSERT_GE(r.latched_at, 0);
+    EXPECT_LT(r.out.back().delta_mm.z(), -0.3) << "called on the second search pass";
+    EXPECT_GT(r.out.back().delta_mm.z(), -0.55);
+    EXPECT_EQ(r.out.back().phase, Phase::kDone);
+    EXPECT_LE(skull.worst_penetration(), 0.15 + 0.01);
+    if (extra_depth_mm > 2.25)
+      EXPECT_LE(skull.worst_residual(), 0.15);
+    else
+      EXPECT_GT(skull.worst_residual(), 0.25) << "the floor 1.5 mm below T_mod, as before";
   }
 }
 
