@@ -334,10 +334,9 @@ void ClosedLoopExecutor::latch_breakthrough(const ExecutorInput& in) {
   const double up_mm = projection_->delta_mm.dot(n_);
   up_mm_ = std::max(0.0, up_mm);
   // The ring's arcs go down to ring_depth_mm below the lower of T_mod and T_aux; after a call
-  // on the search passes, down to the search's own floor (extra_depth_mm below T_aux): the
-  // search was going there on no evidence at all (920000: a call on T_aux with 2.15 mm left
-  // kept 0.66 mm at the 1.5 mm floor)
-  // (never past it: the loop's depth guard is the search's floor).
+  // on the search passes, to the search's own floor (extra_depth_mm below T_aux, the loop's
+  // depth guard): the search was going there on no evidence at all (920000: a call on T_aux
+  // with 2.15 mm left kept 0.66 mm at the 1.5 mm floor).
   const bool searching = phase_ == Phase::kResidual;
   ring_floor_mm_ = searching ? std::max(0.0, p_.extra_depth_mm + up_mm) : p_.ring_depth_mm + up_mm_;
   // T_mod follows the groove no deeper than T_aux — or, after a call on the search passes,
@@ -367,9 +366,9 @@ void ClosedLoopExecutor::follow_groove_floor() {
   // T_mod goes down, point by point, to the floor T_main already cut where that is deeper
   // (less kFloorMarginMm), and where that floor rang a fine step into the bone the ring
   // heard under it (at most half of it, and not past the ball's side where the plan raised
-  // it): there the ball cuts, and is heard, again. Never below T_aux (the completion's depth
-  // and the loop's guard count from there), and the lowering's slope along the path is
-  // limited (kFloorSlope) by taking less, never more.
+  // it): there the ball cuts, and is heard, again. Never below T_aux (after a call on the
+  // search passes, the search's floor), and the lowering's slope along the path is limited
+  // (kFloorSlope) by taking less, never more.
   const auto& pts = mod_.points();
   for (size_t i = 0; i < pts.size(); ++i) {
     const Eigen::Vector3d& p = pts[i].p_mm;
@@ -507,8 +506,8 @@ void ClosedLoopExecutor::pass_step(const ExecutorInput& in, double dt) {
     const double remaining_mm = by_estimate_now() && settled_s_ >= kSettleS
                                     ? ring_sensor_.remaining_mm(p_.ring_gain_at_0, p_.ring_decay_mm)
                                     : std::numeric_limits<double>::infinity();
-    const bool seam =
-        r.closed() && pass_s_ > (r.closed() ? length : length - pass_start_) - kSeamMm;
+    // The loop's last kSeamMm runs over what its start cut at the same depth (ArcMap::hear).
+    const bool seam = r.closed() && pass_s_ > length - kSeamMm;
     arcs_.hear(in.T_base_tcp.translation(), bone, remaining_mm, seam);
   }
   // Where the last pass heard no bone the cutter only passes through: it may go at v_set.
