@@ -367,22 +367,30 @@ void ClosedLoopExecutor::follow_groove_floor() {
   // (less kFloorMarginMm), and where that floor rang a fine step into the bone the ring
   // heard under it (at most half of it, and not past the ball's side where the plan raised
   // it): there the ball cuts, and is heard, again. Never below T_aux (after a call on the
-  // search passes, the search's floor), and the lowering's slope along the path is limited
-  // (kFloorSlope) by taking less, never more.
+  // search passes, the search's floor). Where T_mod is deeper than the floor by more than
+  // the bone heard under it and a fine step, it goes up to there. The slope along the path is
+  // limited (kFloorSlope) by lowering less or raising more, never the other way.
   const auto& pts = mod_.points();
   for (size_t i = 0; i < pts.size(); ++i) {
     const Eigen::Vector3d& p = pts[i].p_mm;
     const double up_mm = floor_.above_mm(p);
-    double into_mm = 0;
+    // The bone the ring heard under the floor, less what the ball's side needs on raised arcs.
+    const double spare = floor_.bone_under_mm(p) -
+                         std::max(0.0, keep_mm_[size_t(arcs_.arc_of(p))] - p_.ring_side_through_mm);
+    double wanted_mm = 0;
     if (up_mm > -GrooveFloor::kAtFloorMm) {
-      const double spare =
-          floor_.bone_under_mm(p) -
-          std::max(0.0, keep_mm_[size_t(arcs_.arc_of(p))] - p_.ring_side_through_mm);
+      wanted_mm = std::max(0.0, up_mm - kFloorMarginMm);
       if (std::isfinite(spare) && spare / 2 >= kMinStepMm)
-        into_mm = std::min(p_.completion_step_mm, spare / 2);
+        wanted_mm = std::max(0.0, up_mm + std::min(p_.completion_step_mm, spare / 2));
+    } else if (std::isfinite(spare)) {
+      // Below the floor T_mod would cut what the ring heard there and more: where that is
+      // more than one fine step past it, T_mod is raised to there (the rest is the ring's to
+      // take, arc by arc). 930041/930046 with the truth for perception: T_mod's first pass
+      // 0.5–0.6 mm into the dura where the bone was thinner than at the call.
+      const double deepest_mm = std::max(0.0, spare) + p_.completion_step_mm;
+      wanted_mm = std::min(0.0, up_mm + deepest_mm);
     }
-    const double wanted_mm = into_mm > 0 ? up_mm + into_mm : up_mm - kFloorMarginMm;
-    lower_mm_[i] = std::clamp(wanted_mm, 0.0, lower_max_mm_);
+    lower_mm_[i] = std::min(wanted_mm, lower_max_mm_);
   }
   // The slope limit: two sweeps each way (the loop is closed).
   const size_t n = pts.size();

@@ -5,6 +5,7 @@
 // every arc, never pass the bone by more than a step, and ignore a breakthrough call before it
 // has cut through bone.
 #include <gtest/gtest.h>
+#include <functional>
 #include <type_traits>
 #include <utility>
 
@@ -72,7 +73,9 @@ struct Skull {
     if (a < 0) a += 360;
     return std::min(kBins - 1, int(a * kBins / 360));
   }
+  std::function<double(double deg)> custom_underside;  // replaces the bump when set
   double underside(int b) const {
+    if (custom_underside) return custom_underside(b * 360.0 / kBins);
     const double x = (b * 360.0 / kBins - 70.0) / 60.0;
     return -thicker_mm + (std::abs(x) < 1 ? -6 - extra_mm * 0.5 * (1 + std::cos(M_PI * x)) : -6.0);
   }
@@ -637,31 +640,32 @@ TEST(Completion, TheEstimateTakesAnArcThePlanRaisedOnlyToItsClearanceLessTheSide
 
 // A plan whose bone is `thin_mm` thinner than 6 mm around 250° (cosine over ±50°): T_main's
 // depth at progress ξ is ξ × the planned thickness (the adaptive spiral), T_aux the underside.
-double planned_mm(double deg, double thin_mm) {
-  const double x = (deg - 250.0) / 50.0;
+double planned_mm(double deg, double thin_mm, double half_width_deg = 50) {
+  const double x = (deg - 250.0) / half_width_deg;
   return 6.0 - (std::abs(x) < 1 ? thin_mm * 0.5 * (1 + std::cos(M_PI * x)) : 0.0);
 }
 
-Path adaptive_helix(double thin_mm) {  // 12 turns: ξ 1/12 (0.4–0.5 mm) a turn
+Path adaptive_helix(double thin_mm, double half_width_deg = 50) {  // 12 turns: ξ 1/12 a turn
   std::vector<PathPoint> p;
   const int n = 12 * 72;
   for (int i = 0; i <= n; ++i) {
     const double phi = 2 * M_PI * i / 72.0, xi = double(i) / n;
     const double deg = std::fmod(phi * 180 / M_PI, 360.0);
-    p.push_back({{kR * std::cos(phi), kR * std::sin(phi), -xi * planned_mm(deg, thin_mm)},
-                 Eigen::Quaterniond::Identity(),
-                 0,
-                 xi});
+    p.push_back(
+        {{kR * std::cos(phi), kR * std::sin(phi), -xi * planned_mm(deg, thin_mm, half_width_deg)},
+         Eigen::Quaterniond::Identity(),
+         0,
+         xi});
   }
   return Path(p);
 }
 
-Path planned_underside(double thin_mm) {
+Path planned_underside(double thin_mm, double half_width_deg = 50) {
   std::vector<PathPoint> p = circle(-6).points();
   for (auto& q : p) {
     double a = std::atan2(q.p_mm.y(), q.p_mm.x()) * 180 / M_PI;
     if (a < 0) a += 360;
-    q.p_mm.z() = -planned_mm(a, thin_mm);
+    q.p_mm.z() = -planned_mm(a, thin_mm, half_width_deg);
   }
   return Path(p);
 }
@@ -692,6 +696,43 @@ TEST(Completion, WhereTMainCutDeeperThanTModItsArcsStartAtThatFloorAndFollowTheR
       EXPECT_LE(skull.worst_residual(), 0.15);
     } else {
       EXPECT_GT(skull.worst_residual(), 0.5) << "the shell under T_main's floor";
+    }
+  }
+}
+
+TEST(Completion, WhereTModWouldCutPastTheBoneHeardUnderTMainsFloorItIsRaisedToThere) {
+  // Reproduces 930041 and 930046 with the truth for perception (2026-12-25): the call at the
+  // first exposure, T_mod one δ above T_aux, and where the plan's bone is thicker than at the
+  // call point but the true bone is not, T_mod's first pass went 0.5–0.6 mm into the dura.
+  // Here the plan says 9 mm around 250° (6 elsewhere, cosine over ±90°), the bone is 0.7 of
+  // the plan outside that bump and 6.4 mm at its top: T_mod (1.8 mm above T_aux) goes 0.8 mm
+  // past it there.
+  // T_main's floor rang there with 0.1–0.8 mm under it: T_mod goes no deeper than that and a
+  // step.
+  for (const double follow : {0.0, 1.0}) {
+    Skull skull;
+    skull.sends_ring = true;
+    skull.custom_underside = [](double deg) {
+      const double x = (deg - 250.0) / 90.0;
+      const double bump = std::abs(x) < 1 ? 0.5 * (1 + std::cos(M_PI * x)) : 0.0;
+      return -(4.2 + 2.2 * bump);
+    };
+    ExecutorParams params;
+    params.groove_floor = follow;
+    // This spindle's calibration: its idle 4th harmonic is (0.02 + 0.012 × 0.3 N) / 4 (the
+    // simulator's has no load in air), so 0.25 at no bone is 42.4 × it.
+    params.ring_gain_at_0 = 0.25 / ((0.02 + 0.012 * 0.3) / 4);
+    const Trace r = run(skull, local_truth(skull), params, planned_underside(-3.0, 90),
+                        adaptive_helix(-3.0, 90));
+    ASSERT_GE(r.latched_at, 0);
+    EXPECT_EQ(r.out.back().phase, Phase::kDone);
+    if (follow > 0) {
+      // A fine step past the bone heard, and what the ring's smoothing lags behind on the side
+      // where the bone thins along the path (here ~0.3 mm): under the DESIGN's injury.
+      EXPECT_LT(skull.worst_penetration(), 0.5);
+      EXPECT_LE(skull.worst_residual(), 0.15);
+    } else {
+      EXPECT_GT(skull.worst_penetration(), 0.5) << "the paper's T_mod, into the dura";
     }
   }
 }
