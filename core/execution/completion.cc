@@ -92,10 +92,7 @@ double RingSensor::remaining_mm(double gain_at_0, double decay_mm) const {
 
 void ArcMap::reset(const Eigen::Vector3d& centre_mm, const Eigen::Vector3d& n,
                    const Eigen::Vector3d& u) {
-  centre_ = centre_mm;
-  n_ = n.normalized();
-  u_ = (u - u.dot(n_) * n_).normalized();
-  v_ = n_.cross(u_);
+  frame_.reset(centre_mm, n, u);
   offset_mm_.fill(0);
   contact_.fill(0);
   cycles_.fill(0);
@@ -105,19 +102,13 @@ void ArcMap::reset(const Eigen::Vector3d& centre_mm, const Eigen::Vector3d& n,
   heard_before_seam_.fill(false);
 }
 
-double ArcMap::angle(const Eigen::Vector3d& p) const {
-  const Eigen::Vector3d d = p - centre_;
-  const double a = std::atan2(d.dot(v_), d.dot(u_));
-  return a < 0 ? a + 2 * M_PI : a;
-}
-
 int ArcMap::arc_of(const Eigen::Vector3d& p) const {
-  return std::min(kArcs - 1, static_cast<int>(angle(p) / (2 * M_PI) * kArcs));
+  return frame_.bin_of(p, kArcs);
 }
 
 double ArcMap::offset_at(const Eigen::Vector3d& p) const {
   // Arc i's offset holds at its centre (i + ½)·15°; linear in angle between neighbours.
-  const double x = angle(p) / (2 * M_PI) * kArcs - 0.5;
+  const double x = frame_.of(p) / (2 * M_PI) * kArcs - 0.5;
   const double f = std::floor(x);
   const int i = (static_cast<int>(f) % kArcs + kArcs) % kArcs, j = (i + 1) % kArcs;
   const double w = x - f;

@@ -19,6 +19,8 @@
 #include <cstdint>
 #include <limits>
 
+#include "execution/contour_angle.h"
+
 namespace cranio::execution {
 
 // Force and sound against their levels in air, learned during the approach (the spindle runs,
@@ -131,22 +133,19 @@ class ArcMap {
   void lower_caps(const std::array<double, kArcs>& cap_mm) {
     for (size_t a = 0; a < cap_mm_.size(); ++a) cap_mm_[a] = std::min(cap_mm_[a], cap_mm[a]);
   }
-  const Eigen::Vector3d& centre() const { return centre_; }
-  const Eigen::Vector3d& u() const { return u_; }
+  const ContourAngle& frame() const { return frame_; }
   bool quiet(const Eigen::Vector3d& p_mm) const;  // its arc was not cutting last pass
   double max_offset_mm() const;
   const std::array<double, kArcs>& offsets_mm() const { return offset_mm_; }
 
  private:
-  Eigen::Vector3d centre_ = Eigen::Vector3d::Zero(), n_ = Eigen::Vector3d::UnitZ();
-  Eigen::Vector3d u_ = Eigen::Vector3d::UnitX(), v_ = Eigen::Vector3d::UnitY();
+  ContourAngle frame_;
   std::array<double, kArcs> offset_mm_{};
   std::array<double, kArcs> cap_mm_{};  // filled with +inf by reset()
   std::array<int, kArcs> contact_{}, cycles_{};
   std::array<bool, kArcs> cutting_{};
-  std::array<bool, kArcs> heard_before_seam_{};     // this pass, before its seam
-  std::array<double, kArcs> thinnest_mm_{};         // this pass's smallest estimate (+inf: none)
-  double angle(const Eigen::Vector3d& p_mm) const;  // [0, 2π)
+  std::array<bool, kArcs> heard_before_seam_{};  // this pass, before its seam
+  std::array<double, kArcs> thinnest_mm_{};      // this pass's smallest estimate (+inf: none)
 };
 
 template <class Deeper>

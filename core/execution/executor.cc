@@ -179,7 +179,7 @@ void ClosedLoopExecutor::load(Path main, Path aux, const Eigen::Vector3d& n_base
   approach_s_ = approach_len_ = 0;
   have_last_q_ = have_last_p_ = false;
   reset_arcs(aux_);
-  floor_.reset(arcs_.centre(), n_, arcs_.u());
+  floor_.reset(arcs_.frame());
   target_ = main_.pose_at(0);
 }
 

@@ -11,14 +11,16 @@
 #include <array>
 #include <limits>
 
+#include "execution/contour_angle.h"
+
 namespace cranio::execution {
 
 class GrooveFloor {
  public:
   static constexpr int kBins = 72;  // 5° each: a fifth of the 24 arcs' width
 
-  // The window's centre, a unit axis n (out of the skull) and any unit u ⟂ n; forgets the floor.
-  void reset(const Eigen::Vector3d& centre_mm, const Eigen::Vector3d& n, const Eigen::Vector3d& u);
+  // Angles as `frame` gives them (the arcs'); forgets the floor.
+  void reset(const ContourAngle& frame);
   // The tip was at p (measured, base frame), with remaining_mm of bone under it by the ring's
   // estimate (+inf: no ring): the floor at its angle is at least that deep.
   void reach(const Eigen::Vector3d& tip_mm,
@@ -32,9 +34,7 @@ class GrooveFloor {
   static constexpr double kAtFloorMm = 0.05;
 
  private:
-  int bin_of(const Eigen::Vector3d& p_mm) const;
-  Eigen::Vector3d centre_ = Eigen::Vector3d::Zero(), n_ = Eigen::Vector3d::UnitZ();
-  Eigen::Vector3d u_ = Eigen::Vector3d::UnitX(), v_ = Eigen::Vector3d::UnitY();
+  ContourAngle frame_;
   std::array<double, kBins> deepest_n_mm_{};  // the least p·n̂ reached (+inf: never reached)
   std::array<double, kBins> bone_under_mm_{};
 };

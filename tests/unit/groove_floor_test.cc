@@ -15,8 +15,10 @@ Eigen::Vector3d at(double deg, double z) {
 }
 
 GrooveFloor fresh() {
+  ContourAngle frame;
+  frame.reset(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX());
   GrooveFloor f;
-  f.reset(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX());
+  f.reset(frame);
   return f;
 }
 
