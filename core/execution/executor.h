@@ -136,6 +136,8 @@ struct ExecutorParams {
   // where the plan's bone is thinner than at the call T_main had gone deeper than that — the
   // ball passed over its own groove's floor cutting nothing, in silence, which reads as
   // "through", and the shell under it stayed (the diagnosed 890032: 0.6 mm; docs/execution.md).
+  // And up, where T_mod would cut more than a fine step past the bone the ring heard under
+  // that floor (930041/930046 with the truth: the paper's T_mod 0.5–0.6 mm into the dura).
   // On by default since 2026-12-25 (session 16).
   double groove_floor = 1;
   double gate_contact_s = 1.0;  // cutting heard before a breakthrough may count
