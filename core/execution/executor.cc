@@ -375,8 +375,7 @@ void ClosedLoopExecutor::follow_groove_floor() {
     const Eigen::Vector3d& p = pts[i].p_mm;
     const double up_mm = floor_.above_mm(p);
     // The bone the ring heard under the floor, less what the ball's side needs on raised arcs.
-    const double spare = floor_.bone_under_mm(p) -
-                         std::max(0.0, keep_mm_[size_t(arcs_.arc_of(p))] - p_.ring_side_through_mm);
+    const double spare = floor_.bone_under_mm(p) - side_keep_mm(keep_mm_[size_t(arcs_.arc_of(p))]);
     double wanted_mm = 0;
     if (up_mm > -GrooveFloor::kAtFloorMm) {
       wanted_mm = std::max(0.0, up_mm - kFloorMarginMm);
@@ -451,8 +450,7 @@ double ClosedLoopExecutor::deeper_by_ring(double offset_mm, double thinnest_mm, 
   // trusted (it stops at the silence), else down to the planned clearance less
   // ring_side_through_mm (the ball's side just through). Far from there, half the way:
   // halving keeps the step inside the bone under an estimate up to twice too thick.
-  const double spare =
-      thinnest_mm - (keep_mm > 0 ? std::max(0.0, keep_mm - p_.ring_side_through_mm) : 0.0);
+  const double spare = thinnest_mm - side_keep_mm(keep_mm);
   // Where the plan raised the ball, the ring goes on under its lowest point after its side is
   // through: the fine step too stops there when the estimate says so (890032: an arc planned
   // 0.6 mm clear, 0.3 mm down by fine steps with ~0.2 mm ringing under it, cut the dura).

@@ -247,6 +247,11 @@ class ClosedLoopExecutor {
   std::array<double, ArcMap::kArcs> keep_mm_{};
   double deeper_by_ring(double offset_mm, double thinnest_mm, double keep_mm, double arc_cap_mm,
                         double floor_mm) const;
+  // The bone the ball's lowest point keeps on an arc whose planned clearance is keep_mm: its
+  // side just through (0 where the plan did not raise the ball).
+  double side_keep_mm(double keep_mm) const {
+    return std::max(0.0, keep_mm - p_.ring_side_through_mm);
+  }
   static constexpr double kMinStepMm = 0.05;  // a smaller step is not worth a loop
   static constexpr double kSettleS = 0.3;     // the ring's smoothing (0.1 s) three times
   static constexpr double kSeamMm = 2.0;      // a loop's end heard over its start: a burr's radius
